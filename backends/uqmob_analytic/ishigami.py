@@ -1,0 +1,79 @@
+"""The Ishigami function as a backend: three inputs, known mean, variance and Sobol indices.
+
+``y = sin(x1) + a sin(x2)^2 + b x3^4 sin(x1)`` with ``x_i ~ U(-pi, pi)``; defaults a = 7, b = 0.1.
+It also returns a short time series ``y_t = y * t`` so time-dependent code paths are exercised.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from uqmob.backend import BaseBackend, ParameterInfo, ScenarioKey
+from uqmob.contract import SAMPLE, STATUS, TIME
+
+
+class Ishigami(BaseBackend):
+    """Vectorised Ishigami function; inputs in radians.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> ds = Ishigami().simulate(xr.Dataset({"x1": ("sample", [0.0]), "x2": ("sample", [0.0])}), {})
+    >>> float(ds["y"][0])
+    0.0
+    """
+
+    name = "ishigami"
+    description = "Ishigami test function (3 inputs, analytic moments and Sobol indices)"
+    PARAMETERS = (
+        ParameterInfo("x1", "rad", 0.0, "first input, uniform on [-pi, pi] in the classic benchmark"),
+        ParameterInfo("x2", "rad", 0.0, "second input"),
+        ParameterInfo("x3", "rad", 0.0, "third input"),
+    )
+    SCENARIO_KEYS = (
+        ScenarioKey("a", "coefficient of sin(x2)^2", 7.0),
+        ScenarioKey("b", "coefficient of x3^4 sin(x1)", 0.1),
+        ScenarioKey("n_time", "number of time steps of the y_t series", 5),
+    )
+
+    def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
+        self.check_inputs(inputs, scenario)
+        sc = self.resolve_scenario(scenario)
+        p = self.parameter_values(inputs, sc)
+        x1, x2, x3 = p["x1"], p["x2"], p["x3"]
+        y = np.sin(x1) + sc["a"] * np.sin(x2) ** 2 + sc["b"] * x3**4 * np.sin(x1)
+        t = np.linspace(0.0, 1.0, int(sc["n_time"]))
+        n = inputs.sizes[SAMPLE]
+        sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
+        return xr.Dataset(
+            {
+                "y": (SAMPLE, y, {"units": "1", "long_name": "Ishigami function"}),
+                "y_t": (
+                    (SAMPLE, TIME),
+                    y[:, None] * t[None, :],
+                    {"units": "1", "long_name": "y scaled by t"},
+                ),
+                STATUS: (SAMPLE, np.full(n, "ok", dtype=object)),
+            },
+            coords={SAMPLE: sample, TIME: (TIME, t, {"units": "s"})},
+        )
+
+    @staticmethod
+    def analytic(a: float = 7.0, b: float = 0.1) -> dict[str, Any]:
+        """Mean, variance and first/total Sobol indices for x_i ~ U(-pi, pi)."""
+        pi = np.pi
+        mean = a / 2
+        v1 = 0.5 * (1 + b * pi**4 / 5) ** 2
+        v2 = a**2 / 8
+        v13 = b**2 * pi**8 * (1 / 18 - 1 / 50)
+        var = v1 + v2 + v13
+        return {
+            "mean": mean,
+            "variance": var,
+            "first": {"x1": v1 / var, "x2": v2 / var, "x3": 0.0},
+            "total": {"x1": (v1 + v13) / var, "x2": v2 / var, "x3": v13 / var},
+        }
