@@ -110,7 +110,7 @@ def ok_mask(ds: xr.Dataset) -> xr.DataArray:
         if name == STATUS or not np.issubdtype(var.dtype, np.number):
             continue
         other = [d for d in var.dims if d != SAMPLE]
-        ok = ok & np.isfinite(var).all(dim=other)
+        ok = ok & xr.apply_ufunc(np.isfinite, var).all(dim=other)
     return ok
 
 
