@@ -1,0 +1,207 @@
+"""Where batches of runs execute: in this process, in local processes, or on Dask.
+
+An executor maps a picklable function over batches and yields ``(index, result)`` as each batch
+finishes, in whatever order. The function and batches are the same whatever the executor, and a
+batch's result depends only on its inputs, so the same seed gives the same results on every
+executor and any number of workers.
+
+Examples
+--------
+>>> with make_executor("serial") as ex:
+...     sorted(ex.map(abs, [-1, -2]))
+[(0, 1), (1, 2)]
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from types import TracebackType
+from typing import Any
+
+from uqmob.errors import SimulationError, UserInputError
+
+EXECUTORS = ("serial", "process", "dask")
+
+
+def default_workers() -> int:
+    """The CPUs this process may use."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+class Executor:
+    """Base class: a context manager with :meth:`map`."""
+
+    kind = ""
+
+    def __init__(self, workers: int = 1) -> None:
+        self.workers = workers
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release workers (idempotent)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def describe(self) -> str:
+        return f"{self.kind} ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+class SerialExecutor(Executor):
+    """Runs every batch in this process, in order."""
+
+    kind = "serial"
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        for i, item in enumerate(items):
+            yield i, fn(item)
+
+
+class ProcessExecutor(Executor):
+    """Local worker processes (:class:`concurrent.futures.ProcessPoolExecutor`).
+
+    Workers start with ``forkserver`` where available (else ``spawn``), never plain ``fork``:
+    forking a process that holds threads (Dask, BLAS, rich's refresh thread) can deadlock.
+    """
+
+    kind = "process"
+
+    def __init__(self, workers: int | None = None) -> None:
+        super().__init__(workers or default_workers())
+        methods = multiprocessing.get_all_start_methods()
+        method = "forkserver" if "forkserver" in methods else "spawn"
+        context = multiprocessing.get_context(method)
+        if method == "forkserver":
+            context.set_forkserver_preload(["uqmob.runner"])
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        futures: dict[Future[Any], int] = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+        yield from _as_completed(futures)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _as_completed(futures: dict[Any, int]) -> Iterator[tuple[int, Any]]:
+    pending = set(futures)
+    try:
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield futures[future], _result(future)
+    finally:
+        for future in pending:
+            future.cancel()
+
+
+def _result(future: Future[Any]) -> Any:
+    try:
+        return future.result()
+    except Exception as exc:
+        if isinstance(exc, SimulationError | UserInputError):
+            raise
+        raise SimulationError(f"a worker failed: {type(exc).__name__}: {exc}") from exc
+
+
+class DaskExecutor(Executor):
+    """Dask distributed: a :class:`~distributed.LocalCluster`, or an existing scheduler.
+
+    Parameters
+    ----------
+    workers
+        Worker processes of the local cluster (ignored with ``scheduler``).
+    scheduler
+        Address of a running scheduler, e.g. ``tcp://10.0.0.5:8786``; its workers must have
+        uqmob and the study's backend installed.
+    """
+
+    kind = "dask"
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None) -> None:
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        try:
+            if scheduler:
+                self._client = Client(scheduler, timeout="20s")
+                n = len(self._client.scheduler_info().get("workers", {}))
+            else:
+                n = workers or default_workers()
+                self._cluster = LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+                self._client = Client(self._cluster)
+        except (OSError, TimeoutError) as exc:
+            raise UserInputError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from exc
+        super().__init__(n)
+        self.scheduler = scheduler
+
+    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        from distributed import as_completed
+
+        futures = {self._client.submit(fn, item, pure=False): i for i, item in enumerate(items)}
+        try:
+            for future in as_completed(futures):
+                try:
+                    result = future.result()
+                except Exception as exc:
+                    if isinstance(exc, SimulationError | UserInputError):
+                        raise
+                    raise SimulationError(f"a Dask worker failed: {type(exc).__name__}: {exc}") from exc
+                yield futures[future], result
+        finally:
+            self._client.cancel([f for f in futures if not f.done()])
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def describe(self) -> str:
+        where = self.scheduler or "local cluster"
+        return f"dask ({where}, {self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+def make_executor(kind: str = "serial", workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor named ``kind`` (one of :data:`EXECUTORS`).
+
+    Examples
+    --------
+    >>> make_executor("threads")
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: unknown executor 'threads'; allowed: dask, process, serial
+    """
+    if workers is not None and workers < 1:
+        raise UserInputError(f"--workers {workers}: must be at least 1")
+    if scheduler and kind != "dask":
+        raise UserInputError(f"--scheduler needs --executor dask (got --executor {kind})")
+    if kind == "serial":
+        return SerialExecutor(1)
+    if kind == "process":
+        return ProcessExecutor(workers)
+    if kind == "dask":
+        return DaskExecutor(workers, scheduler)
+    from uqmob.errors import unknown_name_message
+
+    raise UserInputError(unknown_name_message("executor", kind, EXECUTORS))

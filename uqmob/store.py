@@ -1,0 +1,305 @@
+"""The result store in a study's output folder, and the run cache inside it.
+
+Layout of ``DIR``::
+
+    DIR/runs/<hash>.nc     one file per finished batch of runs (the run cache)
+    DIR/<method>.nc        per method: groups /design, /runs, /statistics; provenance in root attrs
+    DIR/summary.json       the machine-readable result (:mod:`uqmob.summary`)
+    DIR/report.md          the report (:mod:`uqmob.report`)
+
+Every file is written atomically: to a temporary file in the same folder, then ``os.replace``,
+so a study killed at any moment leaves only whole files behind. A run is identified by the hash
+of the canonical JSON of (backend name, backend options, scenario, parameter values), so a study
+run again reuses every run that finished, whatever method or batch it came from.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from uqmob.contract import OK, SAMPLE, STATUS
+from uqmob.errors import SimulationError, UserInputError
+
+RUNS_DIR = "runs"
+RUN_KEY = "run_key"
+ENGINE = "h5netcdf"
+
+
+def canonical_json(value: Any) -> str:
+    """JSON with sorted keys and no spaces: equal meaning gives equal text.
+
+    Floats are written with Python's shortest round-trip repr, so equal floats hash equally and
+    different ones never collide.
+
+    Examples
+    --------
+    >>> canonical_json({"b": 1, "a": [0.1, "s"]})
+    '{"a":[0.1,"s"],"b":1}'
+    """
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True, default=str)
+
+
+def run_context(backend: str, options: Mapping[str, Any], scenario: Mapping[str, Any]) -> str:
+    """Hash of everything but the parameter values that determines a run's outputs.
+
+    Examples
+    --------
+    >>> run_context("ishigami", {}, {"a": 7.0}) == run_context("ishigami", {}, {"a": 7.0})
+    True
+    >>> run_context("ishigami", {}, {"a": 7.0}) == run_context("ishigami", {}, {"a": 7.5})
+    False
+    """
+    payload = {"backend": backend, "options": dict(options), "scenario": dict(scenario)}
+    return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
+
+
+def run_keys(context: str, design: xr.Dataset) -> list[str]:
+    """One key per sample of ``design``: hash of the context and that sample's parameter values.
+
+    Examples
+    --------
+    >>> design = xr.Dataset({"x1": ("sample", [0.5, 0.5, 1.0])})
+    >>> keys = run_keys("ctx", design)
+    >>> keys[0] == keys[1], keys[0] == keys[2]
+    (True, False)
+    """
+    names = sorted(str(n) for n in design.data_vars)
+    columns = [np.asarray(design[n].values, dtype=float).tolist() for n in names]
+    keys = []
+    for values in zip(*columns, strict=True):
+        text = context + canonical_json(dict(zip(names, values, strict=True)))
+        keys.append(hashlib.sha256(text.encode()).hexdigest())
+    return keys
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` on a temporary file next to ``path``, then move it over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        write(tmp)
+        with open(tmp, "rb") as handle:
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> p = Path(tempfile.mkdtemp()) / "a.txt"
+    >>> atomic_write_text(p, "hello")
+    >>> p.read_text()
+    'hello'
+    """
+    atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def _netcdf_safe(ds: xr.Dataset) -> xr.Dataset:
+    """Object-dtype string variables as fixed str so h5netcdf writes them as strings."""
+    ds = ds.copy()
+    for name, var in ds.variables.items():
+        if var.dtype == object:
+            ds[name] = var.astype(str)
+    return ds
+
+
+class RunCache:
+    """Finished runs on disk, one netCDF file per batch, looked up by run key.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> cache = RunCache(Path(tempfile.mkdtemp()))
+    >>> out = xr.Dataset({"y": ("sample", [1.0, 2.0], {"units": "1"})})
+    >>> cache.put(["k1", "k2"], out, compute_time_s=0.5)
+    >>> cache.available(["k2", "k3"])
+    {'k2'}
+    >>> cache.gather(["k2", "k1"])["y"].values.tolist()
+    [2.0, 1.0]
+    """
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = Path(folder)
+        self._index: dict[str, tuple[Path, int]] | None = None
+        self._loaded: dict[Path, xr.Dataset] = {}
+
+    def _scan(self) -> dict[str, tuple[Path, int]]:
+        if self._index is None:
+            self._index = {}
+            for path in sorted(self.folder.glob("*.nc")):
+                if path.name.startswith(".tmp-"):
+                    continue
+                ds = self._load(path)
+                for position, key in enumerate(ds[RUN_KEY].values):
+                    self._index.setdefault(str(key), (path, position))
+        return self._index
+
+    def _load(self, path: Path) -> xr.Dataset:
+        if path not in self._loaded:
+            with xr.open_dataset(path, engine=ENGINE) as ds:
+                self._loaded[path] = ds.load()
+        return self._loaded[path]
+
+    def available(self, keys: Iterable[str]) -> set[str]:
+        """The keys among ``keys`` that have a finished run."""
+        index = self._scan()
+        return {k for k in keys if k in index}
+
+    def put(self, keys: Sequence[str], outputs: xr.Dataset, compute_time_s: float) -> None:
+        """Store one finished batch (``outputs`` has one sample per key, in order)."""
+        if outputs.sizes.get(SAMPLE) != len(keys):
+            raise SimulationError(f"batch of {len(keys)} runs returned {outputs.sizes.get(SAMPLE)} samples")
+        ds = outputs.drop_vars(SAMPLE, errors="ignore").assign(
+            {RUN_KEY: (SAMPLE, np.asarray(keys, dtype=str))}
+        )
+        ds.attrs["compute_time_s"] = float(compute_time_s)
+        ds.attrs["runs"] = len(keys)
+        name = hashlib.sha256("".join(keys).encode()).hexdigest()[:32]
+        path = self.folder / f"{name}.nc"
+        safe = _netcdf_safe(ds)
+        atomic_write(path, lambda tmp: safe.to_netcdf(tmp, engine=ENGINE))
+        index = self._scan()
+        self._loaded[path] = ds
+        for position, key in enumerate(keys):
+            index.setdefault(key, (path, position))
+
+    def gather(self, keys: Sequence[str]) -> xr.Dataset:
+        """The stored outputs of ``keys``, in that order, along a fresh ``sample`` dim 0..n-1.
+
+        Each sample also carries ``compute_time_s``: its share of its batch's compute time.
+        Batches in which every run failed may lack output variables; those samples get NaN.
+        """
+        index = self._scan()
+        missing = [k for k in keys if k not in index]
+        if missing:
+            raise SimulationError(f"{len(missing)} runs are not in the run cache {self.folder}")
+        pieces = []
+        for path, group in _group_by_file([index[k] for k in keys]):
+            ds = self._load(path)
+            piece = ds.isel({SAMPLE: [position for _, position in group]})
+            share = float(ds.attrs.get("compute_time_s", 0.0)) / max(int(ds.sizes[SAMPLE]), 1)
+            piece = piece.assign(compute_time_s=(SAMPLE, np.full(len(group), share), {"units": "s"}))
+            pieces.append((piece, [order for order, _ in group]))
+        template = next((p for p, _ in pieces if _has_outputs(p)), pieces[0][0])
+        pieces = [(_fill_like(p, template), order) for p, order in pieces]
+        combined = xr.concat(
+            [p for p, _ in pieces], dim=SAMPLE, join="outer", data_vars="all", coords="minimal"
+        )
+        order = np.concatenate([np.asarray(o) for _, o in pieces])
+        combined = combined.isel({SAMPLE: np.argsort(order, kind="stable")})
+        combined.attrs = {}
+        return combined.assign_coords({SAMPLE: np.arange(len(keys))})
+
+
+def _group_by_file(locations: Sequence[tuple[Path, int]]) -> list[tuple[Path, list[tuple[int, int]]]]:
+    groups: dict[Path, list[tuple[int, int]]] = {}
+    for order, (path, position) in enumerate(locations):
+        groups.setdefault(path, []).append((order, position))
+    return list(groups.items())
+
+
+def _has_outputs(ds: xr.Dataset) -> bool:
+    return any(name not in (STATUS, RUN_KEY, "compute_time_s") for name in ds.data_vars)
+
+
+def _fill_like(piece: xr.Dataset, template: xr.Dataset) -> xr.Dataset:
+    """Give ``piece`` every output variable of ``template`` (NaN where it has none)."""
+    n = piece.sizes[SAMPLE]
+    for name, var in template.data_vars.items():
+        if name in piece:
+            continue
+        shape = [n if d == SAMPLE else template.sizes[d] for d in var.dims]
+        piece[name] = (var.dims, np.full(shape, np.nan), var.attrs)
+    for name, coord in template.coords.items():
+        if name not in piece.coords and SAMPLE not in coord.dims:
+            piece = piece.assign_coords({name: coord})
+    return piece
+
+
+# -- per-method result files ----------------------------------------------------------------------
+def method_path(folder: Path, method_name: str) -> Path:
+    """``DIR/<method>.nc``."""
+    return Path(folder) / f"{method_name}.nc"
+
+
+def write_method_file(
+    path: Path,
+    design: xr.Dataset,
+    runs: xr.Dataset,
+    statistics: xr.Dataset,
+    attrs: Mapping[str, Any],
+) -> None:
+    """Write one method's design, runs and statistics as groups of one netCDF file, atomically."""
+    tree = xr.DataTree.from_dict(
+        {
+            "/": xr.Dataset(attrs={k: _attr(v) for k, v in attrs.items()}),
+            "/design": _netcdf_safe(design),
+            "/runs": _netcdf_safe(runs),
+            "/statistics": _netcdf_safe(statistics),
+        }
+    )
+    atomic_write(path, lambda tmp: tree.to_netcdf(tmp, engine=ENGINE))
+
+
+def read_method_file(path: Path) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset, dict[str, Any]]:
+    """``(design, runs, statistics, attrs)`` of a file written by :func:`write_method_file`."""
+    try:
+        with xr.open_datatree(path, engine=ENGINE) as tree:
+            tree = tree.load()
+    except (OSError, ValueError) as exc:
+        raise UserInputError(f"{path}: not a uqmob method file: {exc}") from exc
+    attrs = dict(tree.attrs)
+    for key in ("versions", "settings", "backend_options", "scenario"):
+        if isinstance(attrs.get(key), str):
+            attrs[key] = json.loads(attrs[key])
+    return (
+        tree["design"].to_dataset(),
+        tree["runs"].to_dataset(),
+        tree["statistics"].to_dataset(),
+        attrs,
+    )
+
+
+def _attr(value: Any) -> Any:
+    if isinstance(value, str | int | float | np.integer | np.floating):
+        return value
+    return canonical_json(value)
+
+
+def finite_or_none(value: float) -> float | None:
+    """``value`` as a float, or None when it is NaN or infinite (JSON has no NaN).
+
+    Examples
+    --------
+    >>> finite_or_none(1.5), finite_or_none(float("nan"))
+    (1.5, None)
+    """
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def status_strings(ds: xr.Dataset) -> np.ndarray:
+    """The ``status`` of every sample as str (``"ok"`` when the backend gives none)."""
+    if STATUS in ds:
+        return np.asarray(ds[STATUS].values, dtype=str)
+    return np.full(ds.sizes[SAMPLE], OK)

@@ -1,0 +1,68 @@
+"""The shape of a study file: which tables and keys exist, their types and defaults.
+
+These pydantic models check only the structure (unknown keys, types, required keys, simple
+ranges). What depends on the backend -- its parameters, scenario keys and options -- and on the
+UQ layer -- distributions and method settings -- is checked by :mod:`uqmob.study.loader`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+METHOD_KINDS = ("monte-carlo", "latin-hypercube", "pce")
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+class _Section(BaseModel):
+    # strict: TOML already has types, so "500" must not silently become 500
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class StudySection(_Section):
+    """``[study]``: what the study is called, which backend runs it and the random seed."""
+
+    name: str = Field(pattern=NAME_PATTERN, description="study name (letters, digits, _ . -)")
+    backend: str = Field(description="a backend name from `uqmob backends`")
+    seed: int = Field(ge=0, description="seed of every random design")
+    description: str = ""
+
+
+class MethodSection(_Section):
+    """One ``[[methods]]`` entry: a UQ method and its settings."""
+
+    name: str = Field(pattern=NAME_PATTERN)
+    kind: Literal["monte-carlo", "latin-hypercube", "pce"]
+    samples: int | None = None
+    order: int | None = None
+    design: str | None = None
+    fit: str | None = None
+
+    def settings(self) -> dict[str, Any]:
+        """The settings given in the file, for :func:`uqmob.methods.make_method`."""
+        return {
+            key: value
+            for key, value in self.model_dump(exclude={"name", "kind"}).items()
+            if value is not None
+        }
+
+
+class AnalysisSection(_Section):
+    """``[analysis]``: what to report and how."""
+
+    ellipse_probabilities: list[float] = Field(default_factory=lambda: [0.68, 0.95], min_length=1)
+    outputs: list[str] | None = None
+    wheel: str | None = None
+    measured_path: str | None = None
+
+
+class StudyFile(_Section):
+    """A whole study file."""
+
+    study: StudySection
+    backend: dict[str, Any] = Field(default_factory=dict)
+    scenario: dict[str, Any] = Field(default_factory=dict)
+    parameters: dict[str, dict[str, Any]] = Field(min_length=1)
+    methods: list[MethodSection] = Field(min_length=1)
+    analysis: AnalysisSection = Field(default_factory=AnalysisSection)
