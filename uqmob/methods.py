@@ -1,0 +1,293 @@
+"""UQ methods: a design to run and an analysis of the runs, behind one interface.
+
+``make_method(kind, space, **settings)`` builds a :class:`Method`:
+
+``monte-carlo``, ``latin-hypercube``
+    setting ``samples`` (int >= 2, required): the number of runs.
+``pce``
+    settings ``order`` (int >= 1, default 2, the paper's eq. 8), ``design`` (``"srsm"``
+    (default), ``"monte-carlo"``, ``"latin-hypercube"`` or ``"sobol"``), ``samples`` (int, default
+    ``None`` = twice the number of terms, the paper's rule), ``fit`` (``"ols"``), and for
+    surrogate-sampled quantiles ``quantile_samples`` (default 100000) and ``quantile_seed``
+    (default 0).
+
+``method.design(seed)`` gives the points to run; ``method.analyze(design, outputs)`` drops the
+failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
+:class:`~uqmob.results.Result`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from uqmob.contract import SAMPLE, STATUS, ok_mask
+from uqmob.designs import DESIGN_KINDS, make_design
+from uqmob.errors import SimulationError, UserInputError, unknown_name_message
+from uqmob.parameters import ParameterSpace
+from uqmob.pce.basis import Basis
+from uqmob.pce.fit import FITS, ColumnLayout, get_fit
+from uqmob.pce.statistics import deterministic
+from uqmob.results import PCEResult, Result, SampleResult
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One setting of a method: default, a check, and the words for what is allowed."""
+
+    default: Any
+    check: Callable[[Any], bool]
+    allowed: str
+    required: bool = False
+
+
+def _is_int(value: Any, low: int) -> bool:
+    return bool(isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= low)
+
+
+_SAMPLES = Setting(None, lambda v: _is_int(v, 2), "an integer >= 2", required=True)
+_PCE_SETTINGS = {
+    "order": Setting(2, lambda v: _is_int(v, 1), "an integer >= 1"),
+    "design": Setting("srsm", lambda v: v in DESIGN_KINDS, "one of " + ", ".join(DESIGN_KINDS)),
+    "samples": Setting(
+        None, lambda v: v is None or _is_int(v, 1), "an integer >= the number of terms, or None"
+    ),
+    "fit": Setting("ols", lambda v: v in FITS, "one of " + ", ".join(FITS)),
+    "quantile_samples": Setting(100_000, lambda v: _is_int(v, 10), "an integer >= 10"),
+    "quantile_seed": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),
+}
+SETTINGS: dict[str, dict[str, Setting]] = {
+    "monte-carlo": {"samples": _SAMPLES},
+    "latin-hypercube": {"samples": _SAMPLES},
+    "pce": _PCE_SETTINGS,
+}
+#: Names accepted by :func:`make_method`.
+METHOD_KINDS = tuple(SETTINGS)
+
+
+def resolve_settings(kind: str, settings: Mapping[str, Any]) -> dict[str, Any]:
+    """Check ``settings`` of method ``kind`` and fill in defaults; all problems in one error.
+
+    Examples
+    --------
+    >>> resolve_settings("pce", {"order": 3})["design"]
+    'srsm'
+    >>> try:
+    ...     resolve_settings("pce", {"oder": 3})
+    ... except UserInputError as err:
+    ...     print(str(err).split(';')[0])
+    pce: unknown setting 'oder' (did you mean 'order'?)
+    """
+    if kind not in SETTINGS:
+        raise UserInputError(unknown_name_message("method", kind, SETTINGS))
+    spec = SETTINGS[kind]
+    problems = []
+    for name, value in settings.items():
+        if name not in spec:
+            problems.append(unknown_name_message("setting", name, spec))
+        elif not spec[name].check(value):
+            problems.append(f"setting {name} = {value!r}: must be {spec[name].allowed}")
+    for name, setting in spec.items():
+        if setting.required and name not in settings:
+            problems.append(f"setting {name!r} is required: {setting.allowed}")
+    if problems:
+        raise UserInputError("\n".join(f"{kind}: {p}" for p in problems))
+    resolved = {name: settings.get(name, setting.default) for name, setting in spec.items()}
+    return {k: (int(v) if isinstance(v, np.integer) else v) for k, v in resolved.items()}
+
+
+class Method:
+    """A UQ method over a parameter space: what to run and how to analyse it."""
+
+    kind: str
+
+    def __init__(self, kind: str, space: ParameterSpace, settings: dict[str, Any]) -> None:
+        self.kind = kind
+        self.space = space
+        self.settings = settings
+
+    def __repr__(self) -> str:
+        settings = ", ".join(f"{k}={v!r}" for k, v in self.settings.items())
+        return f"{type(self).__name__}({self.kind!r}, {settings})"
+
+    @property
+    def n_runs(self) -> int:
+        """The planned number of model runs."""
+        raise NotImplementedError
+
+    def design(self, seed: int) -> xr.Dataset:
+        """The points to run, reproducible from ``seed`` (see :func:`uqmob.designs.make_design`)."""
+        raise NotImplementedError
+
+    def analyze(self, design: xr.Dataset, outputs: xr.Dataset) -> Result:
+        """Statistics of the successful runs of ``design`` whose results are ``outputs``."""
+        raise NotImplementedError
+
+    # -- shared by every method -------------------------------------------------------------------
+    def _successful(self, design: xr.Dataset, outputs: xr.Dataset) -> tuple[xr.Dataset, xr.Dataset, int]:
+        """The design and numeric outputs of the ok runs, aligned on ``sample``, and the failure count."""
+        if SAMPLE not in outputs.dims:
+            raise SimulationError(f"the outputs have no {SAMPLE!r} dim (dims: {list(outputs.dims)})")
+        n_design = design.sizes[SAMPLE]
+        if SAMPLE not in outputs.coords:
+            if outputs.sizes[SAMPLE] != n_design:
+                raise SimulationError(
+                    f"the outputs have {outputs.sizes[SAMPLE]} samples and no sample coordinate; "
+                    f"the design has {n_design}"
+                )
+            outputs = outputs.assign_coords({SAMPLE: design[SAMPLE].values})
+        extra = np.setdiff1d(outputs[SAMPLE].values, design[SAMPLE].values)
+        if extra.size:
+            raise SimulationError(
+                f"the outputs have samples that are not in the design: {extra[:5].tolist()}"
+            )
+        numeric = [
+            name
+            for name, var in outputs.data_vars.items()
+            if name != STATUS
+            and SAMPLE in var.dims
+            and (np.issubdtype(var.dtype, np.number) or var.dtype == bool)
+        ]
+        if not numeric:
+            raise SimulationError("the outputs have no numeric variable with a 'sample' dim")
+        keep = [*numeric, STATUS] if STATUS in outputs else numeric
+        outputs = outputs[keep]
+        mask = ok_mask(outputs)
+        good = outputs[SAMPLE].values[mask.values]
+        outputs = outputs[numeric].sel({SAMPLE: good})
+        outputs = xr.Dataset(
+            {name: var.astype(float) if var.dtype == bool else var for name, var in outputs.data_vars.items()}
+        )
+        # Per-sample labels are not outputs; drop them so statistics have clean coordinates.
+        drop = [c for c in outputs.coords if c != SAMPLE and SAMPLE in outputs[c].dims]
+        outputs = outputs.drop_vars(drop)
+        return design.sel({SAMPLE: good}), outputs, n_design - len(good)
+
+
+class SamplingMethod(Method):
+    """Monte Carlo or Latin hypercube sampling: statistics straight from the runs.
+
+    Examples
+    --------
+    >>> space = ParameterSpace.from_mapping({"a": {"distribution": "uniform", "lower": 0, "upper": 1}})
+    >>> method = make_method("latin-hypercube", space, samples=100)
+    >>> design = method.design(seed=0)
+    >>> outputs = xr.Dataset({"y": ("sample", 2 * design["a"].values, {"units": "m"})})
+    >>> result = method.analyze(design, outputs)
+    >>> round(float(result.mean()["y"]), 2), result.n_failed
+    (1.0, 0)
+    """
+
+    @property
+    def n_runs(self) -> int:
+        return int(self.settings["samples"])
+
+    def design(self, seed: int) -> xr.Dataset:
+        return make_design(self.kind, self.space, self.n_runs, seed)
+
+    def analyze(self, design: xr.Dataset, outputs: xr.Dataset) -> Result:
+        _, ok, n_failed = self._successful(design, outputs)
+        n_ok = ok.sizes[SAMPLE]
+        if n_ok < 2:
+            raise SimulationError(
+                f"{self.kind}: only {n_ok} of {design.sizes[SAMPLE]} runs succeeded; "
+                "statistics need at least 2"
+            )
+        return SampleResult(self.kind, ok, design.sizes[SAMPLE], n_failed, self.settings)
+
+
+class PCEMethod(Method):
+    """Polynomial chaos expansion (SRSM) of total degree ``order``, fitted by least squares.
+
+    Examples
+    --------
+    >>> space = ParameterSpace.from_mapping(
+    ...     {
+    ...         "a": {"distribution": "normal", "mean": 1.0, "std": 0.5},
+    ...         "b": {"distribution": "normal", "mean": 0.0, "std": 1.0},
+    ...     }
+    ... )
+    >>> method = make_method("pce", space)
+    >>> method.n_runs
+    12
+    >>> design = method.design(seed=0)
+    >>> y = design["a"] * design["b"] + design["a"] ** 2
+    >>> result = method.analyze(design, xr.Dataset({"y": y.assign_attrs(units="1")}))
+    >>> round(float(result.mean()["y"]), 10), round(float(result.var()["y"]), 10)
+    (1.25, 2.375)
+    """
+
+    def __init__(self, kind: str, space: ParameterSpace, settings: dict[str, Any]) -> None:
+        super().__init__(kind, space, settings)
+        self.basis = Basis(space, settings["order"])
+        samples = settings["samples"]
+        if samples is not None and samples < self.basis.n_terms:
+            raise UserInputError(
+                f"pce: setting samples = {samples}: must be >= the {self.basis.n_terms} terms of an "
+                f"order-{settings['order']} expansion in {space.dimension} parameters"
+            )
+
+    @property
+    def n_runs(self) -> int:
+        samples = self.settings["samples"]
+        return int(samples) if samples is not None else 2 * self.basis.n_terms
+
+    def design(self, seed: int) -> xr.Dataset:
+        return make_design(
+            self.settings["design"], self.space, self.n_runs, seed, order=self.settings["order"]
+        )
+
+    def analyze(self, design: xr.Dataset, outputs: xr.Dataset) -> Result:
+        design_ok, ok, n_failed = self._successful(design, outputs)
+        n_ok = ok.sizes[SAMPLE]
+        if n_ok < self.basis.n_terms:
+            raise SimulationError(
+                f"pce: only {n_ok} of {design.sizes[SAMPLE]} runs succeeded ({n_failed} failed); an order-"
+                f"{self.settings['order']} expansion in {self.space.dimension} parameters needs at least "
+                f"{self.basis.n_terms}"
+            )
+        names: tuple[Hashable, ...] = tuple(ok.data_vars)
+        y, layout = ColumnLayout.stack(ok, names)
+        psi = self.basis.evaluate(self.space.to_standard(design_ok))
+        fit = get_fit(self.settings["fit"])(psi, y)
+        scale = np.abs(y).max(axis=0)
+        return PCEResult(
+            self.space,
+            self.basis,
+            layout,
+            fit.coefficients,
+            fit.loo_error,
+            deterministic(fit.coefficients, scale),
+            design.sizes[SAMPLE],
+            n_failed,
+            self.settings,
+        )
+
+
+_CLASSES: dict[str, type[Method]] = {
+    "monte-carlo": SamplingMethod,
+    "latin-hypercube": SamplingMethod,
+    "pce": PCEMethod,
+}
+
+
+def make_method(kind: str, space: ParameterSpace, **settings: Any) -> Method:
+    """Build the method ``kind`` over ``space`` with checked ``settings``.
+
+    Examples
+    --------
+    >>> space = ParameterSpace.from_mapping({"a": {"distribution": "normal", "mean": 0, "std": 1}})
+    >>> make_method("pce", space, order=3).n_runs
+    8
+    >>> make_method("monte-carlo", space, samples="many")
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: monte-carlo: setting samples = 'many': must be an integer >= 2
+    """
+    if kind not in _CLASSES:
+        raise UserInputError(unknown_name_message("method", kind, _CLASSES))
+    return _CLASSES[kind](kind, space, resolve_settings(kind, settings))

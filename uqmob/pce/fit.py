@@ -1,0 +1,139 @@
+"""Fitting PCE coefficients: one least-squares solve for every output and every time step.
+
+All numeric outputs are flattened to the columns of one matrix ``Y`` of shape
+``(n_runs, n_columns)`` (:class:`ColumnLayout`), so the design matrix ``Psi`` is factorised once
+(SVD, ``Psi = U S V^T``) and ``C = V S^{-1} U^T Y`` gives every column's coefficients at once.
+
+The leave-one-out error is analytic: with the hat matrix ``H = Psi (Psi^T Psi)^{-1} Psi^T =
+U U^T``, the residual of run ``i`` when it is left out of the fit is ``e_i / (1 - h_ii)``
+(Allen's PRESS), so no refit is needed. The relative LOO error of a column is
+``sum_i (e_i / (1 - h_ii))^2 / sum_i (y_i - mean(y))^2``, the normalisation of UQLab and
+OpenTURNS (0 is a perfect surrogate, 1 is no better than the sample mean).
+
+``fit`` is a dispatch point: :data:`FITS` maps a name (``"ols"``) to a function
+``(psi, y) -> Fit``; a sparse regression adds one entry.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from uqmob.contract import SAMPLE, TERM
+from uqmob.errors import SimulationError, UserInputError, unknown_name_message
+
+#: A design matrix whose condition number exceeds this cannot be trusted to give coefficients.
+MAX_CONDITION = 1e12
+
+
+@dataclass(frozen=True)
+class ColumnLayout:
+    """Where each output variable lives in the flattened column matrix, and how to rebuild it."""
+
+    names: tuple[Hashable, ...]
+    slices: tuple[slice, ...]
+    templates: tuple[xr.DataArray, ...]  # one sample of each variable: dims, coords and attrs
+
+    @classmethod
+    def stack(cls, outputs: xr.Dataset, names: tuple[Hashable, ...]) -> tuple[np.ndarray, ColumnLayout]:
+        """``Y`` of shape ``(n_samples, n_columns)`` and the layout to undo it."""
+        blocks, slices, templates = [], [], []
+        start = 0
+        n = outputs.sizes[SAMPLE]
+        for name in names:
+            var = outputs[name].transpose(SAMPLE, ...)
+            block = np.asarray(var.values, dtype=float).reshape(n, -1)
+            blocks.append(block)
+            slices.append(slice(start, start + block.shape[1]))
+            start += block.shape[1]
+            templates.append(var.isel({SAMPLE: 0}, drop=True))
+        y = np.concatenate(blocks, axis=1) if blocks else np.zeros((n, 0))
+        return y, cls(tuple(names), tuple(slices), tuple(templates))
+
+    @property
+    def n_columns(self) -> int:
+        return self.slices[-1].stop if self.slices else 0
+
+    def unstack(
+        self, flat: np.ndarray, lead: tuple[str, np.ndarray | None] | None = None, units: str | None = None
+    ) -> xr.Dataset:
+        """Rebuild a Dataset from ``flat`` of shape ``(n_columns,)`` or ``(k, n_columns)``.
+
+        ``lead`` names the leading dim of a 2-D ``flat`` (and its coordinate); ``units``, when
+        given, replaces each variable's units (e.g. ``"1"`` for indices).
+        """
+        variables = {}
+        for name, sl, template in zip(self.names, self.slices, self.templates, strict=True):
+            attrs = dict(template.attrs)
+            if units is not None:
+                attrs["units"] = units
+            if lead is None:
+                data = flat[sl].reshape(template.shape)
+                variables[name] = xr.DataArray(data, dims=template.dims, coords=template.coords, attrs=attrs)
+            else:
+                dim, coord = lead
+                data = flat[:, sl].reshape((flat.shape[0], *template.shape))
+                da = xr.DataArray(data, dims=(dim, *template.dims), coords=template.coords, attrs=attrs)
+                if coord is not None:
+                    da = da.assign_coords({dim: coord})
+                variables[name] = da
+        return xr.Dataset(variables)
+
+
+@dataclass(frozen=True)
+class Fit:
+    """Coefficients ``(n_terms, n_columns)`` and relative LOO error ``(n_columns,)`` of one fit."""
+
+    coefficients: np.ndarray
+    loo_error: np.ndarray
+
+
+def fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
+    """Ordinary least squares by SVD, with the analytic leave-one-out error.
+
+    Examples
+    --------
+    >>> psi = np.column_stack([np.ones(5), np.arange(5.0)])
+    >>> fit = fit_ols(psi, (3 + 2 * np.arange(5.0))[:, None])
+    >>> np.round(fit.coefficients.ravel(), 12).tolist()
+    [3.0, 2.0]
+    """
+    n, n_terms = psi.shape
+    if n < n_terms:
+        raise SimulationError(f"cannot fit {n_terms} terms from {n} successful runs: need at least {n_terms}")
+    u, s, vt = np.linalg.svd(psi, full_matrices=False)
+    if s[-1] <= s[0] / MAX_CONDITION:
+        raise SimulationError(
+            f"the design matrix of the successful runs is rank deficient (condition number "
+            f"{s[0] / max(s[-1], 1e-300):.3g}): the runs left do not determine all {n_terms} terms"
+        )
+    coefficients = vt.T @ ((u.T @ y) / s[:, None])
+    leverage = np.einsum("ij,ij->i", u, u)
+    residual = y - psi @ coefficients
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # With as many runs as terms the fit interpolates (h_ii = 1): LOO is undefined, NaN.
+        loo_residual = np.where((1 - leverage)[:, None] > 1e-10, residual / (1 - leverage)[:, None], np.nan)
+        spread = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
+        loo = (loo_residual**2).sum(axis=0) / spread
+    loo = np.where(spread > 0, loo, np.nan)
+    return Fit(coefficients, loo)
+
+
+#: Fitting methods by name (``Method`` setting ``fit``).
+FITS: dict[str, Callable[[np.ndarray, np.ndarray], Fit]] = {"ols": fit_ols}
+
+
+def get_fit(name: str) -> Callable[[np.ndarray, np.ndarray], Fit]:
+    """The fitting function called ``name``; a :class:`~uqmob.errors.UserInputError` if unknown."""
+    if name not in FITS:
+        raise UserInputError(unknown_name_message("fit", name, FITS))
+    return FITS[name]
+
+
+def coefficient_dataset(coefficients: np.ndarray, layout: ColumnLayout, labels: list[str]) -> xr.Dataset:
+    """Coefficients as a Dataset: each output with a leading ``term`` dim (label coordinate)."""
+    ds = layout.unstack(coefficients, lead=(TERM, np.arange(coefficients.shape[0])))
+    return ds.assign_coords(term_label=(TERM, np.asarray(labels, dtype=str)))

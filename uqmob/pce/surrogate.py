@@ -1,0 +1,93 @@
+"""Evaluating a fitted expansion at many points, in chunks of bounded memory.
+
+``y(xi) = Psi(xi) C`` with ``Psi`` the basis at the points and ``C`` the ``(n_terms,
+n_columns)`` coefficients. A million points times a few thousand columns do not fit in memory
+at once, so the functions here work block by block: :func:`iter_blocks` over points (for
+reductions such as probabilities) and :func:`quantiles` over columns (a quantile needs every
+point of a column).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from uqmob.pce.basis import Basis
+
+#: Default memory budget of one evaluated block, in bytes.
+CHUNK_BYTES = 64 * 2**20
+
+
+def iter_blocks(
+    basis: Basis, coefficients: np.ndarray, xi: np.ndarray, chunk_bytes: int = CHUNK_BYTES
+) -> Iterator[tuple[slice, np.ndarray]]:
+    """Yield ``(points slice, values of shape (m, n_columns))`` over chunks of the points ``xi``.
+
+    Examples
+    --------
+    >>> from uqmob.parameters import ParameterSpace
+    >>> space = ParameterSpace.from_mapping({"a": {"distribution": "normal", "mean": 0, "std": 1}})
+    >>> c = np.array([[1.0], [2.0]])  # 1 + 2 xi
+    >>> [v.ravel().tolist() for _, v in iter_blocks(Basis(space, 1), c, np.array([[0.0, 1.0, 2.0]]), 16)]
+    [[1.0], [3.0], [5.0]]
+    """
+    n = xi.shape[1]
+    n_columns = coefficients.shape[1]
+    rows = max(1, int(chunk_bytes // (8 * max(n_columns, basis.n_terms))))
+    for start in range(0, n, rows):
+        sl = slice(start, min(start + rows, n))
+        yield sl, basis.evaluate(xi[:, sl]) @ coefficients
+
+
+def evaluate(
+    basis: Basis, coefficients: np.ndarray, xi: np.ndarray, chunk_bytes: int = CHUNK_BYTES
+) -> np.ndarray:
+    """All values, shape ``(n_points, n_columns)`` (the caller owns that memory)."""
+    out = np.empty((xi.shape[1], coefficients.shape[1]))
+    for sl, block in iter_blocks(basis, coefficients, xi, chunk_bytes):
+        out[sl] = block
+    return out
+
+
+def exceedance(
+    basis: Basis,
+    coefficients: np.ndarray,
+    xi: np.ndarray,
+    threshold: np.ndarray,
+    chunk_bytes: int = CHUNK_BYTES,
+) -> np.ndarray:
+    """Fraction of the points where each column exceeds ``threshold`` (scalar or per column).
+
+    Examples
+    --------
+    >>> from uqmob.parameters import ParameterSpace
+    >>> space = ParameterSpace.from_mapping({"a": {"distribution": "normal", "mean": 0, "std": 1}})
+    >>> xi = np.array([[-1.0, 0.0, 1.0, 2.0]])
+    >>> exceedance(Basis(space, 1), np.array([[0.0], [1.0]]), xi, np.array(0.5)).tolist()
+    [0.5]
+    """
+    count = np.zeros(coefficients.shape[1])
+    for _, block in iter_blocks(basis, coefficients, xi, chunk_bytes):
+        count += (block > threshold).sum(axis=0)
+    return count / xi.shape[1]
+
+
+def quantiles(
+    basis: Basis, coefficients: np.ndarray, xi: np.ndarray, q: np.ndarray, chunk_bytes: int = CHUNK_BYTES
+) -> np.ndarray:
+    """Quantiles ``q`` of each column over the points: shape ``(len(q), n_columns)``.
+
+    ``Psi`` is evaluated once; columns are processed in blocks so that one block of values
+    stays within ``chunk_bytes``.
+    """
+    psi_t = basis.evaluate(xi).T.copy()  # (n_terms, n): rows of values come out contiguous
+    n = xi.shape[1]
+    n_columns = coefficients.shape[1]
+    columns = max(1, int(chunk_bytes // (8 * n)))
+    out = np.empty((len(q), n_columns))
+    for start in range(0, n_columns, columns):
+        sl = slice(start, min(start + columns, n_columns))
+        values = coefficients[:, sl].T @ psi_t
+        out[:, sl] = np.quantile(values, q, axis=1)
+    return out

@@ -1,0 +1,369 @@
+"""One results API for every UQ method: the same queries on Monte Carlo, LHS and PCE results.
+
+Every query returns xarray objects with ``sample`` reduced away and units kept:
+
+=================== =========================== =================================================
+query               Monte Carlo / LHS            PCE
+=================== =========================== =================================================
+``mean``            sample mean (eq. 9)          ``c_0``
+``std``, ``var``    ``n - 1`` estimator          ``sum_{j>0} c_j^2``
+``cov(a, b)``       ``n - 1`` estimator (eq. 10) ``sum_{j>0} c_j^a c_j^b``
+``quantile(q)``     of the runs                  of surrogate samples (``quantile_samples``)
+``probability_above`` fraction of the runs       fraction of surrogate samples
+``ellipses``        eqs. (9)-(15) from the moments above
+``standard_error``  ``s / sqrt(n)``              unsupported
+``sobol_first``,    unsupported                  from the coefficients (NaN if deterministic)
+``sobol_total``
+``loo_error``       unsupported                  analytic leave-one-out (hat matrix)
+``surrogate``       unsupported                  the polynomial at new points
+``coefficients``    unsupported                  Dataset with a ``term`` dim
+=================== =========================== =================================================
+
+A query a method cannot answer raises :class:`UnsupportedQuery`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Hashable, Sequence
+from functools import cached_property
+
+import numpy as np
+import xarray as xr
+
+from uqmob import sample_statistics as ss
+from uqmob.contract import SAMPLE
+from uqmob.ellipses import confidence_ellipses
+from uqmob.errors import UqmobError, UserInputError, unknown_name_message
+from uqmob.parameters import ParameterSpace
+from uqmob.pce import statistics as pstats
+from uqmob.pce import surrogate as psur
+from uqmob.pce.basis import Basis
+from uqmob.pce.fit import ColumnLayout, coefficient_dataset
+
+PARAMETER = "parameter"
+QUANTILE = "quantile"
+
+
+class UnsupportedQuery(UqmobError):
+    """A result was asked for something its method cannot answer (e.g. Sobol indices of Monte Carlo)."""
+
+
+def _squared(units: str) -> str:
+    return units if units in ("", "1") else f"({units})^2"
+
+
+class Result:
+    """Statistics of one UQ method's runs. Subclasses answer what their method can.
+
+    Attributes
+    ----------
+    kind
+        The method: ``"monte-carlo"``, ``"latin-hypercube"`` or ``"pce"``.
+    n_runs
+        Runs in the design (successful and failed).
+    n_failed
+        Runs left out because their ``status`` was not ok or an output was not finite.
+    output_names
+        The numeric outputs the statistics cover.
+    settings
+        The method's settings.
+    """
+
+    kind: str
+
+    def __init__(
+        self, kind: str, n_runs: int, n_failed: int, output_names: Sequence[Hashable], settings: dict
+    ):
+        self.kind = kind
+        self.n_runs = int(n_runs)
+        self.n_failed = int(n_failed)
+        self.output_names = tuple(output_names)
+        self.settings = dict(settings)
+
+    def __repr__(self) -> str:
+        return (
+            f"<{type(self).__name__} {self.kind}: {self.n_runs} runs, {self.n_failed} failed, "
+            f"outputs {', '.join(map(str, self.output_names))}>"
+        )
+
+    def _unsupported(self, query: str) -> UnsupportedQuery:
+        return UnsupportedQuery(f"the {self.kind} method cannot answer {query}() (pce can)")
+
+    def _check_output(self, name: str) -> None:
+        if name not in self.output_names:
+            raise UserInputError(unknown_name_message("output", name, map(str, self.output_names)))
+
+    # -- queries every method answers -----------------------------------------------------------
+    def mean(self) -> xr.Dataset:
+        raise NotImplementedError
+
+    def var(self) -> xr.Dataset:
+        raise NotImplementedError
+
+    def std(self) -> xr.Dataset:
+        raise NotImplementedError
+
+    def cov(self, a: str, b: str) -> xr.DataArray:
+        raise NotImplementedError
+
+    def quantile(self, q: float | Sequence[float]) -> xr.Dataset:
+        raise NotImplementedError
+
+    def probability_above(self, name: str, threshold: float) -> xr.DataArray:
+        """Probability that output ``name`` exceeds ``threshold``, per remaining dim."""
+        raise NotImplementedError
+
+    def ellipses(
+        self, x: str = "x", y: str = "y", probabilities: float | Sequence[float] = (0.68, 0.95)
+    ) -> xr.Dataset:
+        """Confidence ellipses of ``(x, y)`` for each probability and time step (eqs. 9-15).
+
+        See :func:`uqmob.ellipses.confidence_ellipses` for the variables.
+        """
+        self._check_output(x)
+        self._check_output(y)
+        mean, var = self.mean(), self.var()
+        return confidence_ellipses(mean[x], mean[y], var[x], var[y], self.cov(x, y), probabilities)
+
+    # -- queries only some methods answer ---------------------------------------------------------
+    def standard_error(self) -> xr.Dataset:
+        """Standard error of the mean (sampling methods)."""
+        raise self._unsupported("standard_error")
+
+    def sobol_first(self) -> xr.Dataset:
+        """First-order Sobol indices, with a ``parameter`` dim."""
+        raise self._unsupported("sobol_first")
+
+    def sobol_total(self) -> xr.Dataset:
+        """Total Sobol indices, with a ``parameter`` dim."""
+        raise self._unsupported("sobol_total")
+
+    def loo_error(self) -> xr.Dataset:
+        """Relative leave-one-out error of the surrogate."""
+        raise self._unsupported("loo_error")
+
+    def deterministic(self) -> xr.Dataset:
+        """True where an output does not vary with the inputs."""
+        raise self._unsupported("deterministic")
+
+    def surrogate(self, points: xr.Dataset) -> xr.Dataset:
+        """The surrogate evaluated at new points (physical units, dim ``sample``)."""
+        raise self._unsupported("surrogate")
+
+    @property
+    def coefficients(self) -> xr.Dataset:
+        """Expansion coefficients with a ``term`` dim."""
+        raise self._unsupported("coefficients")
+
+    # -- storage ----------------------------------------------------------------------------------
+    def to_dataset(
+        self, quantiles: Sequence[float] = (0.05, 0.5, 0.95), ellipse_xy: tuple[str, str] | None = ("x", "y")
+    ) -> xr.Dataset:
+        """Every statistic in one netCDF-safe Dataset: ``<output>__mean``, ``<output>__std``, ...
+
+        Parameters
+        ----------
+        quantiles
+            Quantile levels to store (``<output>__quantile``, dim ``quantile``); empty for none.
+        ellipse_xy
+            Outputs whose 68 % and 95 % ellipses are stored as ``ellipse__<variable>`` when both
+            exist.
+        """
+        parts: dict[str, xr.Dataset] = {"mean": self.mean(), "std": self.std()}
+        if len(quantiles):
+            parts["quantile"] = self.quantile(quantiles)
+        for query in ("standard_error", "sobol_first", "sobol_total", "loo_error", "deterministic"):
+            try:
+                parts[query] = getattr(self, query)()
+            except UnsupportedQuery:
+                continue
+        try:
+            parts["coefficients"] = self.coefficients.drop_vars("term_label")
+        except UnsupportedQuery:
+            pass
+        variables: dict[str, xr.DataArray] = {}
+        for statistic, ds in parts.items():
+            for name, da in ds.data_vars.items():
+                stored = da.astype("int8").assign_attrs(da.attrs) if da.dtype == bool else da
+                variables[f"{name!s}__{statistic}"] = stored
+        if ellipse_xy is not None and all(v in self.output_names for v in ellipse_xy):
+            for name, da in self.ellipses(*ellipse_xy).data_vars.items():
+                variables[f"ellipse__{name!s}"] = da
+        out = xr.Dataset(variables)
+        for coord in (PARAMETER, "term_label"):
+            if coord in out.coords:
+                out = out.assign_coords({coord: out[coord].astype(str)})
+        out.attrs.update(
+            {
+                "method": self.kind,
+                "n_runs": self.n_runs,
+                "n_failed": self.n_failed,
+                "settings": json.dumps(self.settings, sort_keys=True, default=str),
+            }
+        )
+        return out
+
+
+class SampleResult(Result):
+    """Statistics of Monte Carlo or Latin hypercube runs (only the successful ones are kept).
+
+    Examples
+    --------
+    >>> ds = xr.Dataset({"x": ("sample", [1.0, 2.0, 3.0], {"units": "m"}), "y": ("sample", [2.0, 4.0, 6.5])})
+    >>> r = SampleResult("monte-carlo", ds, n_runs=4, n_failed=1, settings={"samples": 4})
+    >>> float(r.mean()["x"]), float(r.cov("x", "y"))
+    (2.0, 2.25)
+    >>> r.sobol_first()
+    Traceback (most recent call last):
+    ...
+    uqmob.results.UnsupportedQuery: the monte-carlo method cannot answer sobol_first() (pce can)
+    """
+
+    def __init__(self, kind: str, samples: xr.Dataset, n_runs: int, n_failed: int, settings: dict) -> None:
+        super().__init__(kind, n_runs, n_failed, list(samples.data_vars), settings)
+        self.samples = samples
+
+    @property
+    def n_ok(self) -> int:
+        return int(self.samples.sizes[SAMPLE])
+
+    def mean(self) -> xr.Dataset:
+        return ss.sample_mean(self.samples)
+
+    def var(self) -> xr.Dataset:
+        return ss.sample_var(self.samples)
+
+    def std(self) -> xr.Dataset:
+        return ss.sample_std(self.samples)
+
+    def cov(self, a: str, b: str) -> xr.DataArray:
+        self._check_output(a)
+        self._check_output(b)
+        return ss.sample_cov(self.samples[a], self.samples[b])
+
+    def standard_error(self) -> xr.Dataset:
+        return ss.standard_error(self.samples)
+
+    def quantile(self, q: float | Sequence[float]) -> xr.Dataset:
+        return ss.sample_quantile(self.samples, q)
+
+    def probability_above(self, name: str, threshold: float) -> xr.DataArray:
+        self._check_output(name)
+        return (self.samples[name] > threshold).mean(SAMPLE).assign_attrs(units="1")
+
+
+class PCEResult(Result):
+    """A polynomial chaos expansion fitted to the successful runs, and what follows from it.
+
+    Built by :class:`uqmob.methods.PCEMethod`; statistics come from the coefficients.
+    """
+
+    def __init__(
+        self,
+        space: ParameterSpace,
+        basis: Basis,
+        layout: ColumnLayout,
+        coefficients: np.ndarray,
+        loo: np.ndarray,
+        is_deterministic: np.ndarray,
+        n_runs: int,
+        n_failed: int,
+        settings: dict,
+    ) -> None:
+        super().__init__("pce", n_runs, n_failed, layout.names, settings)
+        self.space = space
+        self.basis = basis
+        self.layout = layout
+        self._c = coefficients
+        self._loo = loo
+        self._deterministic = is_deterministic
+        self.quantile_samples = int(settings.get("quantile_samples", 100_000))
+        self.quantile_seed = int(settings.get("quantile_seed", 0))
+
+    @cached_property
+    def _variance(self) -> np.ndarray:
+        return pstats.variance(self._c)
+
+    def _squared_units(self, ds: xr.Dataset) -> xr.Dataset:
+        for name in ds.data_vars:
+            ds[name].attrs["units"] = _squared(str(ds[name].attrs.get("units", "")))
+        return ds
+
+    def mean(self) -> xr.Dataset:
+        return self.layout.unstack(pstats.mean(self._c))
+
+    def var(self) -> xr.Dataset:
+        return self._squared_units(self.layout.unstack(self._variance))
+
+    def std(self) -> xr.Dataset:
+        return self.layout.unstack(np.sqrt(self._variance))
+
+    @cached_property
+    def coefficients(self) -> xr.Dataset:  # type: ignore[override]
+        return coefficient_dataset(self._c, self.layout, self.basis.term_labels())
+
+    def cov(self, a: str, b: str) -> xr.DataArray:
+        self._check_output(a)
+        self._check_output(b)
+        ca, cb = self.coefficients[a], self.coefficients[b]
+        ua, ub = ca.attrs.get("units", ""), cb.attrs.get("units", "")
+        units = _squared(ua) if ua == ub else f"{ua} {ub}".strip()
+        return pstats.covariance(ca, cb).assign_attrs(units=units)
+
+    def _sobol(self, mask: np.ndarray) -> xr.Dataset:
+        shares = pstats.sobol_indices(self._c, mask, self._deterministic)
+        ds = self.layout.unstack(shares, lead=(PARAMETER, np.asarray(self.space.names)), units="1")
+        return ds
+
+    def sobol_first(self) -> xr.Dataset:
+        return self._sobol(self.basis.first_order_mask())
+
+    def sobol_total(self) -> xr.Dataset:
+        return self._sobol(self.basis.total_order_mask())
+
+    def loo_error(self) -> xr.Dataset:
+        return self.layout.unstack(self._loo, units="1")
+
+    def deterministic(self) -> xr.Dataset:
+        return self.layout.unstack(self._deterministic, units="")
+
+    def _surrogate_points(self, n: int | None, seed: int | None) -> np.ndarray:
+        n = self.quantile_samples if n is None else int(n)
+        rng = np.random.default_rng(self.quantile_seed if seed is None else seed)
+        return self.space.from_unit_cube(rng.random((self.space.dimension, n)))
+
+    def quantile(
+        self, q: float | Sequence[float], n_samples: int | None = None, seed: int | None = None
+    ) -> xr.Dataset:
+        """Quantiles from ``n_samples`` Monte Carlo samples of the surrogate (default: the method's
+        ``quantile_samples`` and ``quantile_seed`` settings)."""
+        levels = np.atleast_1d(np.asarray(q, dtype=float))
+        xi = self._surrogate_points(n_samples, seed)
+        values = psur.quantiles(self.basis, self._c, xi, levels)
+        return self.layout.unstack(values, lead=(QUANTILE, levels))
+
+    def probability_above(
+        self, name: str, threshold: float, n_samples: int | None = None, seed: int | None = None
+    ) -> xr.DataArray:
+        self._check_output(name)
+        index = self.layout.names.index(name)
+        sl = self.layout.slices[index]
+        xi = self._surrogate_points(n_samples, seed)
+        p = psur.exceedance(self.basis, self._c[:, sl], xi, np.asarray(threshold))
+        template = self.layout.templates[index]
+        return xr.DataArray(
+            p.reshape(template.shape), dims=template.dims, coords=template.coords, attrs={"units": "1"}
+        )
+
+    def surrogate(self, points: xr.Dataset) -> xr.Dataset:
+        missing = [name for name in self.space.names if name not in points]
+        if missing:
+            raise UserInputError(f"surrogate points lack parameters {missing}; need {list(self.space.names)}")
+        xi = self.space.to_standard(points)
+        values = psur.evaluate(self.basis, self._c, xi)
+        coord = points[SAMPLE].values if SAMPLE in points.coords else np.arange(xi.shape[1])
+        return self.layout.unstack(values, lead=(SAMPLE, coord))
+
+
+__all__ = ["PARAMETER", "QUANTILE", "PCEResult", "Result", "SampleResult", "UnsupportedQuery"]
