@@ -23,7 +23,7 @@ import os
 import tempfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import xarray as xr
@@ -33,7 +33,7 @@ from uqmob.errors import SimulationError, UserInputError
 
 RUNS_DIR = "runs"
 RUN_KEY = "run_key"
-ENGINE = "h5netcdf"
+ENGINE: Literal["h5netcdf"] = "h5netcdf"
 
 
 def canonical_json(value: Any) -> str:
@@ -83,7 +83,7 @@ def run_keys(context: str, design: xr.Dataset) -> list[str]:
     return keys
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call ``write(tmp)`` on a temporary file next to ``path``, then move it over ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
@@ -200,8 +200,8 @@ class RunCache:
             share = float(ds.attrs.get("compute_time_s", 0.0)) / max(int(ds.sizes[SAMPLE]), 1)
             piece = piece.assign(compute_time_s=(SAMPLE, np.full(len(group), share), {"units": "s"}))
             pieces.append((piece, [order for order, _ in group]))
-        template = next((p for p, _ in pieces if _has_outputs(p)), pieces[0][0])
-        pieces = [(_fill_like(p, template), order) for p, order in pieces]
+        template = next((p for p, _ in pieces if has_outputs(p)), pieces[0][0])
+        pieces = [(fill_missing_outputs(p, template), order) for p, order in pieces]
         combined = xr.concat(
             [p for p, _ in pieces], dim=SAMPLE, join="outer", data_vars="all", coords="minimal"
         )
@@ -218,11 +218,11 @@ def _group_by_file(locations: Sequence[tuple[Path, int]]) -> list[tuple[Path, li
     return list(groups.items())
 
 
-def _has_outputs(ds: xr.Dataset) -> bool:
+def has_outputs(ds: xr.Dataset) -> bool:
     return any(name not in (STATUS, RUN_KEY, "compute_time_s") for name in ds.data_vars)
 
 
-def _fill_like(piece: xr.Dataset, template: xr.Dataset) -> xr.Dataset:
+def fill_missing_outputs(piece: xr.Dataset, template: xr.Dataset) -> xr.Dataset:
     """Give ``piece`` every output variable of ``template`` (NaN where it has none)."""
     n = piece.sizes[SAMPLE]
     for name, var in template.data_vars.items():
@@ -268,7 +268,7 @@ def read_method_file(path: Path) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset, di
             tree = tree.load()
     except (OSError, ValueError) as exc:
         raise UserInputError(f"{path}: not a uqmob method file: {exc}") from exc
-    attrs = dict(tree.attrs)
+    attrs = {str(k): v for k, v in tree.attrs.items()}
     for key in ("versions", "settings", "backend_options", "scenario"):
         if isinstance(attrs.get(key), str):
             attrs[key] = json.loads(attrs[key])

@@ -130,9 +130,17 @@ def load_study(path: str | Path, *, check_backend: bool = True) -> Study:
 
 
 def parse_study(
-    text: str, source: str = "<study>", base_dir: str | Path = ".", *, check_backend: bool = True
+    text: str,
+    source: str = "<study>",
+    base_dir: str | Path = ".",
+    *,
+    check_backend: bool = True,
+    check_files: bool = True,
 ) -> Study:
     """Validate a study given as TOML text; see :func:`load_study`.
+
+    ``check_files=False`` skips checking that ``[analysis].measured_path`` exists (for a study
+    re-read from a store on another machine).
 
     Examples
     --------
@@ -158,7 +166,7 @@ def parse_study(
     if check_backend:
         resolved = _check_backend(parsed, parameters, source, problems)
     problems.extend(_check_uq(parsed, parameters, source))
-    analysis = _check_analysis(parsed, Path(base_dir), source, problems)
+    analysis = _check_analysis(parsed, Path(base_dir), source, problems, check_files)
     if problems:
         raise StudyError(problems)
     return Study(
@@ -255,7 +263,9 @@ def _check_uq(parsed: StudyFile, parameters: dict[str, dict[str, Any]], source: 
     return problems
 
 
-def _check_analysis(parsed: StudyFile, base_dir: Path, source: str, problems: list[str]) -> Analysis:
+def _check_analysis(
+    parsed: StudyFile, base_dir: Path, source: str, problems: list[str], check_files: bool = True
+) -> Analysis:
     spec = parsed.analysis
     for i, p in enumerate(spec.ellipse_probabilities):
         if not (math.isfinite(p) and 0.0 < p < 1.0):
@@ -275,7 +285,7 @@ def _check_analysis(parsed: StudyFile, base_dir: Path, source: str, problems: li
     measured = None
     if spec.measured_path is not None:
         measured = (base_dir / spec.measured_path).resolve()
-        problem = measured_path_problem(measured)
+        problem = measured_path_problem(measured) if check_files else ""
         if problem:
             problems.append(f"{source}: [analysis].measured_path = {spec.measured_path!r}: {problem}")
     return Analysis(

@@ -38,6 +38,8 @@ class MethodSection(_Section):
     order: int | None = None
     design: str | None = None
     fit: str | None = None
+    quantile_samples: int | None = None
+    quantile_seed: int | None = None
 
     def settings(self) -> dict[str, Any]:
         """The settings given in the file, for :func:`uqmob.methods.make_method`."""

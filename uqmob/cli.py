@@ -1,0 +1,200 @@
+"""The ``uqmob`` command: run, validate and report studies; list backends.
+
+Exit status: 0 on success, 2 for an invalid study or command line (the message alone, no
+traceback, on stderr), 1 for a failure while running. See ``docs/cli.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from uqmob.errors import SimulationError, UqmobError, UserInputError
+
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:  # argparse's own exits with 2 too; keep one style of message
+        self.print_usage(sys.stderr)
+        raise UserInputError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``uqmob`` (also documents the options in ``docs/cli.md``)."""
+    from uqmob.executors import EXECUTORS
+
+    parser = _Parser(prog="uqmob", description="Statistical mobility prediction studies.")
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run a study and write its results, summary and report")
+    run.add_argument("study", type=Path, metavar="STUDY.toml")
+    run.add_argument("--out", type=Path, required=True, metavar="DIR", help="result folder (created)")
+    run.add_argument("--executor", choices=EXECUTORS, default="serial", help="where runs execute")
+    run.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="worker processes (default: CPUs)"
+    )
+    run.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="address of a running Dask scheduler"
+    )
+    run.add_argument(
+        "--batch-size", type=int, default=None, metavar="N", help="runs per batch (default: auto)"
+    )
+    run.add_argument("--no-report", action="store_true", help="skip report.md and its figures")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    validate = sub.add_parser("validate", help="check a study file without running anything")
+    validate.add_argument("study", type=Path, metavar="STUDY.toml")
+
+    sub.add_parser("backends", help="list installed backends")
+
+    report = sub.add_parser("report", help="regenerate DIR/summary.json and DIR/report.md from the store")
+    report.add_argument("dir", type=Path, metavar="DIR")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``uqmob`` console script; returns the exit status."""
+    try:
+        return _dispatch(build_parser().parse_args(argv))
+    except UserInputError as exc:
+        print(f"uqmob: error: {exc}" if "\n" not in str(exc) else f"uqmob: error:\n{exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except (SimulationError, UqmobError) as exc:
+        print(f"uqmob: run failed: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print(
+            "uqmob: interrupted; finished runs are cached, run the same command again to resume",
+            file=sys.stderr,
+        )
+        return 130
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.version:
+        from uqmob import __version__
+
+        print(f"uqmob {__version__}")
+        return EXIT_OK
+    if args.command == "validate":
+        return _validate(args)
+    if args.command == "backends":
+        return _backends()
+    if args.command == "run":
+        return _run(args)
+    if args.command == "report":
+        return _report(args)
+    build_parser().print_help(sys.stderr)
+    return EXIT_USAGE
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from uqmob.study import load_study
+
+    study = load_study(args.study)
+    methods = study.make_methods()
+    runs = sum(m.n_runs for m in methods.values())
+    listing = ", ".join(f"{name} ({m.kind}, {m.n_runs} runs)" for name, m in methods.items())
+    print(f"{args.study}: valid: study {study.name!r} on backend {study.backend!r}; {runs} runs: {listing}")
+    return EXIT_OK
+
+
+def _backends() -> int:
+    from uqmob.registry import list_backends
+
+    backends = list_backends()
+    if not backends:
+        print("no backends installed")
+    width = max((len(n) for n in backends), default=0)
+    for name, entry in sorted(backends.items()):
+        print(f"{name:{width}s}  {entry.description}  [{entry.distribution}]")
+    return EXIT_OK
+
+
+def _run(args: argparse.Namespace) -> int:
+    from uqmob.executors import make_executor
+    from uqmob.runner import run_study
+    from uqmob.study import load_study
+
+    study = load_study(args.study)
+    progress = None if args.quiet else _ProgressBar()
+    with make_executor(args.executor, args.workers, args.scheduler) as executor:
+        print(
+            f"uqmob: running {study.name!r} on {study.backend!r} with {executor.describe()}", file=sys.stderr
+        )
+        try:
+            result = run_study(
+                study,
+                args.out,
+                executor,
+                batch_size=args.batch_size,
+                progress=progress,
+                report=not args.no_report,
+            )
+        finally:
+            if progress is not None:
+                progress.stop()
+    for name, run in result.methods.items():
+        print(
+            f"{name}: {run.n_runs} runs ({run.failed_runs} failed, {run.reused_runs} reused from the cache), "
+            f"{run.wall_time_s:.2f} s"
+        )
+    print(
+        f"results: {Path(args.out) / 'summary.json'}"
+        + ("" if args.no_report else f", {Path(args.out) / 'report.md'}")
+    )
+    return EXIT_OK
+
+
+def _report(args: argparse.Namespace) -> int:
+    from uqmob.runner import finish, load_study_run
+
+    study_run = load_study_run(args.dir)
+    finish(study_run, report=True)
+    print(f"report: {Path(args.dir) / 'report.md'}")
+    return EXIT_OK
+
+
+class _ProgressBar:
+    """A rich progress bar on stderr, one task per method."""
+
+    def __init__(self) -> None:
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self._progress = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=False,
+        )
+        self._task: Any = None
+        self._started = False
+
+    def start_method(self, name: str, total: int, reused: int) -> None:
+        if not self._started:
+            self._progress.start()
+            self._started = True
+        label = f"{name}" + (f" ({reused} reused)" if reused else "")
+        self._task = self._progress.add_task(label, total=total, completed=reused)
+
+    def advance(self, runs: int) -> None:
+        self._progress.advance(self._task, runs)
+
+    def end_method(self, name: str) -> None:
+        self._progress.refresh()
+
+    def stop(self) -> None:
+        if self._started:
+            self._progress.stop()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

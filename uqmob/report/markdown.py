@@ -1,0 +1,108 @@
+"""Assemble ``report.md`` from the tables and figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from uqmob.report import figures, tables
+from uqmob.store import atomic_write, atomic_write_text
+
+REPORT = "report.md"
+FIGURES_DIR = "figures"
+TABLES_DIR = "tables"
+
+
+def markdown_table(df: pd.DataFrame) -> str:
+    """A GitHub-flavoured Markdown table; floats with 4 significant digits.
+
+    Examples
+    --------
+    >>> print(markdown_table(pd.DataFrame({"a": [1.23456], "b": ["x"]})))
+    | a | b |
+    |---|---|
+    | 1.235 | x |
+    """
+    header = "| " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "|".join("---" for _ in df.columns) + "|"
+    lines = [header, rule]
+    for row in df.itertuples(index=False):
+        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
+def _cell(value: Any) -> str:
+    if isinstance(value, float):
+        return "NaN" if math.isnan(value) else f"{value:.4g}"
+    return str(value)
+
+
+def write_report(study_run: Any) -> Path:
+    """Write ``report.md``, ``figures/*.png`` and ``tables/*.csv`` into the study's folder."""
+    out: Path = study_run.out_dir
+    (out / FIGURES_DIR).mkdir(exist_ok=True)
+    (out / TABLES_DIR).mkdir(exist_ok=True)
+    study = study_run.study
+    parts = [f"# Study report: {study.name}", ""]
+    if study.description:
+        parts += [study.description, ""]
+    parts += [
+        f"- backend: `{study.backend}`; seed: {study.seed}; executor: {study_run.executor or 'unknown'}",
+        f"- study file: `{study.source}` (sha256 `{study.sha256[:16]}...`)",
+        f"- uncertain parameters: {', '.join(f'`{n}`' for n in study.parameters)}",
+        "",
+    ]
+
+    def section(title: str, stem: str, table: tables.Table) -> None:
+        df, note = table
+        parts.extend([f"## {title}", ""])
+        if df is not None:
+            csv = out / TABLES_DIR / f"{stem}.csv"
+            atomic_write(csv, lambda tmp: df.to_csv(tmp, index=False))
+            parts.extend([markdown_table(df), "", f"{note} (CSV: `{TABLES_DIR}/{csv.name}`)", ""])
+        else:
+            parts.extend([f"_{note}_", ""])
+
+    section("Runs and computation time (Table III)", "timing", tables.timing_table(study_run))
+    section("Failed runs", "failures", tables.failures_table(study_run))
+    section(
+        "Orientation and wheel slip (Table IV)", "orientation_slip", tables.orientation_slip_table(study_run)
+    )
+    section("Final position by method", "final_position", tables.final_position_table(study_run))
+
+    parts.extend(["## Paths with confidence ellipses (Figs. 6-7)", ""])
+    png = figures.paths_figure(study_run, _temp_png(out, "paths"))
+    if png is None:
+        parts.extend(["_Paths omitted: the reported outputs lack x and y._", ""])
+    else:
+        parts.extend([f"![paths]({FIGURES_DIR}/paths.png)", ""])
+    section(
+        "Measured path inside the ellipses", "measured_coverage", tables.measured_coverage_table(study_run)
+    )
+
+    section("Sobol indices at the last time step", "sobol", tables.sobol_table(study_run))
+    drawn = False
+    for name, run in study_run.methods.items():
+        png = figures.sobol_figure(name, run, study, _temp_png(out, f"sobol_{name}"))
+        if png is not None:
+            parts.extend([f"![Sobol indices of {name}]({FIGURES_DIR}/sobol_{name}.png)", ""])
+            drawn = True
+    if not drawn:
+        parts.extend(["_Sobol indices over time omitted: no PCE method with time-dependent outputs._", ""])
+
+    section(
+        "Final statistics of every reported output",
+        "final_statistics",
+        tables.final_statistics_table(study_run),
+    )
+    path = out / REPORT
+    atomic_write_text(path, "\n".join(parts).rstrip() + "\n")
+    return path
+
+
+def _temp_png(out: Path, stem: str) -> Path:
+    """Figures are saved directly; matplotlib writes a whole file per call (small files)."""
+    return out / FIGURES_DIR / f"{stem}.png"

@@ -1,0 +1,280 @@
+"""The report's tables, each a :class:`pandas.DataFrame` built from a run study's results.
+
+Every function returns ``(table, note)``: the table, or ``None`` with a note saying why it does
+not apply (e.g. the backend has no ``x``/``y`` position). Values are at the last time step.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from uqmob.contract import TIME, WHEEL
+from uqmob.results import PARAMETER, UnsupportedQuery
+from uqmob.study import Study
+
+Table = tuple[pd.DataFrame | None, str]
+
+#: Table IV of the paper: vehicle orientation and the slip of one wheel.
+TABLE_IV = (("roll", "Roll"), ("yaw", "Yaw"), ("slip_ratio", "Slip ratio"), ("slip_angle", "Slip angle"))
+
+
+def reference_method(study_run: Any) -> str | None:
+    """The first Monte Carlo method (the paper's reference), else None."""
+    return next((name for name, run in study_run.methods.items() if run.kind == "monte-carlo"), None)
+
+
+def chosen_wheel(study: Study, da: xr.DataArray) -> str | None:
+    """``[analysis].wheel``, or the first wheel of ``da``."""
+    if WHEEL not in da.dims:
+        return None
+    return study.analysis.wheel or str(da[WHEEL].values[0])
+
+
+def _final(da: xr.DataArray, wheel: str | None = None) -> xr.DataArray:
+    if TIME in da.dims:
+        da = da.isel({TIME: -1})
+    if wheel is not None and WHEEL in da.dims:
+        da = da.sel({WHEEL: wheel})
+    return da
+
+
+def timing_table(study_run: Any) -> Table:
+    """Table III: runs, times and the speed-up against Monte Carlo, per method."""
+    ref = reference_method(study_run)
+    ref_time = study_run.methods[ref].simulation_time_s if ref else math.nan
+    rows = []
+    for name, run in study_run.methods.items():
+        rows.append(
+            {
+                "method": name,
+                "kind": run.kind,
+                "runs": run.n_runs,
+                "failed runs": run.failed_runs,
+                "reused runs": run.reused_runs,
+                "simulation time [s]": run.simulation_time_s,
+                "wall time [s]": run.wall_time_s,
+                "speed-up vs Monte Carlo": ref_time / run.simulation_time_s
+                if ref and run.simulation_time_s > 0
+                else math.nan,
+            }
+        )
+    note = (
+        "Simulation time is the compute time of the method's runs summed over runs (reused runs keep "
+        "the time they took), so it does not depend on the executor; wall time is this invocation's."
+    )
+    if ref is None:
+        note += " No Monte Carlo method in the study: no speed-up column."
+        return pd.DataFrame(rows).drop(columns="speed-up vs Monte Carlo"), note
+    return pd.DataFrame(rows), note + f" Speed-up is against {ref!r}."
+
+
+def final_statistics_table(study_run: Any) -> Table:
+    """Mean and standard deviation of every reported output at the last time step, per method."""
+    rows: dict[str, dict[str, Any]] = {}
+    for name, run in study_run.methods.items():
+        mean, std = run.result.mean(), run.result.std()
+        for output in run.result.output_names:
+            m, s = _final(mean[output]), _final(std[output])
+            units = mean[output].attrs.get("units", "")
+            labels = [str(v) for v in m[WHEEL].values] if WHEEL in m.dims else [None]
+            for label in labels:
+                mv = m.sel({WHEEL: label}) if label else m
+                sv = s.sel({WHEEL: label}) if label else s
+                if mv.ndim:  # other dims: not tabulated
+                    continue
+                key = f"{output}[{label}]" if label else str(output)
+                row = rows.setdefault(key, {"output": key, "units": units})
+                row[f"{name} mean"] = float(mv)
+                row[f"{name} std"] = float(sv)
+    if not rows:
+        return None, "No scalar outputs to tabulate."
+    return pd.DataFrame(list(rows.values())), "Values at the last time step."
+
+
+def orientation_slip_table(study_run: Any) -> Table:
+    """Table IV: roll, yaw, slip ratio and slip angle of the chosen wheel: mean and 2 sigma."""
+    first = next(iter(study_run.methods.values()))
+    names = first.result.output_names
+    missing = [key for key, _ in TABLE_IV if key not in names]
+    if missing:
+        return None, (
+            f"Table IV (orientation and wheel slip) omitted: the reported outputs lack {', '.join(missing)}."
+        )
+    mean0 = first.result.mean()
+    wheel = chosen_wheel(study_run.study, mean0["slip_ratio"])
+    rows = []
+    for key, label in TABLE_IV:
+        row: dict[str, Any] = {
+            "quantity": label + (f" ({wheel})" if key.startswith("slip") and wheel else ""),
+            "units": mean0[key].attrs.get("units", ""),
+        }
+        for name, run in study_run.methods.items():
+            row[f"{name} mean"] = float(_final(run.result.mean()[key], wheel))
+            row[f"{name} 2 sigma"] = 2 * float(_final(run.result.std()[key], wheel))
+        rows.append(row)
+    return pd.DataFrame(rows), f"At the last time step; slip of wheel {wheel!r}."
+
+
+def final_ellipses(run: Any, probabilities: tuple[float, ...]) -> xr.Dataset:
+    """The final-position ellipses of one method."""
+    ellipses = run.result.ellipses("x", "y", probabilities)
+    return ellipses.isel({TIME: -1}) if TIME in ellipses.dims else ellipses
+
+
+def has_position(study_run: Any) -> bool:
+    return all(
+        "x" in run.result.output_names and "y" in run.result.output_names
+        for run in study_run.methods.values()
+    )
+
+
+def final_position_table(study_run: Any) -> Table:
+    """Final mean position and ellipses of each method, and its distance from the reference method."""
+    if not has_position(study_run):
+        return None, "Final-position comparison omitted: the reported outputs lack x and y."
+    probabilities = study_run.study.analysis.ellipse_probabilities
+    ref = reference_method(study_run) or next(iter(study_run.methods))
+    ref_e = final_ellipses(study_run.methods[ref], probabilities)
+    rows = []
+    for name, run in study_run.methods.items():
+        e = final_ellipses(run, probabilities)
+        cx, cy = float(e.center_x.isel(probability=0)), float(e.center_y.isel(probability=0))
+        dx = cx - float(ref_e.center_x.isel(probability=0))
+        dy = cy - float(ref_e.center_y.isel(probability=0))
+        row: dict[str, Any] = {
+            "method": name,
+            "mean x [m]": cx,
+            "mean y [m]": cy,
+            f"distance to {ref} [m]": math.hypot(dx, dy),
+        }
+        for p in probabilities:
+            ep = e.sel(probability=p)
+            row[f"semi-major {p:g} [m]"] = float(ep.semi_major)
+            row[f"semi-minor {p:g} [m]"] = float(ep.semi_minor)
+            row[f"angle {p:g} [deg]"] = float(ep.angle_deg)
+        rows.append(row)
+    return pd.DataFrame(rows), f"Differences are against {ref!r}."
+
+
+def measured_path(study: Study) -> pd.DataFrame | None:
+    """The measured trajectory CSV (columns x, y, optional time), or None if not given or gone."""
+    path = study.analysis.measured_path
+    if path is None or not path.is_file():
+        return None
+    return pd.read_csv(path, skipinitialspace=True)
+
+
+def inside_ellipses(points: np.ndarray, ellipses: xr.Dataset) -> np.ndarray:
+    """True where ``points[i]`` lies inside ellipse ``i`` (all arrays aligned along the first axis).
+
+    Examples
+    --------
+    >>> e = xr.Dataset({"center_x": ("n", [0.0, 0.0]), "center_y": ("n", [0.0, 0.0]),
+    ...                 "semi_major": ("n", [2.0, 2.0]), "semi_minor": ("n", [1.0, 1.0]),
+    ...                 "angle_deg": ("n", [0.0, 90.0])})
+    >>> inside_ellipses(np.array([[1.5, 0.0], [1.5, 0.0]]), e).tolist()
+    [True, False]
+    """
+    dx = points[:, 0] - ellipses.center_x.values
+    dy = points[:, 1] - ellipses.center_y.values
+    angle = np.radians(ellipses.angle_deg.values)
+    u = dx * np.cos(angle) + dy * np.sin(angle)
+    v = -dx * np.sin(angle) + dy * np.cos(angle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r2 = (u / ellipses.semi_major.values) ** 2 + (v / ellipses.semi_minor.values) ** 2
+    return np.asarray(r2 <= 1.0)
+
+
+def _matching_steps(measured: pd.DataFrame, ellipses: xr.Dataset) -> np.ndarray:
+    """For each measured point, the time step of the prediction it is compared with."""
+    if TIME not in ellipses.dims:
+        return np.zeros(len(measured), dtype=int)
+    if "time" in measured.columns:
+        times = ellipses[TIME].values
+        return np.abs(times[None, :] - measured["time"].to_numpy()[:, None]).argmin(axis=1)
+    centre = np.stack(
+        [ellipses.center_x.isel(probability=0).values, ellipses.center_y.isel(probability=0).values]
+    )
+    points = measured[["x", "y"]].to_numpy()
+    d2 = ((points[:, :, None] - centre[None, :, :]) ** 2).sum(axis=1)
+    return d2.argmin(axis=1)
+
+
+def measured_coverage_table(study_run: Any) -> Table:
+    """Fraction of the measured path's points inside each method's ellipses."""
+    study = study_run.study
+    if study.analysis.measured_path is None:
+        return None, "No measured trajectory in the study ([analysis].measured_path)."
+    measured = measured_path(study)
+    if measured is None:
+        return None, f"The measured trajectory {study.analysis.measured_path} is not there any more."
+    if not has_position(study_run):
+        return None, "Measured-path coverage omitted: the reported outputs lack x and y."
+    rows = []
+    matching = (
+        "the prediction at the nearest time"
+        if "time" in measured.columns
+        else "the nearest point of the mean path"
+    )
+    for name, run in study_run.methods.items():
+        ellipses = run.result.ellipses("x", "y", study.analysis.ellipse_probabilities)
+        steps = _matching_steps(measured, ellipses)
+        row: dict[str, Any] = {"method": name, "points": len(measured)}
+        for p in study.analysis.ellipse_probabilities:
+            e = ellipses.sel(probability=p)
+            if TIME in e.dims:
+                e = e.isel({TIME: xr.DataArray(steps, dims="n")})
+            else:
+                e = e.expand_dims(n=len(steps))
+            inside = inside_ellipses(measured[["x", "y"]].to_numpy(), e.transpose("n", ...))
+            row[f"inside {p:g} ellipse"] = float(inside.mean())
+        rows.append(row)
+    return pd.DataFrame(rows), f"Each measured point is compared with {matching}."
+
+
+def sobol_table(study_run: Any) -> Table:
+    """First and total Sobol indices of every reported output at the last time step (PCE methods)."""
+    rows = []
+    for name, run in study_run.methods.items():
+        try:
+            first, total = run.result.sobol_first(), run.result.sobol_total()
+        except UnsupportedQuery:
+            continue
+        for output in first.data_vars:
+            f, t = _final(first[output]), _final(total[output])
+            wheel = chosen_wheel(study_run.study, f)
+            if wheel is not None:
+                f, t = f.sel({WHEEL: wheel}), t.sel({WHEEL: wheel})
+            if set(f.dims) != {PARAMETER}:
+                continue
+            label = f"{output}[{wheel}]" if wheel else str(output)
+            for parameter in f[PARAMETER].values:
+                rows.append(
+                    {
+                        "method": name,
+                        "output": label,
+                        "parameter": str(parameter),
+                        "first": float(f.sel({PARAMETER: parameter})),
+                        "total": float(t.sel({PARAMETER: parameter})),
+                    }
+                )
+    if not rows:
+        return None, "Sobol indices omitted: no PCE method in the study."
+    return pd.DataFrame(rows), "At the last time step; NaN for an output that does not vary."
+
+
+def failures_table(study_run: Any) -> Table:
+    """How many runs failed, and why, per method."""
+    rows = []
+    for name, run in study_run.methods.items():
+        status = pd.Series(np.asarray(run.runs["status"].values, dtype=str))
+        for reason, count in status[status != "ok"].value_counts().items():
+            rows.append({"method": name, "reason": reason, "runs": int(count)})
+    if not rows:
+        return None, "Every run succeeded."
+    return pd.DataFrame(rows), "Failed runs are left out of the statistics."

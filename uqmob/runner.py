@@ -1,0 +1,446 @@
+"""The study runner: the one place where a study's backend, parameters and methods meet.
+
+:func:`run_study` draws each method's design from the study seed, runs every sample not yet in
+the run cache on an executor in fixed-size batches, stores each finished batch at once, then
+fits the method on the successful runs and writes ``DIR/<method>.nc``, ``DIR/summary.json`` and
+the report. A study killed at any moment and run again redoes only the batches that had not
+finished. :func:`load_study_run` rebuilds the same results from the store alone (``uqmob report``).
+
+Examples
+--------
+>>> import tempfile
+>>> from uqmob.study import parse_study
+>>> study = parse_study('''
+... [study]
+... name = "doc"
+... backend = "ishigami"
+... seed = 3
+... [parameters.x1]
+... distribution = "uniform"
+... lower = -3.14159
+... upper = 3.14159
+... [[methods]]
+... name = "mc"
+... kind = "monte-carlo"
+... samples = 8
+... ''')
+>>> out = run_study(study, tempfile.mkdtemp(), report=False)
+>>> out.methods["mc"].n_runs, out.methods["mc"].reused_runs
+(8, 0)
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import platform
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import xarray as xr
+
+from uqmob.contract import SAMPLE, STATUS, WHEEL, contract_problems, failure_reasons
+from uqmob.errors import SimulationError, StudyError, UserInputError, did_you_mean
+from uqmob.executors import Executor, SerialExecutor
+from uqmob.store import (
+    RUN_KEY,
+    RunCache,
+    canonical_json,
+    fill_missing_outputs,
+    has_outputs,
+    method_path,
+    read_method_file,
+    run_context,
+    run_keys,
+    write_method_file,
+)
+from uqmob.study import Study, parse_study
+
+MAX_BATCH = 64
+#: Variables the runner adds to a backend's outputs; they are not outputs of the model.
+BOOKKEEPING = (RUN_KEY, "compute_time_s")
+
+
+class Progress(Protocol):
+    """What the runner tells whoever shows progress (the CLI's progress bar)."""
+
+    def start_method(self, name: str, total: int, reused: int) -> None: ...
+
+    def advance(self, runs: int) -> None: ...
+
+    def end_method(self, name: str) -> None: ...
+
+
+# -- one batch, on a worker -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class BatchTask:
+    """Everything a worker needs to run one batch (picklable)."""
+
+    backend: str
+    options_json: str
+    scenario: Mapping[str, Any]
+    inputs: xr.Dataset
+    keys: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class BatchOutcome:
+    keys: tuple[str, ...]
+    outputs: xr.Dataset
+    compute_time_s: float
+
+
+@functools.lru_cache(maxsize=8)
+def _backend(name: str, options_json: str) -> Any:
+    from uqmob.registry import load_backend
+
+    return load_backend(name, json.loads(options_json))
+
+
+def simulate_batch(task: BatchTask) -> BatchOutcome:
+    """Run one batch; if the backend raises, run its samples one by one to isolate the failures.
+
+    A sample whose run raises gets ``status = "<ExceptionType>: <message>"`` and no outputs.
+    An output that breaks the data contract is a bug in the backend: :class:`SimulationError`.
+    """
+    t0 = time.perf_counter()
+    outputs = _simulate_isolating_failures(_backend(task.backend, task.options_json), task)
+    return BatchOutcome(task.keys, outputs, time.perf_counter() - t0)
+
+
+def _simulate_isolating_failures(backend: Any, task: BatchTask) -> xr.Dataset:
+    inputs = task.inputs
+    n = inputs.sizes[SAMPLE]
+    try:
+        out = backend.simulate(inputs, dict(task.scenario))
+    except Exception as exc:  # a failed run is data; narrow it down to the samples that fail
+        if n == 1:
+            reason = f"{type(exc).__name__}: {exc}".replace("\n", " ")
+            return xr.Dataset({STATUS: (SAMPLE, np.array([reason], dtype=object))}, coords=inputs.coords)
+        pieces = [
+            _simulate_isolating_failures(backend, _sub_task(task, i)) for i in range(inputs.sizes[SAMPLE])
+        ]
+        return combine_samples(pieces)
+    problems = contract_problems(out, n_samples=n)
+    if problems:
+        raise SimulationError(f"backend {task.backend!r} broke the output contract: " + "; ".join(problems))
+    return out
+
+
+def _sub_task(task: BatchTask, i: int) -> BatchTask:
+    return BatchTask(
+        task.backend, task.options_json, task.scenario, task.inputs.isel({SAMPLE: [i]}), (task.keys[i],)
+    )
+
+
+def combine_samples(pieces: Sequence[xr.Dataset]) -> xr.Dataset:
+    """Concatenate per-sample outputs along ``sample``; failed pieces get NaN outputs."""
+    template = next((p for p in pieces if has_outputs(p)), pieces[0])
+    filled = [fill_missing_outputs(p, template) for p in pieces]
+    return xr.concat(filled, dim=SAMPLE, join="outer", data_vars="all", coords="minimal")
+
+
+# -- a whole study, in this process ---------------------------------------------------------------
+@dataclass
+class MethodRun:
+    """One method of a run study: its design, every run's outputs, the fitted result, timings."""
+
+    name: str
+    kind: str
+    settings: Mapping[str, Any]
+    design: xr.Dataset
+    runs: xr.Dataset
+    result: Any
+    reused_runs: int
+    wall_time_s: float
+    statistics: xr.Dataset | None = None
+
+    @property
+    def n_runs(self) -> int:
+        return int(self.design.sizes[SAMPLE])
+
+    @property
+    def failed_runs(self) -> int:
+        return int((self.runs[STATUS] != "ok").sum())
+
+    @property
+    def simulation_time_s(self) -> float:
+        """Compute time of this method's runs, summed over runs (reused ones included)."""
+        return float(self.runs["compute_time_s"].sum()) if "compute_time_s" in self.runs else math.nan
+
+
+@dataclass
+class StudyRun:
+    """A study's results, as run now or as read back from the store."""
+
+    study: Study
+    out_dir: Path
+    methods: dict[str, MethodRun] = field(default_factory=dict)
+    executor: str = "serial"
+
+
+def default_batch_size(n_runs: int) -> int:
+    """About 8 batches per method, at most :data:`MAX_BATCH` runs each.
+
+    It depends only on the number of runs, never on the executor or the number of workers, so
+    batches -- and so results, even of a backend whose batched arithmetic differs from one-by-one
+    in the last bit -- are the same however the study is run.
+
+    Examples
+    --------
+    >>> default_batch_size(500), default_batch_size(100), default_batch_size(12)
+    (63, 13, 2)
+    """
+    return max(1, min(MAX_BATCH, math.ceil(n_runs / 8)))
+
+
+def run_study(
+    study: Study,
+    out_dir: str | Path,
+    executor: Executor | None = None,
+    *,
+    batch_size: int | None = None,
+    progress: Progress | None = None,
+    report: bool = True,
+) -> StudyRun:
+    """Run every method of ``study``, store everything in ``out_dir`` and summarise it.
+
+    Parameters
+    ----------
+    study
+        A validated study (:func:`uqmob.study.load_study`).
+    out_dir
+        The result store; created if needed. Runs already in ``out_dir/runs`` are reused.
+    executor
+        Where batches run (:func:`uqmob.executors.make_executor`); serial by default.
+    batch_size
+        Runs per batch; default :func:`default_batch_size`.
+    progress
+        Told about every finished batch.
+    report
+        Also write ``report.md`` with its figures and tables.
+
+    Raises
+    ------
+    StudyError
+        When ``[analysis]`` names outputs or a wheel the backend does not produce (checked on
+        the first finished batch).
+    SimulationError
+        When a batch breaks the output contract or too few runs of a method succeed.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    executor = executor or SerialExecutor()
+    if batch_size is not None and batch_size < 1:
+        raise UserInputError(f"--batch-size {batch_size}: must be at least 1")
+    study.make_backend()  # fail here, in the main process, rather than on every worker
+    methods = study.make_methods()
+    cache = RunCache(out / "runs")
+    context = run_context(study.backend, study.backend_options, study.scenario)
+    options_json = canonical_json(dict(study.backend_options))
+    outputs_checked = False
+    study_run = StudyRun(study, out, executor=executor.describe())
+
+    for spec in study.methods:
+        method = methods[spec.name]
+        t0 = time.perf_counter()
+        design = method.design(study.seed)
+        keys = run_keys(context, design)
+        done = cache.available(keys)
+        reused = sum(1 for k in keys if k in done)
+        todo = list(dict.fromkeys(i for i, k in enumerate(keys) if k not in done))
+        todo = _first_of_each_key(todo, keys)
+        size = batch_size or default_batch_size(len(keys))
+        tasks = [
+            BatchTask(
+                study.backend,
+                options_json,
+                dict(study.scenario),
+                design.isel({SAMPLE: todo[i : i + size]}),
+                tuple(keys[j] for j in todo[i : i + size]),
+            )
+            for i in range(0, len(todo), size)
+        ]
+        if progress:
+            progress.start_method(spec.name, len(keys), reused)
+        for _, outcome in executor.map(simulate_batch, tasks):
+            if not outputs_checked and has_outputs(outcome.outputs):
+                check_outputs(study, outcome.outputs)
+                outputs_checked = True
+            cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)
+            if progress:
+                progress.advance(len(outcome.keys))
+        runs = cache.gather(keys)
+        if not outputs_checked and has_outputs(runs):
+            check_outputs(study, runs)
+            outputs_checked = True
+        runs[STATUS] = (SAMPLE, np.array(failure_reasons(runs.drop_vars(list(BOOKKEEPING))), dtype=object))
+        result = method.analyze(design, analysis_outputs(study, runs))
+        study_run.methods[spec.name] = MethodRun(
+            spec.name,
+            spec.kind,
+            spec.settings(),
+            design,
+            runs,
+            result,
+            reused,
+            time.perf_counter() - t0,
+        )
+        write_method_file(
+            method_path(out, spec.name),
+            design,
+            runs,
+            result.to_dataset(),
+            provenance(study, study_run.methods[spec.name], study_run.executor),
+        )
+        if progress:
+            progress.end_method(spec.name)
+
+    finish(study_run, report=report)
+    return study_run
+
+
+def _first_of_each_key(indices: list[int], keys: Sequence[str]) -> list[int]:
+    """Drop repeated design points: each distinct run is simulated once."""
+    seen: set[str] = set()
+    unique = []
+    for i in indices:
+        if keys[i] not in seen:
+            seen.add(keys[i])
+            unique.append(i)
+    return unique
+
+
+def finish(study_run: StudyRun, *, report: bool = True) -> None:
+    """Write ``summary.json`` (and the report) from a run or re-read study."""
+    from uqmob.summary import write_summary
+
+    write_summary(study_run)
+    if report:
+        from uqmob.report import write_report
+
+        write_report(study_run)
+
+
+def analysis_outputs(study: Study, runs: xr.Dataset) -> xr.Dataset:
+    """The runs restricted to the reported outputs (all outputs by default), with ``status``."""
+    names = study.analysis.outputs
+    data = runs.drop_vars([v for v in BOOKKEEPING if v in runs])
+    if names is None:
+        return data
+    return data[[*names, STATUS]]
+
+
+def check_outputs(study: Study, outputs: xr.Dataset) -> None:
+    """Raise :class:`StudyError` if ``[analysis]`` names outputs or a wheel the backend lacks."""
+    available = [str(v) for v in outputs.data_vars if v not in (STATUS, *BOOKKEEPING)]
+    problems = []
+    for i, name in enumerate(study.analysis.outputs or ()):
+        if name not in available:
+            problems.append(
+                f"{study.source}: [analysis].outputs[{i}] = {name!r}: backend {study.backend!r} has no such "
+                f"output{did_you_mean(name, available)}; outputs: {', '.join(available)}"
+            )
+    wheel = study.analysis.wheel
+    if wheel is not None:
+        wheels = [str(w) for w in outputs[WHEEL].values] if WHEEL in outputs.coords else []
+        if wheel not in wheels:
+            problems.append(
+                f"{study.source}: [analysis].wheel = {wheel!r}: not a wheel of backend {study.backend!r}"
+                f"{did_you_mean(wheel, wheels)}; wheels: {', '.join(wheels) or '(no wheel dim)'}"
+            )
+    if problems:
+        raise StudyError(problems)
+
+
+def package_versions(backend: str) -> dict[str, str]:
+    """Versions of uqmob, its main dependencies and the backend's distribution."""
+    from uqmob.registry import list_backends
+
+    versions = {"python": platform.python_version()}
+    for package in ("uqmob", "numpy", "scipy", "xarray", "chaospy", "h5netcdf"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "not installed"
+    entry = list_backends().get(backend)
+    versions[f"backend {backend}"] = entry.distribution if entry else "not installed"
+    return versions
+
+
+def provenance(study: Study, run: MethodRun, executor: str) -> dict[str, Any]:
+    """Root attrs of a method file: enough to rebuild the study and tell how it was run."""
+    return {
+        "study_name": study.name,
+        "study_source": study.source,
+        "study_dir": str(Path(study.source).resolve().parent),
+        "study_text": study.text,
+        "study_sha256": study.sha256,
+        "backend": study.backend,
+        "backend_options": dict(study.backend_options),
+        "scenario": dict(study.scenario),
+        "seed": study.seed,
+        "method": run.name,
+        "kind": run.kind,
+        "settings": dict(run.settings),
+        "runs": run.n_runs,
+        "failed_runs": run.failed_runs,
+        "reused_runs": run.reused_runs,
+        "wall_time_s": run.wall_time_s,
+        "simulation_time_s": run.simulation_time_s,
+        "executor": executor,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "versions": package_versions(study.backend),
+    }
+
+
+def load_study_run(out_dir: str | Path) -> StudyRun:
+    """Rebuild a run study from its store: the study from the stored text, results by refitting.
+
+    Needs no backend: the fit uses only the stored design and runs.
+    """
+    out = Path(out_dir)
+    files = sorted(p for p in out.glob("*.nc") if not p.name.startswith(".tmp-"))
+    if not out.is_dir() or not files:
+        raise UserInputError(f"{out}: no study results here (expected <method>.nc files from `uqmob run`)")
+    stored = {}
+    for path in files:
+        design, runs, statistics, attrs = read_method_file(path)
+        stored[str(attrs.get("method", path.stem))] = (design, runs, statistics, attrs)
+    first = next(iter(stored.values()))[3]
+    if len({a["study_sha256"] for *_, a in stored.values()}) > 1:
+        raise UserInputError(f"{out}: method files come from different versions of the study file")
+    study = parse_study(
+        first["study_text"],
+        source=first["study_source"],
+        base_dir=first["study_dir"],
+        check_backend=False,
+        check_files=False,
+    )
+    methods = study.make_methods()
+    study_run = StudyRun(study, out, executor=str(first.get("executor", "")))
+    for spec in study.methods:
+        if spec.name not in stored:
+            continue
+        design, runs, statistics, attrs = stored[spec.name]
+        runs[STATUS] = runs[STATUS].astype(object)
+        result = methods[spec.name].analyze(design, analysis_outputs(study, runs))
+        study_run.methods[spec.name] = MethodRun(
+            spec.name,
+            spec.kind,
+            spec.settings(),
+            design,
+            runs,
+            result,
+            int(attrs.get("reused_runs", 0)),
+            float(attrs.get("wall_time_s", math.nan)),
+            statistics,
+        )
+    return study_run

@@ -1,0 +1,120 @@
+"""``DIR/summary.json``: the machine-readable result of a study.
+
+Schema (documented in ``docs/study-files.md``)::
+
+    {"study": str, "backend": str, "seed": int, "study_sha256": str,
+     "methods": {NAME: {"kind": str, "runs": int, "failed_runs": int, "reused_runs": int,
+                        "wall_time_s": float, "simulation_time_s": float,
+                        "final": {OUTPUT: {"units": str, "mean": V, "std": V}},
+                        "ellipses": [{"probability", "center_x", "center_y", "semi_major",
+                                      "semi_minor", "angle_deg"}],          # when x and y are reported
+                        "sobol": {"first": {OUTPUT: {PARAMETER: V}}, "total": ...},   # pce only
+                        "loo_error": {OUTPUT: V}}}}                                   # pce only
+
+``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
+coordinate value (wheel name). Non-finite numbers are ``null``.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import xarray as xr
+
+from uqmob.contract import TIME
+from uqmob.results import PARAMETER, UnsupportedQuery
+from uqmob.store import atomic_write_text, finite_or_none
+
+SUMMARY = "summary.json"
+
+
+def final_value(da: xr.DataArray) -> Any:
+    """The value at the last time step: a number, or nested mappings by coordinate value.
+
+    Examples
+    --------
+    >>> da = xr.DataArray([[1.0, 2.0], [3.0, 4.0]], dims=("time", "wheel"),
+    ...                   coords={"wheel": ["left", "right"]})
+    >>> final_value(da)
+    {'left': 3.0, 'right': 4.0}
+    """
+    if TIME in da.dims:
+        da = da.isel({TIME: -1})
+    return _nested(da)
+
+
+def _nested(da: xr.DataArray) -> Any:
+    if da.ndim == 0:
+        return finite_or_none(float(da))
+    dim = da.dims[0]
+    labels = da[dim].values if dim in da.coords else range(da.sizes[dim])
+    return {str(label): _nested(da.isel({dim: i})) for i, label in enumerate(labels)}
+
+
+def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]:
+    """The ``methods[NAME]`` entry of one :class:`uqmob.runner.MethodRun`."""
+    result = run.result
+    mean, std = result.mean(), result.std()
+    entry: dict[str, Any] = {
+        "kind": run.kind,
+        "runs": run.n_runs,
+        "failed_runs": run.failed_runs,
+        "reused_runs": run.reused_runs,
+        "wall_time_s": finite_or_none(run.wall_time_s),
+        "simulation_time_s": finite_or_none(run.simulation_time_s),
+        "final": {
+            str(name): {
+                "units": str(mean[name].attrs.get("units", "")),
+                "mean": final_value(mean[name]),
+                "std": final_value(std[name]),
+            }
+            for name in result.output_names
+        },
+    }
+    if "x" in result.output_names and "y" in result.output_names:
+        ellipses = result.ellipses("x", "y", probabilities)
+        if TIME in ellipses.dims:
+            ellipses = ellipses.isel({TIME: -1})
+        entry["ellipses"] = [
+            {
+                "probability": float(p),
+                **{
+                    key: finite_or_none(float(ellipses[key].sel(probability=p)))
+                    for key in ("center_x", "center_y", "semi_major", "semi_minor", "angle_deg")
+                },
+            }
+            for p in ellipses["probability"].values
+        ]
+    try:
+        first, total, loo = result.sobol_first(), result.sobol_total(), result.loo_error()
+    except UnsupportedQuery:
+        return entry
+    entry["sobol"] = {
+        "first": {str(name): final_value(first[name].transpose(PARAMETER, ...)) for name in first.data_vars},
+        "total": {str(name): final_value(total[name].transpose(PARAMETER, ...)) for name in total.data_vars},
+    }
+    entry["loo_error"] = {str(name): final_value(loo[name]) for name in loo.data_vars}
+    return entry
+
+
+def summarize(study_run: Any) -> dict[str, Any]:
+    """The whole summary of a :class:`uqmob.runner.StudyRun` as JSON-ready data."""
+    study = study_run.study
+    return {
+        "study": study.name,
+        "backend": study.backend,
+        "seed": study.seed,
+        "study_sha256": study.sha256,
+        "methods": {
+            name: method_summary(run, study.analysis.ellipse_probabilities)
+            for name, run in study_run.methods.items()
+        },
+    }
+
+
+def write_summary(study_run: Any) -> dict[str, Any]:
+    """Write ``DIR/summary.json`` atomically and return what was written."""
+    summary = summarize(study_run)
+    atomic_write_text(study_run.out_dir / SUMMARY, json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    return summary
