@@ -72,9 +72,13 @@ def ishigami_forces_kernel(
         phi = friction_angle_deg[k] * (math.pi / 180.0)
         n = exponent[k]
 
-        cos_f = max(1.0 - h / r, -1.0)
-        theta_f = math.acos(cos_f)
-        theta_r = -math.acos(max(1.0 - sinkage_ratio * h / r, -1.0))
+        # arccos(1 - x) = 2 arcsin(sqrt(x/2)): no cancellation at micrometre sinkage.
+        theta_f = 2.0 * math.asin(math.sqrt(0.5 * h / r))
+        theta_r = -2.0 * math.asin(math.sqrt(min(0.5 * sinkage_ratio * h / r, 1.0)))
+        # Rim depth r(cos theta - cos theta_f) = r(versin theta_f - versin theta), with
+        # versin theta = sin^2 / (1 + cos) at the nodes (interior, so 1 + cos > 0): no cancellation.
+        half_sin_f = math.sin(0.5 * theta_f)
+        depth_f = 2.0 * r * half_sin_f * half_sin_f
         theta_m = min(max((theta_m_a0 + theta_m_a1 * s) * theta_f, theta_r), theta_f)
         sin_f = math.sin(theta_f)
         half_f = 0.5 * (theta_f - theta_m)
@@ -122,7 +126,7 @@ def ishigami_forces_kernel(
             theta = theta_m + half_f * (1.0 + nodes[i])
             cos_t = math.cos(theta)
             sin_t = math.sin(theta)
-            depth = max(r * (cos_t - cos_f), 0.0)
+            depth = max(depth_f - r * sin_t * sin_t / (1.0 + cos_t), 0.0)
             sigma = modulus * depth if n == 1.0 else modulus * depth**n
             strength = c + sigma * tan_phi
             wgt = half_f * weights[i]
@@ -152,7 +156,7 @@ def ishigami_forces_kernel(
             sum_tx += wgt * tau_x
             sum_ty += wgt * tau_y
             if bulldozing:
-                depth = max(r * (cos_t - cos_f), 0.0)
+                depth = max(depth_f - r * sin_t * sin_t / (1.0 + cos_t), 0.0)
                 rb = d1 * (c * depth + 0.5 * d2 * rho_g * depth * depth)
                 sum_rb += wgt * rb * (r - depth * cos_t)
 

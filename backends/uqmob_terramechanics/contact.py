@@ -45,8 +45,9 @@ def contact_angles(
     (1.570796, -0.0, 0.4)
     """
     h = np.clip(np.asarray(sinkage, dtype=np.float64), 0.0, 2.0 * radius)
-    theta_f = np.arccos(np.clip(1.0 - h / radius, -1.0, 1.0))
-    theta_r = -np.arccos(np.clip(1.0 - sinkage_ratio * h / radius, -1.0, 1.0))
+    # arccos(1 - x) = 2 arcsin(sqrt(x/2)), without the cancellation in 1 - x at micrometre sinkage.
+    theta_f = 2.0 * np.arcsin(np.sqrt(0.5 * h / radius))
+    theta_r = -2.0 * np.arcsin(np.sqrt(np.minimum(0.5 * sinkage_ratio * h / radius, 1.0)))
     theta_m = np.clip((theta_m_a0 + theta_m_a1 * np.asarray(slip_ratio)) * theta_f, theta_r, theta_f)
     return theta_f, theta_r, theta_m
 
@@ -106,8 +107,24 @@ def normal_stress(
     True
     """
     theta_eq = equivalent_stress_angle(theta, theta_f, theta_r, theta_m)
-    depth = np.maximum(radius * (np.cos(theta_eq) - np.cos(theta_f)), 0.0)
-    return np.asarray(modulus * depth**exponent, dtype=np.float64)
+    return np.asarray(modulus * rim_depth(theta_eq, theta_f, radius) ** exponent, dtype=np.float64)
+
+
+def rim_depth(theta: ArrayLike, theta_f: ArrayLike, radius: float) -> Array:
+    """Depth ``r (cos theta - cos theta_f)`` [m] of the rim point at ``theta`` below the soil surface.
+
+    Written as ``r (versin theta_f - versin theta)`` with ``versin x = 2 sin^2(x/2)``, which keeps
+    full relative precision when the sinkage is a tiny fraction of the radius. Never negative.
+
+    Examples
+    --------
+    >>> theta_f = 2.0 * np.arcsin(np.sqrt(0.5e-9))  # sinkage 1e-9 of the radius
+    >>> round(float(rim_depth(0.0, theta_f, 1.0)) / 1e-9, 12)
+    1.0
+    """
+    versin_f = 2.0 * np.sin(0.5 * np.asarray(theta_f, dtype=np.float64)) ** 2
+    versin = 2.0 * np.sin(0.5 * np.asarray(theta, dtype=np.float64)) ** 2
+    return np.maximum(radius * (versin_f - versin), 0.0)
 
 
 def shear_displacement_x(theta: ArrayLike, theta_f: ArrayLike, slip_ratio: ArrayLike, radius: float) -> Array:

@@ -166,7 +166,7 @@ class IshigamiWheelModel:
         torque = r * r * b * np.sum(weight * tau_x, axis=-1)
         fy = r * b * np.sum(weight * tau_y, axis=-1)
         if self.bulldozing:
-            depth = np.maximum(r * (cos_t - np.cos(tf)), 0.0)
+            depth = contact.rim_depth(theta, tf, r)
             d1, d2 = contact.bulldozing_coefficients(phi)
             weight_density = np.asarray(soil.density, dtype=np.float64) * self.gravity
             r_b = contact.bulldozing_resistance(depth, cohesion, node(weight_density), node(d1), node(d2))
