@@ -1,0 +1,139 @@
+"""The two directions of the Bullet-soil coupling: wheel states out of Bullet, wheel loads into it.
+
+:func:`read_wheels` reads where each wheel is and how it moves (one ``getLinkStates`` call for the
+four wheel links, one for the base) and expresses it in the wheel frames of
+:mod:`uqmob_bullet_rover.frames`: the local velocities ``(vx, vy, vz)``, the rim speed ``r w`` (the
+wheel's absolute spin about its axle, joint speed plus the body's rotation, as in ``numpy-rover``)
+and the sinkage ``r - (height of the wheel centre above the terrain)``.
+
+:func:`apply_wheel_loads` applies the soil's force on each wheel at the wheel's centre, in world
+coordinates (``WORLD_FRAME``: the point is a world point, not an offset), and the soil's moment
+``-torque * axle`` on the wheel link (``WORLD_FRAME`` too; the terrain model's torque is positive
+when it opposes forward rolling, and a positive turn about the left-pointing axle rolls forward).
+Acting at the wheel centre, the force reaches the body through the joint; the moment acts on the
+wheel against its velocity motor. This is eq. (17)'s ``J^T [F_e; N_e]`` with ``F_e`` at each
+wheel's centroid, the same point ``numpy-rover`` uses. Bullet clears applied loads after every
+``stepSimulation``: they are applied again before every step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+import numpy.typing as npt
+
+from uqmob_bullet_rover.frames import quaternion_matrix, to_frame, to_world, wheel_frames
+from uqmob_bullet_rover.multibody import RoverBody
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class BodyState:
+    """The rover's rigid-body state read from Bullet (world frame).
+
+    ``position`` and ``velocity`` are those of the rover's centre of mass (body and wheels), as in
+    ``numpy-rover``'s outputs; ``rotation`` is body to world.
+    """
+
+    position: Array  # (3,)
+    rotation: Array  # (3, 3)
+    velocity: Array  # (3,)
+    angular_velocity: Array  # (3,)
+
+
+@dataclass(frozen=True, eq=False)
+class WheelKinematics:
+    """Each wheel's frame, local velocities, rim speed and sinkage; arrays over the four wheels."""
+
+    frames: Array  # (4, 3, 3), rows: heading, left, normal (world)
+    centres: Array  # (4, 3) world
+    axles: Array  # (4, 3) world, pointing to each wheel's left
+    local_velocity: Array  # (4, 3): vx, vy, vz in the wheel frame
+    rim_speed: Array  # (4,) r * (absolute spin about the axle) [m/s]
+    sinkage: Array  # (4,) [m]
+
+
+def read_body(p: ModuleType, rover: RoverBody) -> BodyState:
+    """The rover's centre of mass, attitude and velocities from Bullet's base state.
+
+    The wheels only spin about axles fixed in the body, so the rover's centre of mass is a point
+    of the body: ``rover.body_offset`` below the base's centre of mass.
+    """
+    position, orientation = p.getBasePositionAndOrientation(rover.body, physicsClientId=rover.client)
+    velocity, angular = p.getBaseVelocity(rover.body, physicsClientId=rover.client)
+    rotation = quaternion_matrix(orientation)
+    arm = rotation @ rover.body_offset
+    angular_velocity = np.asarray(angular)
+    return BodyState(
+        position=np.asarray(position) - arm,
+        rotation=rotation,
+        velocity=np.asarray(velocity) - np.cross(angular_velocity, arm),
+        angular_velocity=angular_velocity,
+    )
+
+
+def read_wheels(
+    p: ModuleType, rover: RoverBody, rotation: Array, normal: Array, radius: float
+) -> WheelKinematics:
+    """Wheel frames, local velocities, rim speeds and sinkages of the four wheels.
+
+    Parameters
+    ----------
+    p : module
+        ``pybullet``.
+    rover : RoverBody
+    rotation : ndarray, shape (3, 3)
+        The body's attitude (from :func:`read_body`), which carries the wheels' steered headings.
+    normal : ndarray, shape (3,)
+        Terrain normal (world).
+    radius : float
+        Wheel radius [m].
+    """
+    states = p.getLinkStates(
+        rover.body, list(rover.wheel_links), computeLinkVelocity=1, physicsClientId=rover.client
+    )
+    centres = np.array([s[0] for s in states])
+    velocities = np.array([s[6] for s in states])
+    spins = np.array([s[7] for s in states])
+    axles = rover.axles @ rotation.T
+    forward = np.cross(axles, rotation[:, 2])  # in the body's x-y plane, perpendicular to the axle
+    frames = wheel_frames(forward, normal)
+    return WheelKinematics(
+        frames=frames,
+        centres=centres,
+        axles=axles,
+        local_velocity=to_frame(frames, velocities),
+        rim_speed=radius * np.sum(spins * axles, axis=-1),
+        sinkage=radius - centres @ normal,
+    )
+
+
+def apply_wheel_loads(
+    p: ModuleType, rover: RoverBody, wheels: WheelKinematics, forces: npt.ArrayLike, torques: npt.ArrayLike
+) -> None:
+    """Apply soil forces ``(4, 3)`` (wheel frames) at the wheel centres and resistive torques ``(4,)``.
+
+    Parameters
+    ----------
+    forces : array_like, shape (4, 3)
+        ``(fx, fy, fz)`` on each wheel in its wheel frame [N] (the terrain model's convention).
+    torques : array_like, shape (4,)
+        Resistive axle torque of each wheel [N m], positive opposing forward rolling.
+    """
+    world = to_world(wheels.frames, forces)
+    moments = -np.asarray(torques, dtype=np.float64)[:, None] * wheels.axles
+    for k, link in enumerate(rover.wheel_links):
+        p.applyExternalForce(
+            rover.body,
+            link,
+            world[k].tolist(),
+            wheels.centres[k].tolist(),
+            p.WORLD_FRAME,
+            physicsClientId=rover.client,
+        )
+        p.applyExternalTorque(
+            rover.body, link, moments[k].tolist(), p.WORLD_FRAME, physicsClientId=rover.client
+        )
