@@ -281,8 +281,16 @@ def run_study(
         if not outputs_checked and has_outputs(runs):
             check_outputs(study, runs)
             outputs_checked = True
+        if not has_outputs(runs):
+            reasons = sorted(set(np.asarray(runs[STATUS].values, dtype=str)))
+            raise SimulationError(
+                f"method {spec.name!r}: all {len(keys)} runs failed: {'; '.join(reasons[:3])}"
+            )
         runs[STATUS] = (SAMPLE, np.array(failure_reasons(runs.drop_vars(list(BOOKKEEPING))), dtype=object))
-        result = method.analyze(design, analysis_outputs(study, runs))
+        try:
+            result = method.analyze(design, analysis_outputs(study, runs))
+        except SimulationError as exc:
+            raise SimulationError(f"method {spec.name!r}: {exc}") from exc
         study_run.methods[spec.name] = MethodRun(
             spec.name,
             spec.kind,

@@ -2,7 +2,7 @@
 
 Layout of ``DIR``::
 
-    DIR/runs/<hash>.nc     one file per finished batch of runs (the run cache)
+    DIR/runs/<hash>.nc     one file per finished batch of runs (the run cache; classic netCDF)
     DIR/<method>.nc        per method: groups /design, /runs, /statistics; provenance in root attrs
     DIR/summary.json       the machine-readable result (:mod:`uqmob.summary`)
     DIR/report.md          the report (:mod:`uqmob.report`)
@@ -156,7 +156,8 @@ class RunCache:
 
     def _load(self, path: Path) -> xr.Dataset:
         if path not in self._loaded:
-            with xr.open_dataset(path, engine=ENGINE) as ds:
+            # classic or netCDF4: the engine is guessed from the file; values exactly as stored
+            with xr.open_dataset(path, decode_times=False, decode_timedelta=False) as ds:
                 self._loaded[path] = ds.load()
         return self._loaded[path]
 
@@ -176,10 +177,8 @@ class RunCache:
         ds.attrs["runs"] = len(keys)
         name = hashlib.sha256("".join(keys).encode()).hexdigest()[:32]
         path = self.folder / f"{name}.nc"
-        safe = _netcdf_safe(ds)
-        atomic_write(path, lambda tmp: safe.to_netcdf(tmp, engine=ENGINE))
+        atomic_write(path, lambda tmp: _write_batch(_netcdf_safe(ds), tmp))
         index = self._scan()
-        self._loaded[path] = ds
         for position, key in enumerate(keys):
             index.setdefault(key, (path, position))
 
@@ -209,6 +208,15 @@ class RunCache:
         combined = combined.isel({SAMPLE: np.argsort(order, kind="stable")})
         combined.attrs = {}
         return combined.assign_coords({SAMPLE: np.arange(len(keys))})
+
+
+def _write_batch(ds: xr.Dataset, path: Path) -> None:
+    """A batch as classic netCDF (scipy: >10x faster to write and read than HDF5 for small
+    files), or netCDF4 when the outputs hold what classic netCDF cannot (e.g. 64-bit integers)."""
+    try:
+        ds.to_netcdf(path, engine="scipy")
+    except (ValueError, TypeError, OverflowError):
+        ds.to_netcdf(path, engine=ENGINE)
 
 
 def _group_by_file(locations: Sequence[tuple[Path, int]]) -> list[tuple[Path, list[tuple[int, int]]]]:
@@ -264,7 +272,7 @@ def write_method_file(
 def read_method_file(path: Path) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset, dict[str, Any]]:
     """``(design, runs, statistics, attrs)`` of a file written by :func:`write_method_file`."""
     try:
-        with xr.open_datatree(path, engine=ENGINE) as tree:
+        with xr.open_datatree(path, engine=ENGINE, decode_times=False, decode_timedelta=False) as tree:
             tree = tree.load()
     except (OSError, ValueError) as exc:
         raise UserInputError(f"{path}: not a uqmob method file: {exc}") from exc

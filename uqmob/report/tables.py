@@ -185,9 +185,15 @@ def inside_ellipses(points: np.ndarray, ellipses: xr.Dataset) -> np.ndarray:
     angle = np.radians(ellipses.angle_deg.values)
     u = dx * np.cos(angle) + dy * np.sin(angle)
     v = -dx * np.sin(angle) + dy * np.cos(angle)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r2 = (u / ellipses.semi_major.values) ** 2 + (v / ellipses.semi_minor.values) ** 2
-    return np.asarray(r2 <= 1.0)
+    return (
+        _scaled_squared(u, ellipses.semi_major.values) + _scaled_squared(v, ellipses.semi_minor.values)
+    ) <= 1.0
+
+
+def _scaled_squared(offset: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """``(offset / axis)^2``; a zero-width axis (a deterministic output) holds only offset 0."""
+    safe = np.where(axis > 0, axis, 1.0)
+    return np.where(axis > 0, (offset / safe) ** 2, np.where(offset == 0, 0.0, np.inf))
 
 
 def _matching_steps(measured: pd.DataFrame, ellipses: xr.Dataset) -> np.ndarray:

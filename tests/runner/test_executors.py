@@ -1,0 +1,52 @@
+"""Serial, local processes and Dask give identical results for the same seed."""
+
+from __future__ import annotations
+
+import pytest
+from runner_helpers import ishigami_study, read_summary, results_only
+
+from uqmob.executors import make_executor
+from uqmob.runner import run_study
+from uqmob.study import parse_study
+
+METHODS = (
+    '\n[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 64\n',
+    '\n[[methods]]\nname = "lhs"\nkind = "latin-hypercube"\nsamples = 32\n',
+    '\n[[methods]]\nname = "pce"\nkind = "pce"\norder = 3\n',
+)
+
+
+@pytest.fixture(scope="module")
+def study():
+    return parse_study(ishigami_study(methods=METHODS, extra="[scenario]\nn_time = 3\n"), "executors.toml")
+
+
+@pytest.fixture(scope="module")
+def serial_summary(study, tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    run_study(study, out, make_executor("serial"), report=False)
+    return read_summary(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("kind", "workers"), [("process", 2), ("dask", 2)])
+def test_executor_gives_the_serial_results(kind, workers, study, serial_summary, tmp_path):
+    with make_executor(kind, workers) as executor:
+        assert executor.workers == workers
+        run = run_study(study, tmp_path, executor, report=False)
+    assert run.executor.startswith(kind)
+    summary = read_summary(tmp_path)
+    assert results_only(summary) == results_only(serial_summary)
+    assert summary["methods"]["mc"]["runs"] == 64 and summary["methods"]["pce"]["runs"] == 40
+
+
+def test_batch_size_does_not_change_the_results(study, serial_summary, tmp_path):
+    """Ishigami computes each sample alone, so even the batch size leaves the results bit-identical."""
+    run_study(study, tmp_path, batch_size=5, report=False)
+    assert results_only(read_summary(tmp_path)) == results_only(serial_summary)
+
+
+def test_a_different_seed_gives_different_results(study, serial_summary, tmp_path):
+    other = parse_study(study.text.replace("seed = 11", "seed = 12"), "executors.toml")
+    run_study(other, tmp_path, report=False)
+    assert read_summary(tmp_path)["methods"]["mc"]["final"] != serial_summary["methods"]["mc"]["final"]
