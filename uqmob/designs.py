@@ -18,13 +18,15 @@ Kinds
 ``srsm``
     Isukapalli's efficient collocation for an expansion of total degree ``order``: candidates are
     the tensor grid of the roots of the degree ``order + 1`` orthogonal polynomial of each standard
-    variable (the Hermite polynomial for normal inputs) plus its mean (the origin), taken nearest
+    variable (the Hermite polynomial for normal inputs) and its mean (the origin), taken nearest
     the origin first (distance ``sum_i ((xi_i - E xi_i) / sd xi_i)^2``; ties broken by a permutation
     drawn from ``seed``). Points are first chosen greedily so that the regression matrix reaches
     full rank, then the remaining slots are filled nearest-first. When the grid runs out (for two
     inputs at order 2 it has 9 points and the default size is 12), the roots of the next-higher
-    polynomial (degree ``order + 2``, then ``order + 3``, ...) are added to the candidates, again
-    nearest the origin first, so the design stays deterministic and in the high-probability region.
+    polynomial (degree ``order + 2``, then ``order + 3``, ...), again with the mean, make the next
+    candidates, nearest the origin first, so the design stays in the high-probability region. (For
+    two normal inputs at order 2 the last 3 of 12 points are three of ``(0, ±0.742)``,
+    ``(±0.742, 0)``.)
 """
 
 from __future__ import annotations

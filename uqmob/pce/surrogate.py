@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numba
 import numpy as np
 
 from uqmob.pce.basis import Basis
@@ -67,10 +68,42 @@ def exceedance(
     >>> exceedance(Basis(space, 1), np.array([[0.0], [1.0]]), xi, np.array(0.5)).tolist()
     [0.5]
     """
-    count = np.zeros(coefficients.shape[1])
-    for _, block in iter_blocks(basis, coefficients, xi, chunk_bytes):
-        count += (block > threshold).sum(axis=0)
-    return count / xi.shape[1]
+    n = xi.shape[1]
+    thresholds = np.broadcast_to(np.asarray(threshold, dtype=float), (coefficients.shape[1],)).copy()
+    coefficients = np.ascontiguousarray(coefficients, dtype=float)
+    rows = max(1, int(chunk_bytes // (8 * basis.n_terms)))
+    count = np.zeros(coefficients.shape[1], dtype=np.int64)
+    for start in range(0, n, rows):
+        psi = basis.evaluate(xi[:, start : start + rows])
+        count += _count_above(psi, coefficients, thresholds)
+    return count / n
+
+
+@numba.njit(parallel=True, cache=False)
+def _count_above(psi: np.ndarray, coefficients: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """Per column, how many rows of ``psi @ coefficients`` exceed the threshold.
+
+    Fused so that the ``(n, n_columns)`` values never exist in memory: each thread takes a
+    cache-sized block of points and runs through every column.
+    """
+    n, n_terms = psi.shape
+    n_columns = coefficients.shape[1]
+    block = 2048
+    n_blocks = (n + block - 1) // block
+    counts = np.zeros((n_blocks, n_columns), dtype=np.int64)
+    for b in numba.prange(n_blocks):
+        start = b * block
+        stop = min(start + block, n)
+        for j in range(n_columns):
+            above = 0
+            for i in range(start, stop):
+                value = 0.0
+                for k in range(n_terms):
+                    value += psi[i, k] * coefficients[k, j]
+                if value > thresholds[j]:
+                    above += 1
+            counts[b, j] = above
+    return counts.sum(axis=0)
 
 
 def quantiles(
