@@ -1,0 +1,250 @@
+"""The ``numpy-rover`` backend: the paper's four-wheeled rover, all samples of a batch in one run.
+
+Every sample of a batch advances in the same array operations (sample x wheel x ...), so a
+500-sample Monte Carlo is one simulation. The wheel-soil model is a plug-in, found by name in the
+``uqmob.terrain_models`` registry. See ``docs/rover.md`` for the model, frames and integrator.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import numba
+import numpy as np
+import xarray as xr
+
+from uqmob.backend import BaseBackend, ParameterInfo
+from uqmob.contract import SAMPLE
+from uqmob.errors import UserInputError
+from uqmob_numpy_rover.frames import Slope
+from uqmob_numpy_rover.outputs import rover_dataset
+from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
+from uqmob_numpy_rover.simulation import Drive, RoverSystem, Trajectory, run
+from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.vehicle import vehicle_parameters
+from uqmob_terramechanics.protocol import TerrainModel
+from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
+from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
+from uqmob_terramechanics.soil import soil_parameters
+
+#: Options the rover passes to a terrain model unless the user sets them. The Ishigami model's
+#: bulldozing force jumps with sign(slip angle); a ramp over 1 deg keeps a straight run on flat ground
+#: exactly symmetric instead of chattering on round-off (no effect at the 10-40 deg of a side slope).
+DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
+    "ishigami-wheel": {"bulldozing_ramp": math.radians(1.0)}
+}
+
+#: Below this many samples the compiled wheel kernel runs on one thread (thread start-up costs more).
+SMALL_BATCH = 64
+
+# (lower, lower inclusive, upper, upper inclusive) of each parameter a sample may take.
+_VALID: dict[str, tuple[float, bool, float, bool]] = {
+    "cohesion": (0.0, True, math.inf, False),
+    "friction_angle": (0.0, True, 90.0, False),
+    "k_c": (0.0, True, math.inf, False),
+    "k_phi": (0.0, True, math.inf, False),
+}
+
+
+class NumpyRover(BaseBackend):
+    """The paper's rover on a planar slope, batched over samples (numpy + the terrain model's kernel).
+
+    Parameters
+    ----------
+    terrain_model : str
+        Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
+    terrain_options : mapping, optional
+        Options of that model (merged over :data:`DEFAULT_TERRAIN_OPTIONS`).
+    damping_ratio : float
+        Damping ratio of the vertical soil damper (default 0.5).
+    creep_speed : float
+        Speed [m/s] below which horizontal wheel forces fade out (default 1 mm/s).
+    jacobian_interval : int
+        Integration steps between refreshes of the wheel-force Jacobian (default 1: every step).
+    gravity : float
+        [m/s^2], default 9.81 (the paper's experiments ran on Earth).
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> rover = NumpyRover()
+    >>> inputs = xr.Dataset({"cohesion": ("sample", [7000.0, 9000.0])})
+    >>> out = rover.simulate(inputs, {"duration_s": 1.0, "slope_deg": 0.0})
+    >>> out["x"].sizes, out["status"].values.tolist()
+    (Frozen({'sample': 2, 'time': 3}), ['ok', 'ok'])
+    """
+
+    name = "numpy-rover"
+    description = (
+        "The paper's 4-wheeled rover on a planar slope, batched numpy dynamics with a terrain plug-in"
+    )
+    SCENARIO_KEYS = SCENARIO_KEYS
+
+    def __init__(
+        self,
+        terrain_model: str = DEFAULT_TERRAIN_MODEL,
+        terrain_options: Mapping[str, Any] | None = None,
+        damping_ratio: float = 0.5,
+        creep_speed: float = DEFAULT_CREEP_SPEED,
+        jacobian_interval: int = 1,
+        gravity: float = 9.81,
+    ) -> None:
+        for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise UserInputError(f"{self.name} option {option} = {value!r}: must be a finite number >= 0")
+        if not (isinstance(gravity, int | float) and math.isfinite(gravity) and gravity > 0.0):
+            raise UserInputError(f"{self.name} option gravity = {gravity!r}: must be a positive number")
+        if not (isinstance(jacobian_interval, int) and jacobian_interval >= 1):
+            raise UserInputError(
+                f"{self.name} option jacobian_interval = {jacobian_interval!r}: must be an integer >= 1"
+            )
+        self.terrain_model = str(terrain_model)
+        self.terrain_options = {
+            **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
+            **dict(terrain_options or {}),
+        }
+        self.damping_ratio = float(damping_ratio)
+        self.creep_speed = float(creep_speed)
+        self.jacobian_interval = int(jacobian_interval)
+        self.gravity = float(gravity)
+        self._model: TerrainModel | None = None
+
+    # -- declarations ---------------------------------------------------------------------------
+    def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
+        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle."""
+        sc = parse_scenario(self.resolve_scenario(scenario))
+        return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
+
+    def example_scenario(self) -> dict[str, Any]:
+        """A short, cheap side-slope traverse for the conformance checks."""
+        return {"duration_s": 1.0, "output_interval_s": 0.5, "dt_s": 0.02}
+
+    @property
+    def model(self) -> TerrainModel:
+        """The terrain model, loaded on first use."""
+        if self._model is None:
+            self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
+        return self._model
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_model"] = None  # rebuilt from its name and options after unpickling
+        return state
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
+            f"terrain_options={self.terrain_options!r}, "
+            f"damping_ratio={self.damping_ratio!r}, creep_speed={self.creep_speed!r}, "
+            f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r})"
+        )
+
+    # -- running --------------------------------------------------------------------------------
+    def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
+        """Run every sample of ``inputs`` under ``scenario`` in one batched simulation."""
+        self.check_inputs(inputs, scenario)
+        resolved = self.resolve_scenario(scenario)
+        sc = parse_scenario(resolved)
+        values = self.parameter_values(inputs, resolved)
+        n = inputs.sizes[SAMPLE]
+        invalid = _invalid_samples(values, self.parameters(resolved))
+        for name, bad in invalid.items():  # run a harmless stand-in; reported as failed below
+            values[name] = np.where(bad, self.parameters(resolved)[name].nominal, values[name])
+        system = self.build_system(sc, values, n)
+        with _kernel_threads(n):
+            trajectory = run(system, sc.duration_s, sc.dt_s, sc.output_interval_s, self.jacobian_interval)
+        status = list(trajectory.status)
+        for i, reasons in enumerate(zip(*invalid.values(), strict=True) if invalid else []):
+            bad_names = [name for name, bad in zip(invalid, reasons, strict=True) if bad]
+            if bad_names:
+                status[i] = "invalid input: " + ", ".join(f"{k} = {inputs[k].values[i]!r}" for k in bad_names)
+        sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
+        out = _dataset(trajectory, sample, status, sc)
+        failed = np.array([s.startswith("invalid input") for s in status])
+        if failed.any():
+            out = out.where(~xr.DataArray(failed, dims=SAMPLE))
+            out["status"] = (SAMPLE, np.asarray(status, dtype=object), out["status"].attrs)
+        return out
+
+    def build_system(self, sc: RoverScenario, values: Mapping[str, np.ndarray], n: int) -> RoverSystem:
+        """The batched rover for ``n`` samples with per-sample parameter ``values``."""
+        soil = sc.soil.replace(**{k: values[k] for k in SOIL_FIELDS if k in values})
+        vehicle = sc.vehicle.replace(**{k: values[k] for k in vehicle_parameters() if k in values})
+        return RoverSystem(
+            vehicle=vehicle,
+            soil=soil,
+            model=self.model,
+            slope=Slope(sc.slope_deg, sc.heading_deg),
+            drive=Drive(sc.wheel_speed_rad_s, np.deg2rad(sc.steering_deg)),
+            n=n,
+            gravity=self.gravity,
+            damping_ratio=self.damping_ratio,
+            creep_speed=self.creep_speed,
+        )
+
+
+def _invalid_samples(
+    values: Mapping[str, np.ndarray], params: Mapping[str, ParameterInfo]
+) -> dict[str, np.ndarray]:
+    """Per parameter, which samples hold a value the model cannot run (non-finite, out of range)."""
+    out = {}
+    for name in params:
+        v = values[name]
+        low, low_inc, high, high_inc = _VALID.get(name, (0.0, False, math.inf, False))
+        with np.errstate(invalid="ignore"):
+            ok = (
+                np.isfinite(v)
+                & ((v >= low) if low_inc else (v > low))
+                & ((v <= high) if high_inc else (v < high))
+            )
+        if not ok.all():
+            out[name] = ~ok
+    return out
+
+
+def _dataset(traj: Trajectory, sample: np.ndarray, status: list[str], sc: RoverScenario) -> xr.Dataset:
+    angles = np.rad2deg(traj.roll_pitch_yaw)
+    yaw = np.rad2deg(np.unwrap(traj.roll_pitch_yaw[..., 2], axis=1))
+    body = {
+        "x": traj.position[..., 0],
+        "y": traj.position[..., 1],
+        "z": traj.position[..., 2],
+        "roll": angles[..., 0],
+        "pitch": angles[..., 1],
+        "yaw": yaw,
+    }
+    f = traj.wheel_forces
+    wheels = {
+        "slip_ratio": traj.slip_ratio,
+        "slip_angle": np.rad2deg(traj.slip_angle),
+        "sinkage": traj.sinkage,
+        "fx": f[..., 0],
+        "fy": f[..., 1],
+        "fz": f[..., 2],
+        "torque": f[..., 3],
+    }
+    attrs = {
+        "backend": NumpyRover.name,
+        "soil": sc.soil.name,
+        "slope_deg": sc.slope_deg,
+        "heading_deg": sc.heading_deg,
+        "dt_s": sc.dt_s,
+    }
+    return rover_dataset(sample, traj.time, body, wheels, status, attrs)
+
+
+@contextlib.contextmanager
+def _kernel_threads(n: int) -> Iterator[None]:
+    """One numba thread for small batches: a parallel launch costs more than it saves there."""
+    if n >= SMALL_BATCH:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)

@@ -1,0 +1,112 @@
+"""The rover's output Dataset: the names, dims and units other parts of uqmob rely on.
+
+Dims ``sample``, ``time`` and ``wheel`` (coordinates ``front_left``, ``front_right``, ``rear_left``,
+``rear_right``). Variables: ``x``, ``y``, ``z`` [m] of the centre of mass in the world frame (x
+along the initial heading, y horizontal to the left, uphill in the paper's side-slope scenario, z
+up; see :mod:`uqmob_numpy_rover.frames`); ``roll``, ``pitch``, ``yaw`` [deg] (z-y-x Euler angles,
+yaw unwrapped over time); per wheel ``slip_ratio`` [1], ``slip_angle`` [deg], ``sinkage`` [m],
+``fx``, ``fy``, ``fz`` [N] and ``torque`` [N m] in the wheel frame (the soil's action on the wheel);
+``status`` per sample. Shared by the numpy and PyBullet rover backends.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import xarray as xr
+
+from uqmob.contract import SAMPLE, STATUS, TIME, WHEEL
+from uqmob_numpy_rover.vehicle import WHEEL_NAMES
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """Units and long name of one output variable."""
+
+    units: str
+    long_name: str
+
+
+BODY_OUTPUTS: dict[str, OutputSpec] = {
+    "x": OutputSpec("m", "centre of mass x (along the initial heading)"),
+    "y": OutputSpec("m", "centre of mass y (horizontal, left of the initial heading; uphill at heading 0)"),
+    "z": OutputSpec("m", "centre of mass height"),
+    "roll": OutputSpec("deg", "roll angle (z-y-x Euler; positive lifts the left side)"),
+    "pitch": OutputSpec("deg", "pitch angle (z-y-x Euler; positive lowers the nose)"),
+    "yaw": OutputSpec("deg", "yaw angle (z-y-x Euler; positive turns left)"),
+}
+WHEEL_OUTPUTS: dict[str, OutputSpec] = {
+    "slip_ratio": OutputSpec("1", "longitudinal slip ratio, eq. (18)"),
+    "slip_angle": OutputSpec("deg", "slip angle, eq. (19)"),
+    "sinkage": OutputSpec("m", "wheel sinkage below the terrain surface"),
+    "fx": OutputSpec("N", "drawbar pull on the wheel (wheel frame, forward)"),
+    "fy": OutputSpec("N", "side force on the wheel (wheel frame, left)"),
+    "fz": OutputSpec("N", "normal force on the wheel (terrain normal, up)"),
+    "torque": OutputSpec("N m", "resistive torque on the wheel about its axle"),
+}
+
+
+def rover_dataset(
+    sample: Sequence[Any] | Array,
+    time: Array,
+    body: Mapping[str, Array],
+    wheels: Mapping[str, Array],
+    status: Sequence[str],
+    attrs: Mapping[str, Any] | None = None,
+) -> xr.Dataset:
+    """Assemble the output Dataset.
+
+    Parameters
+    ----------
+    sample : sequence
+        The ``sample`` coordinate.
+    time : ndarray, shape (t,)
+        Output times [s].
+    body : mapping
+        Every name of :data:`BODY_OUTPUTS` to an array (sample, time), angles in degrees.
+    wheels : mapping
+        Every name of :data:`WHEEL_OUTPUTS` to an array (sample, time, wheel), angles in degrees.
+    status : sequence of str
+        ``"ok"`` or the reason a sample failed.
+    attrs : mapping, optional
+        Dataset attributes (e.g. the scenario).
+
+    Examples
+    --------
+    >>> n, t = 2, 3
+    >>> ds = rover_dataset([0, 1], np.arange(t) * 0.5,
+    ...                    {k: np.zeros((n, t)) for k in BODY_OUTPUTS},
+    ...                    {k: np.zeros((n, t, 4)) for k in WHEEL_OUTPUTS}, ["ok", "ok"])
+    >>> dict(ds.sizes), ds["slip_angle"].attrs["units"], ds["time"].attrs["units"]
+    ({'sample': 2, 'time': 3, 'wheel': 4}, 'deg', 's')
+    """
+    data: dict[str, Any] = {}
+    for name, spec in BODY_OUTPUTS.items():
+        data[name] = (
+            (SAMPLE, TIME),
+            np.asarray(body[name]),
+            {"units": spec.units, "long_name": spec.long_name},
+        )
+    for name, spec in WHEEL_OUTPUTS.items():
+        data[name] = (
+            (SAMPLE, TIME, WHEEL),
+            np.asarray(wheels[name]),
+            {"units": spec.units, "long_name": spec.long_name},
+        )
+    data[STATUS] = (
+        SAMPLE,
+        np.asarray(list(status), dtype=object),
+        {"long_name": "'ok' or why the run failed"},
+    )
+    coords = {
+        SAMPLE: np.asarray(sample),
+        TIME: (TIME, np.asarray(time, dtype=np.float64), {"units": "s", "long_name": "simulated time"}),
+        WHEEL: (WHEEL, np.asarray(WHEEL_NAMES, dtype=object), {"long_name": "wheel"}),
+    }
+    return xr.Dataset(data, coords=coords, attrs=dict(attrs or {}))

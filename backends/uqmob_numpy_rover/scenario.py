@@ -1,0 +1,172 @@
+"""The rover scenario: which keys a study's ``[scenario]`` table may set, and their checked values.
+
+Shared by every rover backend (numpy and PyBullet), so that a study runs unchanged on either.
+:func:`parse_scenario` turns a resolved scenario mapping (every key present, defaults filled in by
+:meth:`uqmob.backend.BaseBackend.resolve_scenario`) into a :class:`RoverScenario`, collecting every
+problem into one :class:`~uqmob.errors.ScenarioError` that names the key, the value and what is
+allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from uqmob.backend import ScenarioKey
+from uqmob.errors import ScenarioError, UserInputError
+from uqmob_numpy_rover.vehicle import Vehicle, get_vehicle
+from uqmob_terramechanics.soil import Soil, get_soil
+
+SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
+    ScenarioKey(
+        "soil", "soil preset name (lunar-simulant, toyoura-sand) or a table of soil numbers", "lunar-simulant"
+    ),
+    ScenarioKey(
+        "slope_deg", "side-slope angle of the planar terrain [deg] in [0, 45]; 0 is flat ground", 10.0
+    ),
+    ScenarioKey(
+        "heading_deg", "initial heading from the slope's contour line, positive toward uphill [deg]", 0.0
+    ),
+    ScenarioKey("duration_s", "simulated time [s]", 60.0),
+    ScenarioKey("wheel_speed_rad_s", "commanded wheel angular velocity [rad/s]: one number or four", 0.3),
+    ScenarioKey(
+        "steering_deg", "steering angle [deg], positive to the left: one number or four (held constant)", 0.0
+    ),
+    ScenarioKey("dt_s", "integration step [s]", 0.02),
+    ScenarioKey("output_interval_s", "time between outputs [s], a whole multiple of dt_s", 0.5),
+    ScenarioKey("vehicle", "table of vehicle fields overriding the paper's rover (see docs/rover.md)", None),
+)
+
+MAX_SLOPE_DEG = 45.0
+
+
+@dataclass(frozen=True)
+class RoverScenario:
+    """A checked scenario (angles in degrees as given; see :data:`SCENARIO_KEYS`).
+
+    Examples
+    --------
+    >>> sc = parse_scenario({k.name: k.default for k in SCENARIO_KEYS})
+    >>> sc.soil.name, sc.slope_deg, sc.n_steps, sc.output_every
+    ('lunar-simulant', 10.0, 3000, 25)
+    """
+
+    soil: Soil
+    vehicle: Vehicle
+    slope_deg: float
+    heading_deg: float
+    duration_s: float
+    wheel_speed_rad_s: npt.NDArray[np.float64]  # (4,)
+    steering_deg: npt.NDArray[np.float64]  # (4,)
+    dt_s: float
+    output_interval_s: float
+
+    @property
+    def n_steps(self) -> int:
+        """Number of integration steps."""
+        return round(self.duration_s / self.dt_s)
+
+    @property
+    def output_every(self) -> int:
+        """Integration steps between outputs."""
+        return round(self.output_interval_s / self.dt_s)
+
+
+def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
+    """Check a resolved scenario (all keys present) and convert it.
+
+    Raises
+    ------
+    ScenarioError
+        Listing every invalid value: key, value, what is allowed.
+
+    Examples
+    --------
+    >>> defaults = {k.name: k.default for k in SCENARIO_KEYS}
+    >>> parse_scenario({**defaults, "duration_s": -1.0})
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.ScenarioError: scenario duration_s = -1.0: must be a positive finite number
+    """
+    problems: list[str] = []
+
+    def number(key: str, low: float = -math.inf, high: float = math.inf, positive: bool = False) -> float:
+        value = resolved[key]
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        if ok and positive and not value > 0.0:
+            ok = False
+        if ok and not low <= value <= high:
+            ok = False
+        if not ok:
+            if positive:
+                allowed = "a positive finite number"
+            elif math.isinf(low) and math.isinf(high):
+                allowed = "a finite number"
+            else:
+                allowed = f"a number in [{low:g}, {high:g}]"
+            problems.append(f"scenario {key} = {value!r}: must be {allowed}")
+            return math.nan
+        return float(value)
+
+    def per_wheel(key: str, limit: float) -> npt.NDArray[np.float64]:
+        value = resolved[key]
+        items = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else [value]
+        ok = len(items) in (1, 4) and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= limit
+            for v in items
+        )
+        if not ok:
+            problems.append(
+                f"scenario {key} = {value!r}: must be one number or four (front_left, front_right, "
+                f"rear_left, rear_right), each finite with magnitude <= {limit:g}"
+            )
+            return np.zeros(4)
+        return np.broadcast_to(np.asarray(items, dtype=np.float64), (4,)).copy()
+
+    soil = vehicle = None
+    try:
+        soil = get_soil(resolved["soil"])
+    except UserInputError as exc:
+        problems.append(f"scenario soil = {resolved['soil']!r}: {exc}")
+    try:
+        vehicle = get_vehicle(resolved["vehicle"])
+    except UserInputError as exc:
+        problems.append(f"scenario vehicle: {exc}")
+    slope = number("slope_deg", 0.0, MAX_SLOPE_DEG)
+    heading = number("heading_deg")
+    duration = number("duration_s", positive=True)
+    wheel_speed = per_wheel("wheel_speed_rad_s", 100.0)
+    steering = per_wheel("steering_deg", 89.0)
+    dt = number("dt_s", high=1.0, positive=True)
+    interval = number("output_interval_s", positive=True)
+    if not problems:
+        ratio = interval / dt
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+            problems.append(
+                f"scenario output_interval_s = {resolved['output_interval_s']!r}: must be a whole multiple "
+                f"of dt_s = {dt:g}"
+            )
+        if duration < interval * (1.0 - 1e-9):
+            problems.append(
+                f"scenario duration_s = {resolved['duration_s']!r}: must be at least "
+                f"output_interval_s = {interval:g}"
+            )
+    if problems:
+        raise ScenarioError("; ".join(problems))
+    assert soil is not None and vehicle is not None
+    return RoverScenario(
+        soil=soil,
+        vehicle=vehicle,
+        slope_deg=slope,
+        heading_deg=heading,
+        duration_s=duration,
+        wheel_speed_rad_s=wheel_speed,
+        steering_deg=steering,
+        dt_s=dt,
+        output_interval_s=interval,
+    )

@@ -1,0 +1,323 @@
+"""One batched traverse: the rover on its slope, stepped in time, recorded every output interval.
+
+:class:`RoverSystem` puts the pieces together for ``n`` samples (vehicle, soil, terrain model,
+slope, drive); :func:`run` starts the rovers at rest on the terrain, settled to the sinkage that
+carries their weight, and integrates with :mod:`uqmob_numpy_rover.integrator`. Every sample of the
+batch advances in the same array operations; a sample that fails (diverges, tips over, sinks) is
+frozen and reported, and the others go on untouched.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from uqmob_numpy_rover.dynamics import RoverState, body_forces, mass_matrix, wheel_geometry, wrench_map
+from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
+from uqmob_numpy_rover.integrator import advance, velocity_increment
+from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.vehicle import Vehicle, mass_properties
+from uqmob_numpy_rover.wheel_contact import ContactResult, WheelContact
+from uqmob_terramechanics.protocol import TerrainModel
+from uqmob_terramechanics.soil import Soil
+from uqmob_terramechanics.wheel import Wheel
+
+Array = npt.NDArray[np.float64]
+
+OK = "ok"
+#: Limits beyond which a sample counts as failed.
+MAX_SPEED = 5.0  # m/s, |v| of the centre of mass (the rover drives at about 0.01 m/s)
+MAX_ANGULAR_SPEED = 20.0  # rad/s
+MAX_TILT_DEG = 60.0  # angle between the body's up axis and the terrain normal
+STUCK_SPEED_FRACTION = 0.05  # of the rim speed, over the last quarter of the run
+
+
+@dataclass(frozen=True)
+class Drive:
+    """What the wheels are told to do: joint speed [rad/s] and steering angle [rad], per wheel."""
+
+    wheel_speed: Array  # (4,)
+    steering: Array  # (4,)
+
+
+class RoverSystem:
+    """The batched rover: mass properties, wheel contact and the terrain, for ``n`` samples.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Fields floats or arrays of shape (n,).
+    soil : Soil
+        Fields floats or arrays of shape (n,) (reshaped to (n, 1) against the wheels).
+    model : TerrainModel
+    slope : Slope
+    drive : Drive
+    n : int
+        Number of samples.
+    gravity : float
+        [m/s^2].
+    damping_ratio : float
+        zeta of the vertical soil damper (see :mod:`uqmob_numpy_rover.wheel_contact`).
+    creep_speed : float
+        Low-speed fade of the horizontal wheel forces [m/s] (see :mod:`uqmob_numpy_rover.slip`).
+    """
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        soil: Soil,
+        model: TerrainModel,
+        slope: Slope,
+        drive: Drive,
+        n: int,
+        gravity: float = 9.81,
+        damping_ratio: float = 0.5,
+        creep_speed: float = DEFAULT_CREEP_SPEED,
+    ) -> None:
+        self.n = n
+        self.slope = slope
+        self.drive = drive
+        self.gravity = gravity
+        self.radius = float(vehicle.wheel_radius)
+        self.props = mass_properties(vehicle, n)
+        self.wheel = Wheel(self.radius, float(vehicle.wheel_width))
+        self.soil = _per_sample(soil, n)
+        self.contact = WheelContact(model, self.soil, self.wheel, 0.0, creep_speed)
+        self.static_sinkage = self._static_sinkage()
+        stiffness = self._normal_stiffness(self.static_sinkage)
+        quarter_mass = self.props.mass[:, None] / 4.0
+        self.contact.damping = 2.0 * damping_ratio * np.sqrt(np.maximum(stiffness, 0.0) * quarter_mass)
+
+    # -- the resting rover --------------------------------------------------------------------------
+    def wheel_load(self) -> Array:
+        """A quarter of the weight component normal to the terrain [N], shape (n, 1)."""
+        alpha = np.deg2rad(self.slope.slope_deg)
+        return (self.props.mass * self.gravity * np.cos(alpha) / 4.0)[:, None]
+
+    def _static_sinkage(self, iterations: int = 60) -> Array:
+        """Sinkage at which the normal force carries the wheel load (no slip), by bisection, (n, 1)."""
+        target = self.wheel_load()
+        low, high = np.zeros_like(target), np.full_like(target, self.radius)
+        zero = np.zeros_like(target)
+        for _ in range(iterations):
+            mid = 0.5 * (low + high)
+            fz = self.contact.soil_forces(mid, zero, zero)[..., 2]
+            low, high = np.where(fz < target, mid, low), np.where(fz < target, high, mid)
+        return 0.5 * (low + high)
+
+    def _normal_stiffness(self, sinkage: Array) -> Array:
+        zero = np.zeros_like(sinkage)
+        step = 1e-7
+        upper = self.contact.soil_forces(sinkage + step, zero, zero)[..., 2]
+        lower = self.contact.soil_forces(np.maximum(sinkage - step, 0.0), zero, zero)[..., 2]
+        return np.asarray((upper - lower) / (sinkage + step - np.maximum(sinkage - step, 0.0)))
+
+    def initial_state(self) -> RoverState:
+        """At rest on the slope, body parallel to the terrain, every wheel at the static sinkage.
+
+        The centre of mass starts straight above the world origin (where the terrain surface crosses
+        z = 0), so ``x = y = 0`` at t = 0.
+        """
+        n = self.n
+        rotation = np.broadcast_to(self.slope.initial_attitude(), (n, 3, 3)).copy()
+        # Height of the centre of mass above the surface: com_height less the sinkage.
+        above = -self.props.wheel_offsets[:, 0, 2] + self.radius - self.static_sinkage[:, 0]
+        alpha = np.deg2rad(self.slope.slope_deg)
+        position = np.zeros((n, 3))
+        position[:, 2] = above / np.cos(alpha)
+        return RoverState(position, rotation, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)))
+
+    # -- forces -----------------------------------------------------------------------------------
+    def evaluate(self, state: RoverState, local_jacobian: Array | None, refresh: bool) -> Evaluation:
+        """All forces on the rovers and the Jacobians of the wheel forces.
+
+        ``local_jacobian`` is the wheel Jacobian from an earlier step, reused when ``refresh`` is
+        false (it must then be given).
+        """
+        geo = wheel_geometry(state, self.props.wheel_offsets, self.drive.steering, self.slope, self.radius)
+        u = np.concatenate([state.velocity, state.angular_velocity], axis=1)
+        local = (geo.rows @ u[:, None, :, None])[..., 0]
+        local[..., 3] += self.radius * self.drive.wheel_speed
+        result = self.contact.evaluate(
+            local[..., 0], local[..., 1], local[..., 2], local[..., 3], geo.sinkage, jacobian=refresh
+        )
+        jac = result.jacobian if refresh else local_jacobian
+        assert jac is not None
+        to_wrench = wrench_map(geo)
+        wheel_wrench = (to_wrench @ result.forces[..., None])[..., 0].sum(axis=1)
+        # Sum over wheels k and local outputs a of map[k, :, a] (d f_a / d q) rows[k]: one matmul.
+        n = self.n
+        stacked_map = to_wrench.transpose(0, 2, 1, 3).reshape(n, 6, 16)
+        damping = stacked_map @ (jac[..., :4] @ geo.rows).reshape(n, 16, 6)
+        stiffness = stacked_map @ (jac[..., 4, None] * geo.rows[..., None, 2, :]).reshape(n, 16, 6)
+        m, inertia = mass_matrix(self.props.mass, self.props.inertia, state.rotation)
+        spin = self.props.wheel_spin_inertia[:, None, None] * self.drive.wheel_speed[None, :, None] * geo.axle
+        force = wheel_wrench + body_forces(self.props.mass, inertia, state, spin.sum(axis=1), self.gravity)
+        return Evaluation(geo.sinkage, result, jac, force, m, damping, stiffness, u)
+
+    def mechanical_energy(self, state: RoverState) -> Array:
+        """Kinetic plus gravitational potential energy [J], shape (n,) (wheel spin at its joint speed)."""
+        _, inertia = mass_matrix(self.props.mass, self.props.inertia, state.rotation)
+        w = state.angular_velocity
+        kinetic = 0.5 * self.props.mass * np.sum(state.velocity**2, axis=1)
+        kinetic += 0.5 * np.einsum("ni,nij,nj->n", w, inertia, w)
+        return np.asarray(kinetic + self.props.mass * self.gravity * state.position[:, 2])
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """Forces at one state: per-wheel results and the assembled (n, 6) / (n, 6, 6) arrays."""
+
+    sinkage: Array
+    contact: ContactResult
+    local_jacobian: Array
+    force: Array
+    mass_matrix: Array
+    damping: Array
+    stiffness: Array
+    velocity: Array
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """What a run recorded at every output time (arrays over (n, time, ...))."""
+
+    time: Array
+    position: Array  # (n, t, 3)
+    roll_pitch_yaw: Array  # (n, t, 3) rad
+    slip_ratio: Array  # (n, t, 4)
+    slip_angle: Array  # (n, t, 4) rad
+    sinkage: Array
+    wheel_forces: Array  # (n, t, 4, 4): fx, fy, fz, torque
+    status: list[str]
+    final_state: RoverState
+
+
+def run(
+    system: RoverSystem,
+    duration: float,
+    dt: float,
+    output_interval: float,
+    jacobian_interval: int = 1,
+    state: RoverState | None = None,
+) -> Trajectory:
+    """Integrate every sample from ``state`` (default: :meth:`RoverSystem.initial_state`).
+
+    Steps: ``round(duration/dt)``; outputs every ``round(output_interval/dt)`` steps, t = 0 included.
+    """
+    n_steps = round(duration / dt)
+    every = max(1, round(output_interval / dt))
+    n_out = n_steps // every + 1
+    n = system.n
+    state = system.initial_state() if state is None else state
+    rec = _Recorder(n, n_out)
+    alive = np.ones(n, dtype=bool)
+    status = [OK] * n
+    jac: Array | None = None
+    wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
+    for step in range(n_steps + 1):
+        ev = system.evaluate(state, jac, refresh=(step % jacobian_interval == 0) or jac is None)
+        jac = ev.local_jacobian
+        sank = alive & (ev.sinkage.max(axis=1) >= system.radius)
+        _fail(status, alive, sank, "stuck: a wheel sank deeper than its radius", step * dt)
+        if step % every == 0:
+            rec.record(step // every, state, ev, alive)
+        if step == n_steps:
+            break
+        matrix = np.where(alive[:, None, None], ev.mass_matrix, np.eye(6))
+        force = np.where(alive[:, None], ev.force, 0.0)
+        damping = np.where(alive[:, None, None], ev.damping, 0.0)
+        stiffness = np.where(alive[:, None, None], ev.stiffness, 0.0)
+        du = velocity_increment(matrix, force, damping, stiffness, ev.velocity, dt)
+        new = advance(state, ev.velocity + du, wheel_speed, dt)
+        diverged = alive & ~_sane(new)
+        _fail(status, alive, diverged, "diverged", (step + 1) * dt)
+        tipped = alive & (_tilt_deg(new, system.slope) > MAX_TILT_DEG)
+        _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
+        state = new.select(alive, state)
+    _flag_stuck(status, rec, system, dt * every)
+    return rec.trajectory(np.arange(n_out) * every * dt, status, state)
+
+
+def _per_sample(soil: Soil, n: int) -> Soil:
+    """The soil with every array field shaped (n, 1), to broadcast against the wheel axis."""
+    from uqmob_terramechanics.soil import NUMERIC_FIELDS
+
+    changes = {}
+    for name in NUMERIC_FIELDS:
+        value = np.asarray(getattr(soil, name), dtype=np.float64)
+        if value.ndim:
+            changes[name] = np.broadcast_to(value.reshape(-1), (n,)).reshape(n, 1)
+    return soil.replace(**changes) if changes else soil
+
+
+def _sane(state: RoverState) -> Array:
+    finite = np.isfinite(state.position).all(axis=1) & np.isfinite(state.rotation).all(axis=(1, 2))
+    finite &= np.isfinite(state.velocity).all(axis=1) & np.isfinite(state.angular_velocity).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        slow = (np.linalg.norm(state.velocity, axis=1) < MAX_SPEED) & (
+            np.linalg.norm(state.angular_velocity, axis=1) < MAX_ANGULAR_SPEED
+        )
+    return np.asarray(finite & slow)
+
+
+def _tilt_deg(state: RoverState, slope: Slope) -> Array:
+    up = state.rotation[:, :, 2]
+    with np.errstate(invalid="ignore"):
+        return np.asarray(np.rad2deg(np.arccos(np.clip(up @ slope.normal, -1.0, 1.0))))
+
+
+def _fail(status: list[str], alive: Array, newly: Array, reason: str, t: float) -> None:
+    for i in np.flatnonzero(newly):
+        status[i] = f"{reason} at t = {t:.3f} s"
+    alive &= ~newly
+
+
+def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem, interval: float) -> None:
+    """Mark samples that barely moved over the last quarter of the run while their wheels turned."""
+    rim = system.radius * float(np.mean(np.abs(system.drive.wheel_speed)))
+    n_out = rec.position.shape[1]
+    first = (3 * (n_out - 1)) // 4
+    if rim == 0.0 or n_out - 1 - first < 1:
+        return
+    span = (n_out - 1 - first) * interval
+    with np.errstate(invalid="ignore"):
+        speed = np.linalg.norm(rec.position[:, -1] - rec.position[:, first], axis=1) / span
+    for i in np.flatnonzero(speed < STUCK_SPEED_FRACTION * rim):
+        if status[i] == OK:
+            status[i] = (
+                f"stuck: {speed[i]:.2g} m/s over the last quarter of the run (rim speed {rim:.3g} m/s)"
+            )
+
+
+class _Recorder:
+    def __init__(self, n: int, n_out: int) -> None:
+        self.position = np.full((n, n_out, 3), np.nan)
+        self.angles = np.full((n, n_out, 3), np.nan)
+        self.slip = np.full((n, n_out, 4, 2), np.nan)
+        self.sinkage = np.full((n, n_out, 4), np.nan)
+        self.forces = np.full((n, n_out, 4, 4), np.nan)
+
+    def record(self, k: int, state: RoverState, ev: Evaluation, alive: Array) -> None:
+        a = alive
+        self.position[a, k] = state.position[a]
+        self.angles[a, k] = roll_pitch_yaw(state.rotation[a])
+        self.slip[a, k, :, 0] = ev.contact.slip_ratio[a]
+        self.slip[a, k, :, 1] = ev.contact.slip_angle[a]
+        self.sinkage[a, k] = ev.sinkage[a]
+        self.forces[a, k] = ev.contact.forces[a]
+
+    def trajectory(self, time: Array, status: list[str], final: RoverState) -> Trajectory:
+        return Trajectory(
+            time=time,
+            position=self.position,
+            roll_pitch_yaw=self.angles,
+            slip_ratio=self.slip[..., 0],
+            slip_angle=self.slip[..., 1],
+            sinkage=self.sinkage,
+            wheel_forces=self.forces,
+            status=status,
+            final_state=final,
+        )

@@ -1,0 +1,145 @@
+"""Each wheel's force and torque from the terrain model, and their derivatives, in the wheel frame.
+
+The rover talks to the wheel-soil model only through the plug-in protocol of
+:mod:`uqmob_terramechanics.protocol`: ``forces(WheelState(sinkage, slip_ratio, slip_angle), soil,
+wheel)``. This module turns the wheel's local velocities into that state (mirroring and low-speed
+fade from :mod:`uqmob_numpy_rover.slip`), adds a vertical damper to the soil's normal force, and
+differentiates the result for the semi-implicit integrator.
+
+Local variables of a wheel, ``q = (vx, vy, vz, rim, h)``: the wheel-centre velocity along the
+wheel's heading, to its left and along the terrain normal [m/s], the rim speed ``r w`` [m/s] and the
+sinkage [m]. Local outputs ``f = (fx, fy, fz, torque)`` follow the protocol's conventions.
+
+Vertical damping: the soil's normal force is a stiff spring in the sinkage (about 60 kN/m per
+wheel at the lunar simulant's 1 mm static sinkage), with nothing to dissipate a bounce. A linear
+damper ``-c vz`` acts while the wheel touches the soil, with ``c = 2 zeta sqrt(k m/4)`` from the
+normal stiffness ``k`` at the static sinkage and a quarter of the rover's mass ``m``; ``zeta``
+(default 0.5) is the damping ratio. The total normal force never pulls (it is clipped at zero).
+
+Derivatives: those of the terrain model with respect to slip ratio, slip angle and sinkage are
+forward differences, computed in one call of the model on a stacked batch (base state and three
+perturbed copies), then chained analytically to ``q``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED, wheel_slip
+from uqmob_terramechanics.protocol import TerrainModel, WheelState
+from uqmob_terramechanics.soil import Soil
+from uqmob_terramechanics.wheel import Wheel
+
+Array = npt.NDArray[np.float64]
+
+#: Finite-difference steps in slip ratio [1], slip angle [rad] and sinkage [m].
+_STEP_SLIP, _STEP_ANGLE, _STEP_SINKAGE = 1e-6, 1e-6, 1e-8
+
+
+@dataclass(frozen=True, eq=False)
+class ContactResult:
+    """Local forces of every wheel and what the outputs report.
+
+    Attributes
+    ----------
+    forces : ndarray, shape (..., 4)
+        ``(fx, fy, fz, torque)`` acting on each wheel [N, N, N, N m].
+    jacobian : ndarray, shape (..., 4, 5) or None
+        ``d forces / d (vx, vy, vz, rim, h)``.
+    slip_ratio, slip_angle : ndarray
+        The slip the terrain model saw (slip angle in rad).
+    """
+
+    forces: Array
+    jacobian: Array | None
+    slip_ratio: Array
+    slip_angle: Array
+
+
+class WheelContact:
+    """The wheel forces of a batch of wheels in one soil (a batch of soils).
+
+    Parameters
+    ----------
+    model : TerrainModel
+        The wheel-soil model.
+    soil : Soil
+        Soil parameters, arrays broadcastable to the wheel shape ``(n, 4)`` (e.g. ``(n, 1)``).
+    wheel : Wheel
+        Wheel radius and width.
+    damping : ndarray
+        Vertical damping coefficient ``c`` of each wheel [N s/m], broadcastable to ``(n, 4)``.
+    creep_speed : float
+        Low-speed fade of the horizontal forces [m/s], see :mod:`uqmob_numpy_rover.slip`.
+    """
+
+    def __init__(
+        self,
+        model: TerrainModel,
+        soil: Soil,
+        wheel: Wheel,
+        damping: Array | float = 0.0,
+        creep_speed: float = DEFAULT_CREEP_SPEED,
+    ) -> None:
+        self.model = model
+        self.soil = soil
+        self.wheel = wheel
+        self.damping = np.asarray(damping, dtype=np.float64)
+        self.creep_speed = float(creep_speed)
+
+    def soil_forces(self, sinkage: Array, slip_ratio: Array, slip_angle: Array) -> Array:
+        """The terrain model's ``(fx, fy, fz, torque)`` on the last axis (no fade, no damping)."""
+        state = WheelState(sinkage=sinkage, slip_ratio=slip_ratio, slip_angle=slip_angle)
+        return self.model.forces(state, self.soil, self.wheel).as_array()
+
+    def evaluate(
+        self, vx: Array, vy: Array, vz: Array, rim: Array, h: Array, jacobian: bool
+    ) -> ContactResult:
+        """Forces on each wheel from its local velocities and sinkage (all of shape ``(n, 4)``)."""
+        slip = wheel_slip(vx, vy, rim, self.creep_speed)
+        s, beta = slip.slip_ratio, slip.slip_angle
+        if jacobian:
+            # Perturb away from the clip at |s| = 1 and |beta| = 90 deg so the difference sees the slope.
+            ds = np.where(s > 0.0, -_STEP_SLIP, _STEP_SLIP)
+            db = np.where(beta > 0.0, -_STEP_ANGLE, _STEP_ANGLE)
+            dh = _STEP_SINKAGE
+            stacked = self.soil_forces(
+                np.stack([h, h, h, h + dh]),
+                np.stack([s, s + ds, s, s]),
+                np.stack([beta, beta, beta + db, beta]),
+            )
+            raw = stacked[0]
+            d_s = (stacked[1] - raw) / ds[..., None]
+            d_beta = (stacked[2] - raw) / db[..., None]
+            d_h = (stacked[3] - raw) / dh
+        else:
+            raw = self.soil_forces(h, s, beta)
+
+        # Horizontal outputs get the fade (and the mirror for fx and torque); fz gets the damper.
+        sign = np.stack([slip.direction, np.ones_like(s), np.ones_like(s), slip.direction], axis=-1)
+        horizontal = np.array([1.0, 1.0, 0.0, 1.0])
+        factor = sign * (horizontal * slip.scale[..., None] + (1.0 - horizontal))
+        in_contact = h > 0.0
+        damper = np.where(in_contact, -self.damping * vz, 0.0)
+        fz_total = raw[..., 2] + damper
+        pulls = fz_total < 0.0
+        forces = factor * raw
+        forces[..., 2] = np.where(pulls, 0.0, fz_total)
+
+        jac = None
+        if jacobian:
+            jac = np.zeros((*s.shape, 4, 5))
+            d_vx = d_s * slip.ds_dvx[..., None] + d_beta * slip.dbeta_dvx[..., None]
+            d_vy = d_beta * slip.dbeta_dvy[..., None]
+            d_rim = d_s * slip.ds_drim[..., None]
+            fade = sign * horizontal * raw  # d(forces)/d(scale) for the horizontal outputs
+            jac[..., 0] = factor * d_vx + fade * slip.dscale_dvx[..., None]
+            jac[..., 1] = factor * d_vy + fade * slip.dscale_dvy[..., None]
+            jac[..., 3] = factor * d_rim + fade * slip.dscale_drim[..., None]
+            jac[..., 4] = factor * d_h
+            jac[..., 2, 2] = np.where(in_contact, -self.damping, 0.0) * np.ones_like(s)
+            jac[..., 2, :] = np.where(pulls[..., None], 0.0, jac[..., 2, :])
+        return ContactResult(forces=forces, jacobian=jac, slip_ratio=s, slip_angle=beta)
