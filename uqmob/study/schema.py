@@ -7,7 +7,7 @@ UQ layer -- distributions and method settings -- is checked by :mod:`uqmob.study
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -53,7 +53,9 @@ class MethodSection(_Section):
 class AnalysisSection(_Section):
     """``[analysis]``: what to report and how."""
 
-    ellipse_probabilities: list[float] = Field(default_factory=lambda: [0.68, 0.95], min_length=1)
+    ellipse_probabilities: list[Annotated[float, Field(gt=0.0, lt=1.0)]] = Field(
+        default_factory=lambda: [0.68, 0.95], min_length=1
+    )
     outputs: list[str] | None = None
     wheel: str | None = None
     measured_path: str | None = None
