@@ -163,7 +163,7 @@ def ishigami_forces_kernel(
         fx[k] = r * b * sum_fx
         fz[k] = r * b * sum_fz
         torque[k] = r * r * b * sum_tx
-        fy[k] = -(r * b * sum_ty + direction * sum_rb)
+        fy[k] = 0.0 - (r * b * sum_ty + direction * sum_rb)  # 0.0 - x: no negative zero
 
 
 def symmetric_gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
