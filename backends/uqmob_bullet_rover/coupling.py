@@ -24,7 +24,8 @@ from types import ModuleType
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_bullet_rover.frames import quaternion_matrix, to_frame, to_world, wheel_frames
+from uqmob_bullet_rover._compiled import body_state, wheel_kinematics
+from uqmob_bullet_rover.frames import to_world
 from uqmob_bullet_rover.multibody import RoverBody
 
 Array = npt.NDArray[np.float64]
@@ -64,14 +65,12 @@ def read_body(p: ModuleType, rover: RoverBody) -> BodyState:
     """
     position, orientation = p.getBasePositionAndOrientation(rover.body, physicsClientId=rover.client)
     velocity, angular = p.getBaseVelocity(rover.body, physicsClientId=rover.client)
-    rotation = quaternion_matrix(orientation)
-    arm = rotation @ rover.body_offset
-    angular_velocity = np.asarray(angular)
+    angular_velocity = np.array(angular)
+    rotation, com, com_velocity = body_state(
+        np.array(position), np.array(orientation), np.array(velocity), angular_velocity, rover.body_offset
+    )
     return BodyState(
-        position=np.asarray(position) - arm,
-        rotation=rotation,
-        velocity=np.asarray(velocity) - np.cross(angular_velocity, arm),
-        angular_velocity=angular_velocity,
+        position=com, rotation=rotation, velocity=com_velocity, angular_velocity=angular_velocity
     )
 
 
@@ -98,16 +97,11 @@ def read_wheels(
     centres = np.array([s[0] for s in states])
     velocities = np.array([s[6] for s in states])
     spins = np.array([s[7] for s in states])
-    axles = rover.axles @ rotation.T
-    forward = np.cross(axles, rotation[:, 2])  # in the body's x-y plane, perpendicular to the axle
-    frames = wheel_frames(forward, normal)
+    frames, axles, local, rim, sinkage = wheel_kinematics(
+        rotation, centres, velocities, spins, rover.axles, normal, radius
+    )
     return WheelKinematics(
-        frames=frames,
-        centres=centres,
-        axles=axles,
-        local_velocity=to_frame(frames, velocities),
-        rim_speed=radius * np.sum(spins * axles, axis=-1),
-        sinkage=radius - centres @ normal,
+        frames=frames, centres=centres, axles=axles, local_velocity=local, rim_speed=rim, sinkage=sinkage
     )
 
 
@@ -125,12 +119,17 @@ def apply_wheel_loads(
     """
     world = to_world(wheels.frames, forces)
     moments = -np.asarray(torques, dtype=np.float64)[:, None] * wheels.axles
+    apply_world_loads(p, rover, wheels.centres, world, moments)
+
+
+def apply_world_loads(p: ModuleType, rover: RoverBody, points: Array, forces: Array, moments: Array) -> None:
+    """Apply world-frame forces ``(4, 3)`` at world points ``(4, 3)`` and moments ``(4, 3)`` to the wheels."""
     for k, link in enumerate(rover.wheel_links):
         p.applyExternalForce(
             rover.body,
             link,
-            world[k].tolist(),
-            wheels.centres[k].tolist(),
+            forces[k].tolist(),
+            points[k].tolist(),
             p.WORLD_FRAME,
             physicsClientId=rover.client,
         )

@@ -18,28 +18,6 @@ import numpy.typing as npt
 Array = npt.NDArray[np.float64]
 
 
-def quaternion_matrix(quaternion: npt.ArrayLike) -> Array:
-    """Rotation matrix (body to world) of a unit quaternion ``(x, y, z, w)`` (Bullet's order).
-
-    Vectorised: ``(..., 4)`` in, ``(..., 3, 3)`` out.
-
-    Examples
-    --------
-    >>> half = np.sqrt(0.5)
-    >>> (quaternion_matrix([0.0, 0.0, half, half]) @ [1.0, 0.0, 0.0]).round(12) + 0.0  # 90 deg about z
-    array([0., 1., 0.])
-    """
-    x, y, z, w = np.moveaxis(np.asarray(quaternion, dtype=np.float64), -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
-
-
 def wheel_frames(forward: npt.ArrayLike, normal: npt.ArrayLike) -> Array:
     """Wheel frames from each wheel's forward direction and the terrain normal.
 

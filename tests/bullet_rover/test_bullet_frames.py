@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import apply_wheel_loads, read_body, read_wheels
-from uqmob_bullet_rover.frames import quaternion_matrix, to_frame, to_world, wheel_frames
+from uqmob_bullet_rover.frames import to_frame, to_world, wheel_frames
 from uqmob_bullet_rover.multibody import RoverBody, build_rover, set_wheel_speeds
 from uqmob_numpy_rover.dynamics import RoverState, wheel_geometry
 from uqmob_numpy_rover.frames import Slope
@@ -49,13 +49,6 @@ def _push(p, rover: RoverBody, forces, torques, steps: int = STEPS):
         apply_wheel_loads(p, rover, wheels, forces, torques)
         p.stepSimulation(physicsClientId=rover.client)
     return read_body(p, rover)
-
-
-def test_quaternion_matrix_matches_bullet(p) -> None:
-    quats = Rotation.random(20, random_state=1).as_quat()
-    ours = quaternion_matrix(quats)
-    theirs = np.array([np.reshape(p.getMatrixFromQuaternion(q.tolist()), (3, 3)) for q in quats])
-    np.testing.assert_allclose(ours, theirs, atol=1e-12)
 
 
 def test_wheel_frames_are_numpy_rovers() -> None:

@@ -1,0 +1,193 @@
+"""The per-step arithmetic of one rover's four wheels, compiled with numba.
+
+Bullet steps one rover at 1 ms, so a 60 s traverse is 60,000 steps of four wheels each: on arrays
+of four, numpy's per-call overhead (tens of microseconds per ``np.cross`` or ``np.where``) is the
+whole cost. These kernels do the same arithmetic as the readable definitions they mirror, in one
+call each, and the tests hold them to those definitions at round-off:
+
+- :func:`wheel_kinematics`: :func:`uqmob_bullet_rover.frames.wheel_frames` and the projections of
+  :mod:`uqmob_bullet_rover.coupling`;
+- :func:`model_inputs` and :func:`finish_forces`: ``numpy-rover``'s
+  :meth:`uqmob_numpy_rover.wheel_contact.WheelContact.evaluate` without derivatives (slip with the
+  reversing mirror and low-speed fade of :func:`uqmob_numpy_rover.slip.wheel_slip`, the vertical
+  damper and the no-pull clip), split around the terrain-model call, which stays the plug-in's.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def wheel_kinematics(rotation, centres, velocities, spins, axles_body, normal, radius):  # type: ignore[no-untyped-def]
+    """Wheel frames (4, 3, 3), world axles (4, 3), local velocities (4, 3), rim speeds (4,), sinkages (4,).
+
+    ``rotation`` is the body's attitude; ``centres``, ``velocities`` and ``spins`` the wheel links'
+    world positions, linear and angular velocities as Bullet reports them; ``axles_body`` the
+    steered axles in the body frame.
+    """
+    n = centres.shape[0]
+    frames = np.empty((n, 3, 3))
+    axles = np.empty((n, 3))
+    local = np.empty((n, 3))
+    rim = np.empty(n)
+    sinkage = np.empty(n)
+    for k in range(n):
+        for i in range(3):
+            axles[k, i] = (
+                rotation[i, 0] * axles_body[k, 0]
+                + rotation[i, 1] * axles_body[k, 1]
+                + rotation[i, 2] * axles_body[k, 2]
+            )
+        a0, a1, a2 = axles[k, 0], axles[k, 1], axles[k, 2]
+        z0, z1, z2 = rotation[0, 2], rotation[1, 2], rotation[2, 2]
+        # forward = axle x body z, then projected into the terrain plane and normalised
+        f0, f1, f2 = a1 * z2 - a2 * z1, a2 * z0 - a0 * z2, a0 * z1 - a1 * z0
+        along = f0 * normal[0] + f1 * normal[1] + f2 * normal[2]
+        h0, h1, h2 = f0 - along * normal[0], f1 - along * normal[1], f2 - along * normal[2]
+        norm = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        h0, h1, h2 = h0 / norm, h1 / norm, h2 / norm
+        n0, n1, n2 = normal[0], normal[1], normal[2]
+        frames[k, 0, 0], frames[k, 0, 1], frames[k, 0, 2] = h0, h1, h2
+        frames[k, 1, 0], frames[k, 1, 1], frames[k, 1, 2] = (
+            n1 * h2 - n2 * h1,
+            n2 * h0 - n0 * h2,
+            n0 * h1 - n1 * h0,
+        )
+        frames[k, 2, 0], frames[k, 2, 1], frames[k, 2, 2] = n0, n1, n2
+        for i in range(3):
+            local[k, i] = (
+                frames[k, i, 0] * velocities[k, 0]
+                + frames[k, i, 1] * velocities[k, 1]
+                + frames[k, i, 2] * velocities[k, 2]
+            )
+        rim[k] = radius * (spins[k, 0] * a0 + spins[k, 1] * a1 + spins[k, 2] * a2)
+        sinkage[k] = radius - (centres[k, 0] * n0 + centres[k, 1] * n1 + centres[k, 2] * n2)
+    return frames, axles, local, rim, sinkage
+
+
+@numba.njit(cache=True)
+def model_inputs(local, rim, creep_speed):  # type: ignore[no-untyped-def]
+    """Slip ratio, slip angle [rad], travel direction (+-1) and low-speed scale of each wheel.
+
+    ``numpy-rover``'s :func:`~uqmob_numpy_rover.slip.wheel_slip`: a wheel whose dominant motion points
+    backward is evaluated mirrored (``direction = -1``); horizontal forces fade below ``creep_speed``.
+    """
+    n = local.shape[0]
+    slip_ratio = np.empty(n)
+    slip_angle = np.empty(n)
+    direction = np.empty(n)
+    scale = np.empty(n)
+    for k in range(n):
+        vx, vy, w = local[k, 0], local[k, 1], rim[k]
+        rim_dominates = abs(w) >= abs(vx)
+        d = -1.0 if (w if rim_dominates else vx) < 0.0 else 1.0
+        vx_m, w_m = d * vx, d * w
+        denominator = w_m if abs(w_m) >= abs(vx_m) else vx_m
+        s = 0.0 if denominator == 0.0 else (w_m - vx_m) / denominator
+        slip_ratio[k] = min(1.0, max(-1.0, s))
+        slip_angle[k] = math.atan2(vy, abs(vx))
+        direction[k] = d
+        speed = math.hypot(max(abs(vx), abs(w)), vy)
+        scale[k] = min(1.0, speed / creep_speed) if creep_speed > 0.0 else 1.0
+    return slip_ratio, slip_angle, direction, scale
+
+
+@numba.njit(cache=True)
+def finish_forces(raw, direction, scale, sinkage, vz, damping, frames, axles):  # type: ignore[no-untyped-def]
+    """Final wheel-frame forces (4, 4), their world forces (4, 3) and the soil's moments (4, 3).
+
+    ``raw`` is the terrain model's ``(fx, fy, fz, torque)``; the horizontal outputs get the mirror
+    and the fade, ``fz`` the damper ``-damping vz`` while in contact, clipped so the soil never pulls.
+    The moment on a wheel is ``-torque`` about its (left-pointing) axle.
+    """
+    n = raw.shape[0]
+    forces = np.empty((n, 4))
+    world = np.empty((n, 3))
+    moments = np.empty((n, 3))
+    for k in range(n):
+        forces[k, 0] = direction[k] * scale[k] * raw[k, 0]
+        forces[k, 1] = scale[k] * raw[k, 1]
+        fz = raw[k, 2] - damping * vz[k] if sinkage[k] > 0.0 else raw[k, 2]
+        forces[k, 2] = 0.0 if fz < 0.0 else fz
+        forces[k, 3] = direction[k] * scale[k] * raw[k, 3]
+        for i in range(3):
+            world[k, i] = (
+                forces[k, 0] * frames[k, 0, i]
+                + forces[k, 1] * frames[k, 1, i]
+                + forces[k, 2] * frames[k, 2, i]
+            )
+            moments[k, i] = -forces[k, 3] * axles[k, i]
+    return forces, world, moments
+
+
+@numba.njit(cache=True)
+def body_state(base_position, base_orientation, base_velocity, base_angular_velocity, body_offset):  # type: ignore[no-untyped-def]
+    """Rotation (3, 3), centre-of-mass position (3,) and velocity (3,) from Bullet's base state.
+
+    ``base_orientation`` is Bullet's quaternion ``(x, y, z, w)``; the rover's centre of mass is
+    ``body_offset`` (body frame) below the base's: ``p = p_base - R d``, ``v = v_base - w x (R d)``.
+    """
+    x, y, z, w = base_orientation[0], base_orientation[1], base_orientation[2], base_orientation[3]
+    rotation = np.empty((3, 3))
+    rotation[0, 0], rotation[0, 1], rotation[0, 2] = (
+        1 - 2 * (y * y + z * z),
+        2 * (x * y - z * w),
+        2 * (x * z + y * w),
+    )
+    rotation[1, 0], rotation[1, 1], rotation[1, 2] = (
+        2 * (x * y + z * w),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z - x * w),
+    )
+    rotation[2, 0], rotation[2, 1], rotation[2, 2] = (
+        2 * (x * z - y * w),
+        2 * (y * z + x * w),
+        1 - 2 * (x * x + y * y),
+    )
+    arm = rotation @ body_offset
+    om = base_angular_velocity
+    position = np.empty(3)
+    velocity = np.empty(3)
+    cross = (
+        om[1] * arm[2] - om[2] * arm[1],
+        om[2] * arm[0] - om[0] * arm[2],
+        om[0] * arm[1] - om[1] * arm[0],
+    )
+    for i in range(3):
+        position[i] = base_position[i] - arm[i]
+        velocity[i] = base_velocity[i] - cross[i]
+    return rotation, position, velocity
+
+
+#: Codes of :func:`failure_code`, in ``numpy-rover``'s words.
+FAILURES = ("", "diverged", "tipped over")
+
+
+@numba.njit(cache=True)
+def failure_code(
+    position, rotation, velocity, angular_velocity, normal, max_speed, max_angular_speed, max_tilt_deg
+):  # type: ignore[no-untyped-def]
+    """0 when the rover is fine, 1 when it diverged (non-finite or too fast), 2 when it tipped over.
+
+    ``numpy-rover``'s rules: speeds beyond ``max_speed`` / ``max_angular_speed`` count as diverged,
+    a body z axis more than ``max_tilt_deg`` from the terrain normal as tipped over.
+    """
+    for v in (position, velocity, angular_velocity):
+        for i in range(3):
+            if not math.isfinite(v[i]):
+                return 1
+    for i in range(3):
+        for j in range(3):
+            if not math.isfinite(rotation[i, j]):
+                return 1
+    speed = math.sqrt(velocity[0] ** 2 + velocity[1] ** 2 + velocity[2] ** 2)
+    spin = math.sqrt(angular_velocity[0] ** 2 + angular_velocity[1] ** 2 + angular_velocity[2] ** 2)
+    if not (speed < max_speed and spin < max_angular_speed):
+        return 1
+    up = rotation[0, 2] * normal[0] + rotation[1, 2] * normal[1] + rotation[2, 2] * normal[2]
+    tilt = math.degrees(math.acos(min(1.0, max(-1.0, up))))
+    return 2 if tilt > max_tilt_deg else 0

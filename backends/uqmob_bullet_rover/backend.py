@@ -1,0 +1,234 @@
+"""The ``bullet-rover`` backend: ``numpy-rover``'s rover, scenario and outputs, with PyBullet dynamics.
+
+Same scenario keys, uncertain parameters, terrain-model plug-in and output Dataset as
+``numpy-rover`` (they are imported from it, not copied), so a study runs unchanged on either backend
+and the two can be compared sample by sample. What differs is how the rover moves: a PyBullet
+multibody (a body and four velocity-controlled revolute wheels) stepped by Bullet, see
+``docs/bullet-rover.md``.
+
+Samples run one at a time in this process's physics client (created on first use, emptied between
+samples). Spread a batch over cores or machines with the runner's process or Dask executors; the
+backend holds no client, so it pickles.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from uqmob.backend import BaseBackend, ParameterInfo
+from uqmob.contract import SAMPLE
+from uqmob.errors import UserInputError
+from uqmob_bullet_rover.client import import_pybullet
+from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse
+from uqmob_numpy_rover.backend import DEFAULT_TERRAIN_OPTIONS, _dataset, _invalid_samples
+from uqmob_numpy_rover.dynamics import RoverState
+from uqmob_numpy_rover.frames import Slope
+from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
+from uqmob_numpy_rover.simulation import Drive, Trajectory
+from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.vehicle import vehicle_parameters
+from uqmob_terramechanics.protocol import TerrainModel
+from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
+from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
+from uqmob_terramechanics.soil import soil_parameters
+
+
+class BulletRover(BaseBackend):
+    """The paper's rover on a planar slope as a PyBullet multibody, one sample at a time.
+
+    Parameters
+    ----------
+    terrain_model : str
+        Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
+    terrain_options : mapping, optional
+        Options of that model (merged over ``numpy-rover``'s defaults for it).
+    damping_ratio : float
+        Damping ratio of the vertical soil damper, as in ``numpy-rover`` (default 0.5).
+    creep_speed : float
+        Speed [m/s] below which horizontal wheel forces fade out, as in ``numpy-rover`` (1 mm/s).
+    gravity : float
+        [m/s^2], default 9.81.
+    max_step_s : float
+        Longest Bullet step [s] (default 1 ms): each scenario ``dt_s`` is split into equal Bullet
+        steps no longer than this, because the explicitly applied wheel forces need short steps.
+
+    Examples
+    --------
+    >>> import xarray as xr
+    >>> rover = BulletRover()
+    >>> inputs = xr.Dataset({"cohesion": ("sample", [7000.0, 9000.0])})
+    >>> out = rover.simulate(inputs, {"duration_s": 0.2, "output_interval_s": 0.1, "dt_s": 0.01})
+    >>> dict(out["x"].sizes), out["status"].values.tolist()
+    ({'sample': 2, 'time': 3}, ['ok', 'ok'])
+    """
+
+    name = "bullet-rover"
+    description = (
+        "The paper's 4-wheeled rover as a PyBullet multibody (same scenario and outputs as numpy-rover)"
+    )
+    SCENARIO_KEYS = SCENARIO_KEYS
+
+    def __init__(
+        self,
+        terrain_model: str = DEFAULT_TERRAIN_MODEL,
+        terrain_options: Mapping[str, Any] | None = None,
+        damping_ratio: float = 0.5,
+        creep_speed: float = DEFAULT_CREEP_SPEED,
+        gravity: float = 9.81,
+        max_step_s: float = DEFAULT_MAX_STEP,
+    ) -> None:
+        for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
+                raise UserInputError(f"{self.name} option {option} = {value!r}: must be a finite number >= 0")
+        for option, value in (("gravity", gravity), ("max_step_s", max_step_s)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+                raise UserInputError(f"{self.name} option {option} = {value!r}: must be a positive number")
+        self.terrain_model = str(terrain_model)
+        self.terrain_options = {
+            **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
+            **dict(terrain_options or {}),
+        }
+        self.damping_ratio = float(damping_ratio)
+        self.creep_speed = float(creep_speed)
+        self.gravity = float(gravity)
+        self.max_step_s = float(max_step_s)
+        self._model: TerrainModel | None = None
+
+    # -- declarations: numpy-rover's ------------------------------------------------------------
+    def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
+        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle."""
+        sc = parse_scenario(self.resolve_scenario(scenario))
+        return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
+
+    def example_scenario(self) -> dict[str, Any]:
+        """A short, cheap side-slope traverse for the conformance checks (0.3 s, 300 Bullet steps)."""
+        return {"duration_s": 0.3, "output_interval_s": 0.1, "dt_s": 0.01}
+
+    @property
+    def model(self) -> TerrainModel:
+        """The terrain model, loaded on first use."""
+        if self._model is None:
+            self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
+        return self._model
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["_model"] = None  # rebuilt from its name and options after unpickling
+        return state
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
+            f"terrain_options={self.terrain_options!r}, damping_ratio={self.damping_ratio!r}, "
+            f"creep_speed={self.creep_speed!r}, gravity={self.gravity!r}, max_step_s={self.max_step_s!r})"
+        )
+
+    # -- running --------------------------------------------------------------------------------
+    def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
+        """Run every sample of ``inputs`` under ``scenario``, one after the other in this process."""
+        self.check_inputs(inputs, scenario)
+        resolved = self.resolve_scenario(scenario)
+        sc = parse_scenario(resolved)
+        import_pybullet()  # says what is missing before any work is done
+        params = self.parameters(resolved)
+        values = self.parameter_values(inputs, resolved)
+        n = inputs.sizes[SAMPLE]
+        invalid = _invalid_samples(values, params)
+        runs = []
+        with _one_kernel_thread():
+            for i in range(n):
+                bad = [name for name, mask in invalid.items() if mask[i]]
+                if bad:
+                    reason = "invalid input: " + ", ".join(f"{k} = {values[k][i]!r}" for k in bad)
+                    runs.append(_failed(sc, reason))
+                    continue
+                runs.append(self._run_sample(sc, {name: float(v[i]) for name, v in values.items()}))
+        trajectory = _concatenate(runs)
+        sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
+        out = _dataset(trajectory, sample, trajectory.status, sc)
+        out.attrs.update(backend=self.name, max_step_s=self.max_step_s)
+        return out
+
+    def _run_sample(self, sc: RoverScenario, values: Mapping[str, float]) -> Trajectory:
+        soil = sc.soil.replace(**{k: values[k] for k in SOIL_FIELDS if k in values})
+        vehicle = sc.vehicle.replace(**{k: values[k] for k in vehicle_parameters() if k in values})
+        try:
+            return run_traverse(
+                vehicle=vehicle,
+                soil=soil,
+                model=self.model,
+                slope=Slope(sc.slope_deg, sc.heading_deg),
+                drive=Drive(sc.wheel_speed_rad_s, np.deg2rad(sc.steering_deg)),
+                duration=sc.duration_s,
+                dt=sc.dt_s,
+                output_interval=sc.output_interval_s,
+                gravity=self.gravity,
+                damping_ratio=self.damping_ratio,
+                creep_speed=self.creep_speed,
+                max_step=self.max_step_s,
+            )
+        except UserInputError:
+            raise
+        except Exception as exc:  # one sample's numerical failure is data, not the batch's crash
+            return _failed(sc, f"{type(exc).__name__}: {exc}")
+
+
+def _failed(sc: RoverScenario, reason: str) -> Trajectory:
+    """A one-sample trajectory of NaNs at the scenario's output times."""
+    n_out = sc.n_steps // sc.output_every + 1
+
+    def nan(*shape: int) -> np.ndarray:
+        return np.full((1, n_out, *shape), np.nan)
+
+    nowhere = np.full((1, 3), np.nan)
+    return Trajectory(
+        time=np.arange(n_out) * sc.output_every * sc.dt_s,
+        position=nan(3),
+        roll_pitch_yaw=nan(3),
+        slip_ratio=nan(4),
+        slip_angle=nan(4),
+        sinkage=nan(4),
+        wheel_forces=nan(4, 4),
+        status=[reason],
+        final_state=RoverState(
+            nowhere, np.full((1, 3, 3), np.nan), nowhere, nowhere, np.full((1, 4), np.nan)
+        ),
+    )
+
+
+def _concatenate(runs: list[Trajectory]) -> Trajectory:
+    """One-sample trajectories joined along the sample axis."""
+    fields = ("position", "roll_pitch_yaw", "slip_ratio", "slip_angle", "sinkage", "wheel_forces")
+    joined = {f: np.concatenate([getattr(r, f) for r in runs]) for f in fields}
+    states = [r.final_state for r in runs]
+    final = RoverState(
+        *(
+            np.concatenate([getattr(s, f) for s in states])
+            for f in ("position", "rotation", "velocity", "angular_velocity", "wheel_angle")
+        )
+    )
+    status = [s for r in runs for s in r.status]
+    return Trajectory(time=runs[0].time, status=status, final_state=final, **joined)
+
+
+@contextlib.contextmanager
+def _one_kernel_thread() -> Iterator[None]:
+    """Run the terrain model's compiled kernel on one thread while this process steps Bullet.
+
+    Four wheels are too few to share between threads (a parallel launch costs more than the work),
+    and the parallelism of a batch comes from processes, one sample at a time each.
+    """
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)

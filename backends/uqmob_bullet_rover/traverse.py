@@ -1,0 +1,216 @@
+"""One traverse of one rover in this process's Bullet world, recorded like ``numpy-rover``'s.
+
+Everything that is not "how the rover moves" is ``numpy-rover``'s, so the two backends differ only
+in their dynamics: :class:`uqmob_numpy_rover.simulation.RoverSystem` (for one sample) gives the mass
+properties, the wheel contact (terrain model, slip mirroring and low-speed fade, the vertical soil
+damper and its coefficient from ``damping_ratio``), the static sinkage and the initial state, and
+the result is a :class:`uqmob_numpy_rover.simulation.Trajectory` with the same failure rules.
+
+Each Bullet step:
+
+1. read the body and the four wheel links from Bullet (:mod:`uqmob_bullet_rover.coupling`);
+2. wheel-frame velocities, rim speeds and sinkages; slip ratio and slip angle; the four wheels
+   through the terrain model in one vectorised call (``WheelContact.soil_forces``); the reversing
+   mirror, low-speed fade and vertical damper of ``WheelContact.evaluate`` (compiled, see
+   :mod:`uqmob_bullet_rover._compiled`);
+3. apply the forces at the wheel centres and the resistive torques on the wheel links;
+4. ``stepSimulation``: Bullet's semi-implicit Euler for the multibody, with the wheel joints'
+   velocity motors solved as constraints.
+
+Time step: the scenario's ``dt_s`` split into equal sub-steps no longer than ``max_step`` (1 ms by
+default). The wheel forces enter explicitly, once per step, and act as stiff velocity dampers
+(at the paper's 16.5 mm/s rim speed, 1 mm/s of velocity moves the slip ratio by 0.06: thousands
+of N s/m on a 13.4 kg rover) and a stiff vertical spring (about 100 rad/s); explicit coupling is
+stable only below about 2 ms, so ``numpy-rover``'s larger implicit steps cannot be used here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from uqmob_bullet_rover._compiled import FAILURES, failure_code, finish_forces, model_inputs
+from uqmob_bullet_rover.client import fresh_world, import_pybullet
+from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels
+from uqmob_bullet_rover.multibody import build_rover, set_wheel_speeds
+from uqmob_numpy_rover.dynamics import RoverState
+from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
+from uqmob_numpy_rover.simulation import (
+    MAX_ANGULAR_SPEED,
+    MAX_SPEED,
+    MAX_TILT_DEG,
+    OK,
+    STUCK_SPEED_FRACTION,
+    Drive,
+    RoverSystem,
+    Trajectory,
+)
+from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.vehicle import Vehicle
+from uqmob_terramechanics.protocol import TerrainModel
+from uqmob_terramechanics.soil import Soil
+
+Array = npt.NDArray[np.float64]
+
+DEFAULT_MAX_STEP = 2e-3
+"""Longest Bullet step [s]: stable with explicit wheel forces on both paper soils (see module docstring)."""
+
+
+def substeps(dt: float, max_step: float = DEFAULT_MAX_STEP) -> int:
+    """Bullet steps per scenario step ``dt``: the fewest equal parts no longer than ``max_step``.
+
+    Examples
+    --------
+    >>> substeps(0.02, 0.0025), substeps(0.001, 0.0025)
+    (8, 1)
+    """
+    return max(1, math.ceil(dt / max_step - 1e-9))
+
+
+def run_traverse(
+    vehicle: Vehicle,
+    soil: Soil,
+    model: TerrainModel,
+    slope: Slope,
+    drive: Drive,
+    duration: float,
+    dt: float,
+    output_interval: float,
+    gravity: float = 9.81,
+    damping_ratio: float = 0.5,
+    creep_speed: float = DEFAULT_CREEP_SPEED,
+    max_step: float = DEFAULT_MAX_STEP,
+) -> Trajectory:
+    """Simulate one rover (scalar ``vehicle`` and ``soil`` fields) in Bullet; a one-sample Trajectory.
+
+    Bullet steps ``dt / substeps(dt, max_step)``; outputs are recorded every ``output_interval``,
+    t = 0 included, at the times ``numpy-rover`` records them; after a failure the remaining outputs
+    are NaN and ``status`` says what happened and when.
+    """
+    p = import_pybullet()
+    system = RoverSystem(vehicle, soil, model, slope, drive, 1, gravity, damping_ratio, creep_speed)
+    parts = substeps(dt, max_step)
+    step = dt / parts
+    # The same step counts and output times as numpy-rover's run(), in units of the Bullet step.
+    n_steps = round(duration / dt) * parts
+    every = max(1, round(output_interval / dt)) * parts
+    n_out = n_steps // every + 1
+    time = np.arange(n_out) * (every // parts) * dt
+
+    client = fresh_world((0.0, 0.0, -gravity), step)
+    start = system.initial_state()
+    rover = build_rover(p, client, vehicle, drive.steering, start.position[0], start.rotation[0])
+    set_wheel_speeds(p, rover, drive.wheel_speed)
+
+    record = _Record(n_out)
+    status = OK
+    normal, radius = slope.normal, system.radius
+    contact = system.contact
+    damping = float(np.asarray(contact.damping).reshape(-1)[0])
+    body = read_body(p, rover)
+    for k in range(n_steps + 1):
+        wheels = read_wheels(p, rover, body.rotation, normal, radius)
+        if wheels.sinkage.max() >= radius:
+            status = f"stuck: a wheel sank deeper than its radius at t = {k * step:.3f} s"
+            break
+        slip_ratio, slip_angle, direction, scale = model_inputs(
+            wheels.local_velocity, wheels.rim_speed, creep_speed
+        )
+        raw = contact.soil_forces(wheels.sinkage, slip_ratio, slip_angle)
+        forces, world, moments = finish_forces(
+            raw,
+            direction,
+            scale,
+            wheels.sinkage,
+            wheels.local_velocity[:, 2],
+            damping,
+            wheels.frames,
+            wheels.axles,
+        )
+        if k % every == 0:
+            record.add(k // every, body, wheels.sinkage, slip_ratio, slip_angle, forces)
+        if k == n_steps:
+            break
+        apply_world_loads(p, rover, wheels.centres, world, moments)
+        p.stepSimulation(physicsClientId=client)
+        body = read_body(p, rover)
+        problem = _failure(body, normal)
+        if problem:
+            status = f"{problem} at t = {(k + 1) * step:.3f} s"
+            break
+    if status == OK:
+        status = _stuck(record.position, drive, radius, every * step)
+    joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=client)
+    final = RoverState(
+        body.position[None],
+        body.rotation[None],
+        body.velocity[None],
+        body.angular_velocity[None],
+        np.array([[j[0] for j in joints]]),
+    )
+    return record.trajectory(time, status, final)
+
+
+def _failure(body: BodyState, normal: Array) -> str:
+    """``numpy-rover``'s failure rules for one rover: diverged or tipped over ('' when fine)."""
+    code = failure_code(
+        body.position,
+        body.rotation,
+        body.velocity,
+        body.angular_velocity,
+        normal,
+        MAX_SPEED,
+        MAX_ANGULAR_SPEED,
+        MAX_TILT_DEG,
+    )
+    return FAILURES[code]
+
+
+def _stuck(position: Array, drive: Drive, radius: float, interval: float) -> str:
+    """``numpy-rover``'s stuck rule: barely moved over the last quarter of the run while the wheels turned."""
+    rim = radius * float(np.mean(np.abs(drive.wheel_speed)))
+    n_out = position.shape[0]
+    first = (3 * (n_out - 1)) // 4
+    if rim == 0.0 or n_out - 1 - first < 1:
+        return OK
+    speed = float(np.linalg.norm(position[-1] - position[first])) / ((n_out - 1 - first) * interval)
+    if speed < STUCK_SPEED_FRACTION * rim:
+        return f"stuck: {speed:.2g} m/s over the last quarter of the run (rim speed {rim:.3g} m/s)"
+    return OK
+
+
+class _Record:
+    """Outputs at the recording times, NaN where the run did not get to."""
+
+    def __init__(self, n_out: int) -> None:
+        self.position = np.full((n_out, 3), np.nan)
+        self.angles = np.full((n_out, 3), np.nan)
+        self.slip_ratio = np.full((n_out, 4), np.nan)
+        self.slip_angle = np.full((n_out, 4), np.nan)
+        self.sinkage = np.full((n_out, 4), np.nan)
+        self.forces = np.full((n_out, 4, 4), np.nan)
+
+    def add(
+        self, i: int, body: BodyState, sinkage: Array, slip_ratio: Array, slip_angle: Array, forces: Array
+    ) -> None:
+        self.position[i] = body.position
+        self.angles[i] = roll_pitch_yaw(body.rotation)
+        self.slip_ratio[i] = slip_ratio
+        self.slip_angle[i] = slip_angle
+        self.sinkage[i] = sinkage
+        self.forces[i] = forces
+
+    def trajectory(self, time: Array, status: str, final: RoverState) -> Trajectory:
+        return Trajectory(
+            time=time,
+            position=self.position[None],
+            roll_pitch_yaw=self.angles[None],
+            slip_ratio=self.slip_ratio[None],
+            slip_angle=self.slip_angle[None],
+            sinkage=self.sinkage[None],
+            wheel_forces=self.forces[None],
+            status=[status],
+            final_state=final,
+        )
