@@ -47,11 +47,11 @@ def test_same_seed_same_design_other_seed_other_design(kind: str) -> None:
 
 
 def test_designs_do_not_touch_the_global_random_state() -> None:
-    np.random.seed(123)
-    before = np.random.get_state()[1].copy()
+    np.random.seed(123)  # noqa: NPY002 - the legacy global state is what must stay untouched
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
     for kind in DESIGN_KINDS:
         make_design(kind, MIXED, 16, seed=1, order=1)
-    assert np.array_equal(np.random.get_state()[1], before)
+    assert np.array_equal(np.random.get_state()[1], before)  # noqa: NPY002
 
 
 @pytest.mark.parametrize("kind", ["monte-carlo", "latin-hypercube", "sobol"])

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import chaospy as cp
-import numpy as np
 import numpoly
+import numpy as np
 import pytest
 import xarray as xr
 from hypothesis import given, settings

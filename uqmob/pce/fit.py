@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
+from threadpoolctl import threadpool_limits
 
 from uqmob.contract import SAMPLE, TERM
 from uqmob.errors import SimulationError, UserInputError, unknown_name_message
@@ -104,7 +105,10 @@ def fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
     n, n_terms = psi.shape
     if n < n_terms:
         raise SimulationError(f"cannot fit {n_terms} terms from {n} successful runs: need at least {n_terms}")
-    u, s, vt = np.linalg.svd(psi, full_matrices=False)
+    # The design matrix is small (runs x terms): BLAS threads buy nothing here, and OpenBLAS's
+    # spinning threads made this SVD 100x slower on a loaded 2-core machine.
+    with threadpool_limits(limits=1, user_api="blas"):
+        u, s, vt = np.linalg.svd(psi, full_matrices=False)
     if s[-1] <= s[0] / MAX_CONDITION:
         raise SimulationError(
             f"the design matrix of the successful runs is rank deficient (condition number "

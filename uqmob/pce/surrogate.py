@@ -79,7 +79,7 @@ def exceedance(
     return count / n
 
 
-@numba.njit(parallel=True, cache=False)
+@numba.njit(parallel=True, cache=True)
 def _count_above(psi: np.ndarray, coefficients: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
     """Per column, how many rows of ``psi @ coefficients`` exceed the threshold.
 

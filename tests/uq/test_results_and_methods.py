@@ -1,0 +1,222 @@
+"""The one results API: failed runs, method settings, unsupported queries, storage, memory."""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy import stats
+
+from uqmob.errors import SimulationError, UserInputError
+from uqmob.methods import make_method
+from uqmob.parameters import ParameterSpace
+from uqmob.results import UnsupportedQuery
+
+SPACE = ParameterSpace.from_mapping(
+    {
+        "cohesion": {"distribution": "normal", "mean": 8000.0, "std": 1000.0, "units": "Pa"},
+        "friction_angle": {"distribution": "normal", "mean": 30.0, "std": 3.0, "units": "deg"},
+    }
+)
+
+
+def _rover_like(design: xr.Dataset, n_time: int = 6) -> xr.Dataset:
+    """x, y paths linear in the standardised inputs (so PCE is exact), with a status."""
+    c = (design["cohesion"].values[:, None] - 8000.0) / 1000.0
+    phi = (design["friction_angle"].values[:, None] - 30.0) / 3.0
+    t = np.linspace(0.0, 5.0, n_time)[None, :]
+    n = design.sizes["sample"]
+    return xr.Dataset(
+        {
+            "x": (("sample", "time"), t * (1.0 + 0.1 * c + 0.05 * phi), {"units": "m"}),
+            "y": (("sample", "time"), t * (0.2 * phi - 0.1 * c), {"units": "m"}),
+            "stuck": ("sample", c[:, 0] > 1.0),
+            "status": ("sample", np.full(n, "ok", dtype=object)),
+        },
+        coords={"sample": design["sample"].values, "time": ("time", t[0], {"units": "s"})},
+    )
+
+
+def test_failed_runs_are_dropped_counted_and_the_fit_uses_the_rest() -> None:
+    method = make_method("pce", SPACE, order=1, samples=10, design="latin-hypercube")
+    design = method.design(0)
+    outputs = _rover_like(design)
+    outputs["status"][[1, 4]] = "diverged"
+    outputs["x"][7, 3] = np.nan
+    result = method.analyze(design, outputs)
+    assert (result.n_runs, result.n_failed) == (10, 3)
+    # The model is linear: 7 good runs recover it exactly, the failed ones do not disturb it.
+    np.testing.assert_allclose(
+        result.std()["x"].values, np.linspace(0, 5, 6) * np.hypot(0.1, 0.05), atol=1e-12
+    )
+    # Too few left for the basis: a clear SimulationError.
+    outputs["status"][:8] = "crashed"
+    with pytest.raises(SimulationError, match=r"only 2 of 10 runs succeeded \(8 failed\).*needs at least 3"):
+        method.analyze(design, outputs)
+
+
+def test_outputs_are_aligned_on_the_sample_coordinate() -> None:
+    method = make_method("monte-carlo", SPACE, samples=50)
+    design = method.design(3)
+    outputs = _rover_like(design)
+    reordered = outputs.isel(sample=np.random.default_rng(0).permutation(50))
+    a, b = method.analyze(design, outputs), method.analyze(design, reordered)
+    xr.testing.assert_allclose(a.mean(), b.mean())
+    xr.testing.assert_allclose(a.cov("x", "y"), b.cov("x", "y"))
+    missing = method.analyze(design, outputs.isel(sample=slice(0, 45)))
+    assert missing.n_failed == 5
+    foreign = outputs.assign_coords(sample=outputs["sample"].values + 1000)
+    with pytest.raises(SimulationError, match="not in the design"):
+        method.analyze(design, foreign)
+
+
+def test_monte_carlo_lhs_and_pce_agree_and_share_one_api() -> None:
+    results = {}
+    for kind, settings in (
+        ("monte-carlo", {"samples": 4000}),
+        ("latin-hypercube", {"samples": 4000}),
+        ("pce", {}),
+    ):
+        method = make_method(kind, SPACE, **settings)
+        design = method.design(1)
+        results[kind] = method.analyze(design, _rover_like(design))
+    exact_std_x = 5.0 * np.hypot(0.1, 0.05)
+    for kind, result in results.items():
+        assert result.kind == kind
+        assert set(result.output_names) == {"x", "y", "stuck"}
+        assert float(result.std()["x"].isel(time=-1)) == pytest.approx(exact_std_x, rel=0.05), kind
+        e = result.ellipses("x", "y", (0.68, 0.95))
+        assert e["semi_major"].dims == ("probability", "time") and e["center_x"].attrs["units"] == "m"
+        assert result.mean()["x"].attrs["units"] == "m" and result.cov("x", "y").attrs["units"] == "(m)^2"
+        q = result.quantile([0.05, 0.5, 0.95])
+        assert q["x"].dims == ("quantile", "time")
+        # x at the last step is normal: its quantiles are known.
+        expected = 5.0 + exact_std_x * stats.norm.ppf([0.05, 0.5, 0.95])
+        np.testing.assert_allclose(q["x"].isel(time=-1).values, expected, rtol=0.02)
+        assert float(result.probability_above("x", 5.0).isel(time=-1)) == pytest.approx(0.5, abs=0.03)
+    pce = results["pce"]
+    assert float(pce.mean()["stuck"]) == pytest.approx(float(results["monte-carlo"].mean()["stuck"]), abs=0.1)
+    with pytest.raises(UnsupportedQuery, match="monte-carlo method cannot answer sobol_total"):
+        results["monte-carlo"].sobol_total()
+    for query in ("loo_error", "sobol_first", "deterministic"):
+        with pytest.raises(UnsupportedQuery, match=f"latin-hypercube method cannot answer {query}"):
+            getattr(results["latin-hypercube"], query)()
+    with pytest.raises(UnsupportedQuery):
+        results["latin-hypercube"].surrogate(SPACE.to_dataset(np.zeros((2, 1))))
+    with pytest.raises(UnsupportedQuery, match="pce method cannot answer standard_error"):
+        pce.standard_error()
+    with pytest.raises(UserInputError, match="unknown output 'z'"):
+        pce.cov("x", "z")
+
+
+def test_surrogate_at_new_points_equals_the_model_where_it_is_exact() -> None:
+    method = make_method("pce", SPACE, order=2)
+    design = method.design(0)
+    result = method.analyze(design, _rover_like(design))
+    points = make_method("monte-carlo", SPACE, samples=7).design(9)
+    predicted = result.surrogate(points)
+    truth = _rover_like(points)
+    np.testing.assert_allclose(predicted["x"].values, truth["x"].values, atol=1e-10)
+    assert predicted["x"].dims == ("sample", "time") and predicted["x"].attrs["units"] == "m"
+    with pytest.raises(UserInputError, match="lack parameters"):
+        result.surrogate(points[["cohesion"]])
+
+
+def test_deterministic_outputs_report_nan_sobol_indices() -> None:
+    method = make_method("pce", SPACE, order=2)
+    design = method.design(0)
+    outputs = _rover_like(design)
+    outputs["constant"] = ("sample", np.full(design.sizes["sample"], 3.0), {"units": "m"})
+    result = method.analyze(design, outputs)
+    assert bool(result.deterministic()["constant"])
+    assert bool(result.deterministic()["x"].isel(time=0)) and not result.deterministic()["x"].isel(time=1)
+    assert (
+        np.isnan(result.sobol_first()["constant"]).all() and np.isnan(result.sobol_total()["x"][:, 0]).all()
+    )
+    assert np.isfinite(result.sobol_total()["x"][:, 1:]).all()
+    first_x = result.sobol_first()["x"].isel(time=-1)
+    np.testing.assert_allclose(first_x.values, [0.8, 0.2], atol=1e-12)  # shares 0.1^2 : 0.05^2
+
+
+def test_to_dataset_is_netcdf_safe_and_round_trips(tmp_path) -> None:  # noqa: ANN001
+    for kind, settings in (("pce", {"quantile_samples": 2000}), ("latin-hypercube", {"samples": 30})):
+        method = make_method(kind, SPACE, **settings)
+        design = method.design(2)
+        result = method.analyze(design, _rover_like(design))
+        ds = result.to_dataset()
+        assert {"x__mean", "x__std", "x__quantile", "ellipse__semi_major"} <= set(ds.data_vars)
+        if kind == "pce":
+            assert {"x__sobol_first", "x__sobol_total", "x__loo_error", "x__coefficients"} <= set(
+                ds.data_vars
+            )
+            assert ds["x__deterministic"].dtype == np.int8
+        else:
+            assert "x__standard_error" in ds and "x__sobol_first" not in ds
+        assert all(v.dtype != object for v in ds.variables.values())
+        assert ds.attrs["method"] == kind and ds.attrs["n_runs"] == design.sizes["sample"]
+        path = tmp_path / f"{kind}.nc"
+        ds.to_netcdf(path, engine="h5netcdf")
+        back = xr.open_dataset(path, engine="h5netcdf").load()
+        xr.testing.assert_allclose(back["x__std"], ds["x__std"])
+        assert back["x__mean"].attrs["units"] == "m"
+
+
+@pytest.mark.parametrize(
+    ("kind", "settings", "message"),
+    [
+        ("pce", {"oder": 2}, "unknown setting 'oder' (did you mean 'order'?)"),
+        ("pce", {"order": 0}, "setting order = 0: must be an integer >= 1"),
+        (
+            "pce",
+            {"design": "lhs"},
+            "setting design = 'lhs': must be one of monte-carlo, latin-hypercube, sobol, srsm",
+        ),
+        ("pce", {"fit": "lars"}, "setting fit = 'lars': must be one of ols"),
+        ("pce", {"samples": 3}, "samples = 3: must be >= the 6 terms"),
+        ("monte-carlo", {}, "setting 'samples' is required"),
+        ("latin-hypercube", {"samples": 2.5}, "setting samples = 2.5: must be an integer >= 2"),
+        ("kriging", {}, "unknown method 'kriging'"),
+    ],
+)
+def test_invalid_settings_name_setting_value_and_what_is_allowed(
+    kind: str, settings: dict, message: str
+) -> None:
+    with pytest.raises(UserInputError) as info:
+        make_method(kind, SPACE, **settings)
+    assert message in str(info.value)
+
+
+def test_method_plans_runs_and_designs() -> None:
+    pce = make_method("pce", SPACE)
+    assert pce.settings == {
+        "order": 2,
+        "design": "srsm",
+        "samples": None,
+        "fit": "ols",
+        "quantile_samples": 100_000,
+        "quantile_seed": 0,
+    }
+    assert pce.n_runs == 12 and pce.design(0).sizes["sample"] == 12
+    assert make_method("pce", SPACE, order=3, samples=25).n_runs == 25
+    assert make_method("latin-hypercube", SPACE, samples=17).design(0).attrs["design"] == "latin-hypercube"
+
+
+def _peak_memory(n_time: int) -> float:
+    method = make_method("pce", SPACE, order=2)
+    design = method.design(0)
+    outputs = _rover_like(design, n_time)
+    tracemalloc.start()
+    result = method.analyze(design, outputs)
+    result.mean(), result.std(), result.sobol_first(), result.ellipses()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak
+
+
+def test_statistics_memory_is_linear_in_the_number_of_time_steps() -> None:
+    small, large = _peak_memory(5_000), _peak_memory(10_000)
+    # Linear: doubling the steps at most about doubles the peak (a 2x2 covariance per step, not T x T).
+    assert 1.5 < large / small < 2.3, (small, large)
+    assert large < 200 * 10_000 * 8 * 3  # a few hundred doubles per step and output
