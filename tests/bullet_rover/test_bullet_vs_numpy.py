@@ -1,0 +1,44 @@
+"""Same scenario and parameters on both rover backends: the same traverse, within stated tolerances.
+
+The two backends share the vehicle, the wheel-soil evaluation and the outputs; they differ in the
+dynamics (Bullet's multibody with velocity-motor constraints and explicit wheel forces at 2 ms
+steps, against numpy-rover's rigid body with ideal wheel speeds and a linearly implicit step of
+20 ms). On the paper's 30 s side-slope traverse that may cost 2 cm of final position and 0.03 of
+mean slip ratio (the issue's tolerances); measured: under 1 mm and 1e-4 (docs/bullet-rover.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from uqmob_bullet_rover.backend import BulletRover
+from uqmob_numpy_rover.backend import NumpyRover
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
+def test_thirty_second_traverse_agrees_with_numpy_rover(soil: str) -> None:
+    scenario = {"soil": soil, "duration_s": 30.0}
+    # Off-nominal on purpose, so the agreement is not an artefact of the defaults.
+    inputs = xr.Dataset(
+        {"cohesion": ("sample", [0.9 * BulletRover().parameters(scenario)["cohesion"].nominal])},
+        coords={"sample": [7]},
+    )
+    bullet = BulletRover().simulate(inputs, scenario)
+    numpy_rover = NumpyRover().simulate(inputs, scenario)
+    assert bullet["status"].values.tolist() == numpy_rover["status"].values.tolist() == ["ok"]
+
+    final = {name: float(bullet[name][0, -1] - numpy_rover[name][0, -1]) for name in ("x", "y", "z")}
+    assert np.sqrt(sum(d * d for d in final.values())) < 0.02, final
+    travelled = np.hypot(float(numpy_rover["x"][0, -1]), float(numpy_rover["y"][0, -1]))
+    assert travelled > 0.1  # the rovers did drive: the agreement is not two rovers standing still
+
+    mean_slip = {b: float(ds["slip_ratio"].mean()) for b, ds in (("bullet", bullet), ("numpy", numpy_rover))}
+    assert abs(mean_slip["bullet"] - mean_slip["numpy"]) < 0.03, mean_slip
+    # The whole path, not only its end, and the attitude: the same to a few millimetres and a degree.
+    path = np.hypot(bullet["x"] - numpy_rover["x"], bullet["y"] - numpy_rover["y"])
+    assert float(path.max()) < 0.02
+    for angle in ("roll", "pitch", "yaw"):
+        assert float(abs(bullet[angle] - numpy_rover[angle]).max()) < 1.0, angle
