@@ -5,7 +5,10 @@ It proves the plug-in point (same ``forces`` signature as the paper's model, reg
 with ``p = K z^n`` the soil's pressure-sinkage law (:func:`~uqmob_terramechanics.contact.pressure_modulus`,
 Reece or Bekker form) and the small-sinkage contact length ``l = sqrt(2 r z)``:
 
-- normal load (Bekker): ``F_z = (3 - n) b K sqrt(2 r) z^((2n+1)/2) / 3`` (needs n < 3);
+- normal load: ``F_z = I_n b K sqrt(2 r) z^((2n+1)/2)`` with ``I_n = int_0^1 (1 - u^2)^n du
+  = (sqrt(pi)/2) Gamma(n+1)/Gamma(n+3/2)``, the exact small-sinkage value of the load integral.
+  Bekker's classic ``(3 - n)/3`` is a truncated expansion of ``I_n``: equal at n = 1, 23 % low at
+  n = 1.7 (Toyoura sand), and negative for n > 3, so it is not used;
 - compaction resistance: ``R_c = b K z^(n+1) / (n+1)``;
 - tractive effort (Janosi-Hanamoto averaged over a shear displacement growing linearly to
   ``|s| l`` along the patch): ``H = sign(s) (b l c + F_z tan phi) G(|s| l / k_x)``, with
@@ -21,12 +24,26 @@ No bulldozing, no stress distribution, no theta_m: a first-order model, not a re
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
+from scipy.special import gammaln
 
 from uqmob.errors import UserInputError
 from uqmob_terramechanics.contact import MAX_ABS_SLIP_ANGLE, pressure_modulus
 from uqmob_terramechanics.protocol import Array, WheelForces, WheelState
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
+
+
+def load_coefficient(exponent: npt.ArrayLike) -> Array:
+    """``I_n = int_0^1 (1 - u^2)^n du = (sqrt(pi)/2) Gamma(n+1)/Gamma(n+3/2)``.
+
+    Examples
+    --------
+    >>> load_coefficient([0.0, 1.0]).round(12).tolist()  # 1 and Bekker's (3 - n)/3 = 2/3 at n = 1
+    [1.0, 0.666666666667]
+    """
+    n = np.asarray(exponent, dtype=np.float64)
+    return np.asarray(0.5 * np.sqrt(np.pi) * np.exp(gammaln(n + 1.0) - gammaln(n + 1.5)))
 
 
 def mean_shear_mobilisation(x: Array) -> Array:
@@ -75,14 +92,12 @@ class BekkerWongWheelModel:
     def forces(self, state: WheelState, soil: Soil, wheel: Wheel) -> WheelForces:
         """Forces and resistive torque per the module docstring (protocol conventions)."""
         n = np.asarray(soil.sinkage_exponent, dtype=np.float64)
-        if np.any(n >= 3.0):
-            raise UserInputError("bekker-wong: the closed-form load needs sinkage_exponent < 3")
         r, b = wheel.radius, wheel.width
         z = np.clip(state.sinkage, 0.0, r)
         s = state.slip_ratio
         beta = np.clip(state.slip_angle, -MAX_ABS_SLIP_ANGLE, MAX_ABS_SLIP_ANGLE)
         modulus = pressure_modulus(soil, b, self.gravity)
-        fz = (3.0 - n) * b * modulus * np.sqrt(2.0 * r) * z ** ((2.0 * n + 1.0) / 2.0) / 3.0
+        fz = load_coefficient(n) * b * modulus * np.sqrt(2.0 * r) * z ** ((2.0 * n + 1.0) / 2.0)
         compaction = b * modulus * z ** (n + 1.0) / (n + 1.0)
         length = np.sqrt(2.0 * r * z)
         tan_phi = np.tan(np.deg2rad(soil.friction_angle))
