@@ -21,7 +21,7 @@ ISHIGAMI_SPACE = ParameterSpace.from_mapping({"x1": UNIFORM_PI, "x2": UNIFORM_PI
 ISHIGAMI = Ishigami.analytic()
 
 
-def _ishigami(method):  # noqa: ANN001, ANN202 - a test helper
+def _ishigami(method):
     design = method.design(seed=11)
     return method.analyze(design, Ishigami().simulate(design, {}))
 

@@ -140,7 +140,7 @@ def test_deterministic_outputs_report_nan_sobol_indices() -> None:
     np.testing.assert_allclose(first_x.values, [0.8, 0.2], atol=1e-12)  # shares 0.1^2 : 0.05^2
 
 
-def test_to_dataset_is_netcdf_safe_and_round_trips(tmp_path) -> None:  # noqa: ANN001
+def test_to_dataset_is_netcdf_safe_and_round_trips(tmp_path) -> None:
     for kind, settings in (("pce", {"quantile_samples": 2000}), ("latin-hypercube", {"samples": 30})):
         method = make_method(kind, SPACE, **settings)
         design = method.design(2)
