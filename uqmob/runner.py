@@ -63,6 +63,7 @@ from uqmob.store import (
 )
 from uqmob.study import Study, parse_study
 
+MIN_BATCH = 16
 MAX_BATCH = 64
 #: Variables the runner adds to a backend's outputs; they are not outputs of the model.
 BOOKKEEPING = (RUN_KEY, "compute_time_s")
@@ -187,18 +188,21 @@ class StudyRun:
 
 
 def default_batch_size(n_runs: int) -> int:
-    """About 8 batches per method, at most :data:`MAX_BATCH` runs each.
+    """About 8 batches per method, but at least :data:`MIN_BATCH` and at most :data:`MAX_BATCH` runs.
 
-    It depends only on the number of runs, never on the executor or the number of workers, so
-    batches -- and so results, even of a backend whose batched arithmetic differs from one-by-one
-    in the last bit -- are the same however the study is run.
+    A vectorised backend (the numpy rover advances all samples of a batch in one array step)
+    costs about the same per batch whatever its size, so batches are made large; 8 of them
+    still give a progress bar, parallel work and fine-grained resumption. The size depends only
+    on the number of runs, never on the executor or the number of workers, so batches -- and so
+    results, even of a backend whose batched arithmetic differs from one-by-one in the last
+    bit -- are the same however the study is run.
 
     Examples
     --------
-    >>> default_batch_size(500), default_batch_size(100), default_batch_size(12)
-    (63, 13, 2)
+    >>> [default_batch_size(n) for n in (12, 100, 500, 2000)]
+    [12, 16, 63, 64]
     """
-    return max(1, min(MAX_BATCH, math.ceil(n_runs / 8)))
+    return max(1, min(n_runs, max(MIN_BATCH, min(MAX_BATCH, math.ceil(n_runs / 8)))))
 
 
 def run_study(

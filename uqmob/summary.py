@@ -80,7 +80,7 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
             {
                 "probability": float(p),
                 **{
-                    key: finite_or_none(float(ellipses[key].sel(probability=p)))
+                    key: finite_or_none(float(ellipses.sel(probability=p)[key]))
                     for key in ("center_x", "center_y", "semi_major", "semi_minor", "angle_deg")
                 },
             }

@@ -44,7 +44,7 @@ def paths_figure(study_run: Any, path: Path) -> Path | None:
     probabilities = sorted(study.analysis.ellipse_probabilities)
     n = len(study_run.methods)
     fig = Figure(figsize=(4.6 * n, 4.4), layout="constrained")
-    axes = fig.subplots(1, n, sharex=True, sharey=True, squeeze=False)[0]
+    axes = fig.subplots(1, n, squeeze=False)[0]
     shades = np.linspace(0.0, 0.6, len(probabilities))
     for ax, (name, run) in zip(axes, study_run.methods.items(), strict=True):
         ellipses = run.result.ellipses("x", "y", probabilities)

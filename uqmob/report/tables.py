@@ -143,9 +143,10 @@ def final_position_table(study_run: Any) -> Table:
     rows = []
     for name, run in study_run.methods.items():
         e = final_ellipses(run, probabilities)
-        cx, cy = float(e.center_x.isel(probability=0)), float(e.center_y.isel(probability=0))
-        dx = cx - float(ref_e.center_x.isel(probability=0))
-        dy = cy - float(ref_e.center_y.isel(probability=0))
+        first = e.isel(probability=0)
+        cx, cy = float(first.center_x), float(first.center_y)
+        dx = cx - float(ref_e.isel(probability=0).center_x)
+        dy = cy - float(ref_e.isel(probability=0).center_y)
         row: dict[str, Any] = {
             "method": name,
             "mean x [m]": cx,
@@ -204,7 +205,7 @@ def _matching_steps(measured: pd.DataFrame, ellipses: xr.Dataset) -> np.ndarray:
         times = ellipses[TIME].values
         return np.abs(times[None, :] - measured["time"].to_numpy()[:, None]).argmin(axis=1)
     centre = np.stack(
-        [ellipses.center_x.isel(probability=0).values, ellipses.center_y.isel(probability=0).values]
+        [ellipses.isel(probability=0).center_x.values, ellipses.isel(probability=0).center_y.values]
     )
     points = measured[["x", "y"]].to_numpy()
     d2 = ((points[:, :, None] - centre[None, :, :]) ** 2).sum(axis=1)
