@@ -1,0 +1,105 @@
+"""Study validation in this process: what is checked, and how problems are worded."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from runner_helpers import ishigami_study, write_study
+
+from uqmob.cli import main
+from uqmob.errors import StudyError
+from uqmob.study import load_study, parse_study
+
+DOCS = Path(__file__).parents[2] / "docs" / "study-files.md"
+
+
+def _problems(text: str, **kwargs) -> list[str]:
+    with pytest.raises(StudyError) as info:
+        parse_study(text, "s.toml", **kwargs)
+    return info.value.problems
+
+
+def test_a_valid_study_keeps_its_text_hash_and_settings():
+    text = ishigami_study(methods=('\n[[methods]]\nname = "p"\nkind = "pce"\norder = 3\ndesign = "sobol"\n',))
+    study = parse_study(text, "s.toml")
+    assert study.text == text and len(study.sha256) == 64
+    assert study.methods[0].settings() == {"order": 3, "design": "sobol"}
+    assert study.analysis.ellipse_probabilities == (0.68, 0.95) and study.analysis.outputs is None
+    assert study.parameters["x1"]["units"] == "rad"  # filled in from the backend
+    assert study.make_methods()["p"].n_runs == 40  # 2 x 20 terms
+
+
+def test_units_that_disagree_with_the_backend_are_rejected():
+    text = ishigami_study().replace('distribution = "uniform"', 'distribution = "uniform"\nunits = "deg"', 1)
+    (line,) = _problems(text)
+    assert line == "s.toml: [parameters.x1].units = 'deg': backend 'ishigami' takes x1 in 'rad'"
+
+
+def test_problems_of_several_parameters_and_methods_are_all_listed():
+    text = ishigami_study(
+        methods=(
+            '\n[[methods]]\nname = "a"\nkind = "pce"\norder = 0\n',
+            '\n[[methods]]\nname = "b"\nkind = "latin-hypercube"\n',
+        )
+    )
+    text = text.replace("upper = 3.141592653589793", "upper = -4.0", 2)
+    problems = _problems(text)
+    assert len(problems) == 2  # the parameter space is checked before the methods that need it
+    assert all("parameter 'x" in p and "must be < upper" in p for p in problems)
+    text = text.replace("upper = -4.0", "upper = 3.141592653589793")
+    problems = _problems(text)
+    assert problems == [
+        "s.toml: methods[0] (name 'a'): pce: setting order = 0: must be an integer >= 1",
+        "s.toml: methods[1] (name 'b'): latin-hypercube: setting 'samples' is required: an integer >= 2",
+    ]
+
+
+def test_measured_path_needs_x_and_y_columns(tmp_path):
+    (tmp_path / "path.csv").write_text("time,xx,y\n0,0,0\n")
+    text = ishigami_study() + '\n[analysis]\nmeasured_path = "path.csv"\n'
+    with pytest.raises(StudyError, match=r"lacks column\(s\) x \(did you mean 'xx'\?\)"):
+        load_study(write_study(tmp_path, text))
+    assert _problems(text.replace("path.csv", "../nowhere.csv"))[0].startswith(
+        "s.toml: [analysis].measured_path = '../nowhere.csv': no such file"
+    )
+    # a stored study re-read elsewhere need not find the file
+    assert parse_study(text, "s.toml", check_files=False).analysis.measured_path.name == "path.csv"
+
+
+def test_backend_checks_can_be_skipped_for_a_stored_study():
+    text = ishigami_study(backend="gone-backend")
+    assert "unknown backend 'gone-backend'" in _problems(text)[0]
+    assert parse_study(text, "s.toml", check_backend=False).backend == "gone-backend"
+
+
+def test_nothing_in_a_study_file_is_executed(tmp_path):
+    marker = tmp_path / "executed"
+    text = ishigami_study(extra=f"description = \"__import__('pathlib').Path('{marker}').touch()\"")
+    study = parse_study(text, "s.toml")
+    assert study.description.startswith("__import__") and not marker.exists()
+
+
+def test_the_complete_example_in_the_docs_validates(tmp_path):
+    block = re.search(r"## A complete example\n\n```toml\n(.*?)```", DOCS.read_text(), flags=re.S)
+    assert block is not None
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "case-a-path.csv").write_text("x,y\n0.0,0.0\n")
+    study = load_study(write_study(tmp_path, block.group(1)))
+    assert [m.name for m in study.methods] == ["smc", "lhsmc", "srsm"]
+
+
+def test_backends_command_lists_installed_backends(capsys):
+    assert main(["backends"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^ishigami\s+Ishigami test function .*\[uqmob ", out, flags=re.M)
+
+
+def test_validate_prints_the_runs_it_would_do(tmp_path, capsys):
+    path = write_study(tmp_path, ishigami_study())
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(
+        f"{path}: valid: study 'ish' on backend 'ishigami'; 40 runs: mc (monte-carlo, 40 runs)"
+    )
