@@ -1,0 +1,336 @@
+"""Sparse PCE against plain least squares, chaospy and OpenTURNS (area "sparse_pce").
+
+Three functions with analytic moments and Sobol indices, on the same Latin hypercube designs
+(3 designs per budget, 50/100/200/400 runs):
+
+- Ishigami (3 inputs, uniform on [-pi, pi]);
+- Sobol' g function (8 inputs, uniform on [0, 1], a = 0, 1, 4.5, 9, 99, 99, 99, 99);
+- ``exp(sum a_i xi_i)`` with 5 standard normal inputs, a = 0.5, 0.4, 0.3, 0.2, 0.1 (lognormal
+  output: ``S_i = (e^{a_i^2} - 1) / (e^{|a|^2} - 1)``).
+
+Contenders:
+
+- uqmob sparse: ``fit = "lars"`` and ``"omp"`` with ``order = "auto"`` (corrected LOO picks the
+  degree; nothing tuned per function);
+- uqmob OLS and chaospy OLS (``chaospy.fit_regression``): the paper's rule, the largest total
+  degree whose term count is at most half the runs;
+- OpenTURNS ``FunctionalChaosAlgorithm`` with ``LeastSquaresMetaModelSelectionFactory(LARS(),
+  CorrectedLeaveOneOut())`` on a total-degree candidate basis. OpenTURNS has no degree search, so
+  it is run at several degrees and credited with the degree that turned out best *against the
+  analytic answer* (an oracle no user has), per function and budget.
+
+The error is the largest absolute error over all first and total Sobol indices, and the absolute
+errors of mean and standard deviation relative to the true standard deviation; each is the median
+over the 3 designs. Fit time is the median wall time of one fit (for OpenTURNS at its oracle
+degree). Linear algebra runs single-threaded (``OPENBLAS_NUM_THREADS=1``) for every contender: on
+this shared 2-core machine multi-threaded BLAS makes small factorisations 100x slower.
+
+A second part times the shared time-series basis: 200 runs x 10 outputs x 600 steps against a
+single step's sparse fit (target: less than 5x).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import chaospy as cp  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.stats import qmc  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import best_time, row, write_results  # noqa: E402
+
+from uqmob.parameters import ParameterSpace  # noqa: E402
+from uqmob.pce.adaptive import choose_degree  # noqa: E402
+from uqmob.pce.basis import Basis, number_of_terms  # noqa: E402
+from uqmob.pce.fit import fit_ols  # noqa: E402
+from uqmob.pce.sparse import fit_lars, fit_omp  # noqa: E402
+from uqmob.pce.statistics import sobol_indices  # noqa: E402
+from uqmob.pce.timeseries import fit_shared  # noqa: E402
+from uqmob_analytic.ishigami import Ishigami  # noqa: E402
+
+BUDGETS = (50, 100, 200, 400)
+DESIGNS = 3
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    space: ParameterSpace
+    model: Callable[[np.ndarray], np.ndarray]  # physical points (d, n) -> (n,)
+    mean: float
+    std: float
+    first: np.ndarray
+    total: np.ndarray
+    ot_degrees: tuple[int, ...]
+    max_degree: int
+
+
+def ishigami() -> Case:
+    uniform = {"distribution": "uniform", "lower": -np.pi, "upper": np.pi}
+    space = ParameterSpace.from_mapping({f"x{i}": uniform for i in (1, 2, 3)})
+    exact = Ishigami.analytic()
+
+    def model(x: np.ndarray) -> np.ndarray:
+        return np.sin(x[0]) + 7 * np.sin(x[1]) ** 2 + 0.1 * x[2] ** 4 * np.sin(x[0])
+
+    first = np.array([exact["first"][n] for n in space.names])
+    total = np.array([exact["total"][n] for n in space.names])
+    return Case(
+        "ishigami",
+        space,
+        model,
+        exact["mean"],
+        np.sqrt(exact["variance"]),
+        first,
+        total,
+        (6, 8, 10, 12, 14),
+        16,
+    )
+
+
+def g_function() -> Case:
+    a = np.array([0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0])
+    space = ParameterSpace.from_mapping(
+        {f"x{i}": {"distribution": "uniform", "lower": 0.0, "upper": 1.0} for i in range(8)}
+    )
+
+    def model(x: np.ndarray) -> np.ndarray:
+        return np.prod((np.abs(4 * x - 2) + a[:, None]) / (1 + a[:, None]), axis=0)
+
+    partial = 1 / (3 * (1 + a) ** 2)
+    variance = np.prod(1 + partial) - 1
+    first = partial / variance
+    total = partial * np.prod(1 + partial) / (1 + partial) / variance
+    return Case("g-function-8", space, model, 1.0, np.sqrt(variance), first, total, (2, 3, 4, 5), 6)
+
+
+def exp_normal() -> Case:
+    a = np.array([0.5, 0.4, 0.3, 0.2, 0.1])
+    space = ParameterSpace.from_mapping(
+        {f"x{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(5)}
+    )
+
+    def model(x: np.ndarray) -> np.ndarray:
+        return np.exp(a @ x)
+
+    s2 = float(a @ a)
+    variance = np.exp(s2) * (np.exp(s2) - 1)
+    first = np.expm1(a**2) / np.expm1(s2)
+    total = 1 - np.exp(s2) * np.expm1(s2 - a**2) / variance
+    return Case(
+        "exp-normal-5", space, model, np.exp(s2 / 2), np.sqrt(variance), first, total, (2, 3, 4, 5, 6), 8
+    )
+
+
+# -- statistics of one expansion -------------------------------------------------------------------
+def errors(case: Case, mean: float, std: float, first: np.ndarray, total: np.ndarray) -> np.ndarray:
+    """[Sobol error, mean error / std, std error / std]."""
+    sobol = max(np.abs(first - case.first).max(), np.abs(total - case.total).max())
+    return np.array([sobol, abs(mean - case.mean) / case.std, abs(std - case.std) / case.std])
+
+
+def from_coefficients(case: Case, basis: Basis, c: np.ndarray) -> np.ndarray:
+    no = np.array([False])
+    first = sobol_indices(c, basis.first_order_mask(), no)[:, 0]
+    total = sobol_indices(c, basis.total_order_mask(), no)[:, 0]
+    return errors(case, float(c[0, 0]), float(np.sqrt((c[1:, 0] ** 2).sum())), first, total)
+
+
+def paper_degree(dimension: int, n: int) -> int:
+    degree = 1
+    while number_of_terms(dimension, degree + 1) * 2 <= n:
+        degree += 1
+    return degree
+
+
+# -- contenders ------------------------------------------------------------------------------------
+def uqmob_sparse(case: Case, xi: np.ndarray, y: np.ndarray, fit: Callable) -> np.ndarray:
+    basis = Basis(case.space, case.max_degree)
+    choice = choose_degree(basis.evaluate(xi), basis.multi_indices, y[:, None], fit)
+    return from_coefficients(case, basis, choice.fit.coefficients)
+
+
+def uqmob_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
+    basis = Basis(case.space, paper_degree(case.space.dimension, y.size))
+    return from_coefficients(case, basis, fit_ols(basis.evaluate(xi), y[:, None]).coefficients)
+
+
+def chaospy_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
+    joint = case.space.standard_joint()
+    expansion = cp.generate_expansion(paper_degree(case.space.dimension, y.size), joint, normed=True)
+    surrogate = cp.fit_regression(expansion, xi, y)
+    std = float(np.sqrt(cp.Var(surrogate, joint)))
+    first = np.asarray(cp.FirstOrderSobol(surrogate, joint), dtype=float)
+    total = np.asarray(cp.TotalOrderSobol(surrogate, joint), dtype=float)
+    return errors(case, float(cp.E(surrogate, joint)), std, first, total)
+
+
+def openturns_lars(case: Case, x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
+    import openturns as ot
+
+    marginals = []
+    for p in case.space.parameters:
+        n = p.numbers
+        if p.distribution == "uniform":
+            marginals.append(ot.Uniform(n["lower"], n["upper"]))
+        else:
+            marginals.append(ot.Normal(n["mean"], n["std"]))
+    distribution = ot.JointDistribution(marginals)
+    d = case.space.dimension
+    enumerate_function = ot.LinearEnumerateFunction(d)
+    families = [ot.StandardDistributionPolynomialFactory(m) for m in marginals]
+    basis = ot.OrthogonalProductPolynomialFactory(families, enumerate_function)
+    size = enumerate_function.getBasisSizeFromTotalDegree(degree)
+    selection = ot.LeastSquaresMetaModelSelectionFactory(ot.LARS(), ot.CorrectedLeaveOneOut())
+    algorithm = ot.FunctionalChaosAlgorithm(
+        ot.Sample(x.T),
+        ot.Sample(y[:, None]),
+        distribution,
+        ot.FixedStrategy(basis, size),
+        ot.LeastSquaresStrategy(selection),
+    )
+    algorithm.run()
+    result = algorithm.getResult()
+    sobol = ot.FunctionalChaosSobolIndices(result)
+    first = np.array([sobol.getSobolIndex(i) for i in range(d)])
+    total = np.array([sobol.getSobolTotalIndex(i) for i in range(d)])
+    vector = ot.FunctionalChaosRandomVector(result)
+    mean = float(vector.getMean()[0])
+    std = float(np.sqrt(vector.getCovariance()[0, 0]))
+    return errors(case, mean, std, first, total)
+
+
+def timed(fn: Callable[[], np.ndarray]) -> tuple[np.ndarray, float]:
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def compare(case: Case) -> list[dict]:
+    rows = []
+    for n in BUDGETS:
+        results: dict[str, list[np.ndarray]] = {}
+        times: dict[str, list[float]] = {}
+        ot_by_degree: dict[int, tuple[list[np.ndarray], list[float]]] = {}
+        for seed in range(DESIGNS):
+            u = qmc.LatinHypercube(d=case.space.dimension, rng=np.random.default_rng(seed)).random(n).T
+            xi = case.space.from_unit_cube(u)
+            x = case.space.to_physical(xi)
+            y = case.model(x)
+            contenders = {
+                "uqmob lars auto": lambda: uqmob_sparse(case, xi, y, fit_lars),
+                "uqmob omp auto": lambda: uqmob_sparse(case, xi, y, fit_omp),
+                "uqmob ols": lambda: uqmob_ols(case, xi, y),
+                "chaospy ols": lambda: chaospy_ols(case, xi, y),
+            }
+            for name, fn in contenders.items():
+                err, seconds = timed(fn)
+                results.setdefault(name, []).append(err)
+                times.setdefault(name, []).append(seconds)
+            for degree in case.ot_degrees:
+                err, seconds = timed(lambda degree=degree: openturns_lars(case, x, y, degree))
+                ot_by_degree.setdefault(degree, ([], []))[0].append(err)
+                ot_by_degree[degree][1].append(seconds)
+        median = {name: np.median(np.array(v), axis=0) for name, v in results.items()}
+        best_degree = min(ot_by_degree, key=lambda q: np.median(np.array(ot_by_degree[q][0])[:, 0]))
+        median["openturns lars (oracle degree)"] = np.median(np.array(ot_by_degree[best_degree][0]), axis=0)
+        times["openturns lars (oracle degree)"] = ot_by_degree[best_degree][1]
+        ot_sobol, ot_time = (
+            median["openturns lars (oracle degree)"][0],
+            float(np.median(times["openturns lars (oracle degree)"])),
+        )
+        for name, err in median.items():
+            seconds = float(np.median(times[name]))
+            label = f"{case.name} n={n} {name}" + (
+                f" (degree {best_degree})" if name.startswith("openturns") else ""
+            )
+            sparse = name.startswith("uqmob lars") or name.startswith("uqmob omp")
+            rows.append(
+                row(
+                    f"{label}: Sobol error",
+                    float(err[0]),
+                    "abs",
+                    "<= OpenTURNS" if sparse else "",
+                    bool(err[0] <= ot_sobol) if sparse else None,
+                )
+            )
+            rows.append(row(f"{label}: mean error / std", float(err[1]), "rel"))
+            rows.append(row(f"{label}: std error / std", float(err[2]), "rel"))
+            rows.append(
+                row(
+                    f"{label}: fit time",
+                    seconds,
+                    "s",
+                    "<= 2x OpenTURNS" if sparse else "",
+                    bool(seconds <= 2 * ot_time) if sparse else None,
+                )
+            )
+    return rows
+
+
+def time_series() -> list[dict]:
+    """A smooth 10-output x 600-step series of 4 inputs: shared basis vs one step's fit."""
+    space = ParameterSpace.from_mapping(
+        {f"x{i}": {"distribution": "uniform", "lower": -1.0, "upper": 1.0} for i in range(4)}
+    )
+    n, steps, outputs = 200, 600, 10
+    u = qmc.LatinHypercube(d=4, rng=np.random.default_rng(0)).random(n).T
+    xi = space.from_unit_cube(u)
+    t = np.linspace(0.0, 1.0, steps)
+    series = []
+    for k in range(outputs):
+        speed = 1 + 0.3 * xi[0] + 0.1 * k * xi[1] * xi[2]
+        series.append(np.sin(np.outer(speed, t) * (2 + k / 3)) * (1 + 0.2 * xi[3, :, None]))
+    y = np.concatenate(series, axis=1)
+    basis = Basis(space, 6)
+    psi = basis.evaluate(xi)
+    one_step = best_time(lambda: fit_lars(psi, y[:, 300:301]))
+    shared = best_time(lambda: fit_shared(psi, y))
+    fit = fit_shared(psi, y)
+    return [
+        row("time series: one step's sparse fit (lars, 200 runs, 210 candidates)", one_step, "s"),
+        row(
+            "time series: 600 steps x 10 outputs on one shared basis",
+            shared,
+            "s",
+            "< 5x one step",
+            bool(shared < 5 * one_step),
+        ),
+        row("time series: ratio", shared / one_step, "x", "< 5", bool(shared < 5 * one_step)),
+        row("time series: terms kept in the shared basis", float(fit.kept[:, 0].sum()), "terms"),
+        row(
+            "time series: largest corrected LOO error over the 6000 columns",
+            float(np.nanmax(fit.loo_error)),
+            "rel",
+        ),
+    ]
+
+
+def main() -> None:
+    rows = time_series()
+    for case in (ishigami(), g_function(), exp_normal()):
+        rows += compare(case)
+    write_results(
+        "sparse_pce",
+        rows,
+        notes=(
+            "Median over 3 Latin hypercube designs per budget. uqmob sparse = LARS or OMP path, OLS refit of "
+            "every prefix, corrected LOO picks terms and degree (order='auto'). OLS contenders use the paper's "
+            "rule (terms <= runs/2). OpenTURNS: LARS + CorrectedLeaveOneOut, credited with its best "
+            "candidate degree against the analytic answer. Single-threaded BLAS for all."
+        ),
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""Automatic degree: grow the candidate basis until the LOO error stops improving.
+
+The candidates of degree ``q`` are the terms with ``|alpha| <= q`` (optionally hyperbolic,
+``||alpha||_qnorm <= q``). Because the basis is graded, the design matrix of the largest degree is
+evaluated once and every smaller degree is a subset of its columns. For ``q = 1, 2, ...`` the
+fit is repeated and scored by its LOO error (the corrected LOO of a sparse fit); the search
+stops when ``patience`` degrees in a row did not beat the best so far, or when the runs cannot
+support a larger candidate set (plain least squares needs more runs than terms), and the best
+degree wins. This is the degree-adaptive scheme of Blatman & Sudret (2011) and UQLab.
+
+Works on plain arrays, like :mod:`uqmob.pce.sparse`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from uqmob.errors import SimulationError
+from uqmob.pce.fit import Fit
+from uqmob.pce.sparse import SparseFit, hyperbolic_mask
+
+#: Degrees that may fail to improve the LOO error before the search stops.
+DEFAULT_PATIENCE = 2
+
+
+@dataclass(frozen=True)
+class DegreeChoice:
+    """The outcome of a degree search.
+
+    Attributes
+    ----------
+    degree
+        The chosen total degree.
+    fit
+        The fit at that degree, on all candidates of ``multi_indices`` (zero coefficients and
+        ``kept = False`` outside the chosen degree's candidate set).
+    degrees
+        Degrees tried, ascending.
+    loo_by_degree
+        ``(len(degrees), n_columns)`` LOO error of each column at each degree tried.
+    """
+
+    degree: int
+    fit: SparseFit
+    degrees: tuple[int, ...]
+    loo_by_degree: np.ndarray
+
+
+def score(loo: np.ndarray) -> float:
+    """One number per degree: the mean LOO error over the columns that vary (NaN for none)."""
+    finite = loo[np.isfinite(loo)]
+    if finite.size:
+        return float(finite.mean())
+    return np.inf if np.isinf(loo).any() else np.nan
+
+
+def choose_degree(
+    psi: np.ndarray,
+    multi_indices: np.ndarray,
+    y: np.ndarray,
+    fit: Callable[[np.ndarray, np.ndarray], Fit],
+    max_degree: int | None = None,
+    q_norm: float = 1.0,
+    patience: int = DEFAULT_PATIENCE,
+) -> DegreeChoice:
+    """Fit degrees ``1..max_degree`` on the columns of ``psi`` until the LOO error stops improving.
+
+    Parameters
+    ----------
+    psi
+        ``(n_runs, n_candidates)`` design matrix of the largest degree; column 0 constant.
+    multi_indices
+        ``(n_candidates, dimension)`` exponents of the columns, graded.
+    y
+        ``(n_runs, n_columns)`` outputs.
+    fit
+        A fitting function ``(psi, y) -> Fit``, e.g. :func:`uqmob.pce.sparse.fit_lars`.
+    max_degree
+        Largest degree to try (default: the largest in ``multi_indices``).
+    q_norm
+        Hyperbolic truncation of each degree's candidates (:func:`~uqmob.pce.sparse.hyperbolic_mask`).
+    patience
+        Degrees in a row without improvement before stopping.
+
+    Examples
+    --------
+    >>> from uqmob.pce.sparse import fit_lars
+    >>> rng = np.random.default_rng(0)
+    >>> x = rng.uniform(-1, 1, 60)
+    >>> alpha = np.arange(9)[:, None]
+    >>> psi = np.polynomial.legendre.legvander(x, 8) * np.sqrt(2 * np.arange(9) + 1)
+    >>> choice = choose_degree(psi, alpha, (x**3 - x)[:, None], fit_lars)
+    >>> choice.degree, choice.fit.kept[:, 0].nonzero()[0].tolist()
+    (3, [0, 1, 3])
+    """
+    degree_of_term = np.asarray(multi_indices).sum(axis=1)
+    top = int(degree_of_term.max()) if max_degree is None else int(max_degree)
+    n_candidates, m = psi.shape[1], y.shape[1]
+    degrees: list[int] = []
+    losses: list[np.ndarray] = []
+    best: tuple[float, int, SparseFit] | None = None
+    misses = 0
+    for degree in range(1, top + 1):
+        columns = np.flatnonzero(hyperbolic_mask(multi_indices, degree, q_norm) & (degree_of_term <= degree))
+        try:
+            result = fit(psi[:, columns], y)
+        except SimulationError:
+            if best is None:
+                raise
+            break  # the runs cannot support this many candidates
+        coefficients = np.zeros((n_candidates, m))
+        coefficients[columns] = result.coefficients
+        kept = np.zeros((n_candidates, m), dtype=bool)
+        kept[columns] = result.kept if isinstance(result, SparseFit) else True
+        embedded = SparseFit(coefficients, result.loo_error, kept)
+        degrees.append(degree)
+        losses.append(result.loo_error)
+        value = score(result.loo_error)
+        if best is None or value < best[0] or (np.isnan(best[0]) and not np.isnan(value)):
+            best, misses = (value, degree, embedded), 0
+        else:
+            misses += 1
+            if misses >= patience:
+                break
+    assert best is not None  # degree 1 either fitted or raised
+    return DegreeChoice(best[1], best[2], tuple(degrees), np.array(losses))
