@@ -108,7 +108,12 @@ def fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
     # The design matrix is small (runs x terms): BLAS threads buy nothing here, and OpenBLAS's
     # spinning threads made this SVD 100x slower on a loaded 2-core machine.
     with threadpool_limits(limits=1, user_api="blas"):
-        u, s, vt = np.linalg.svd(psi, full_matrices=False)
+        return _fit_ols(psi, y)
+
+
+def _fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
+    n_terms = psi.shape[1]
+    u, s, vt = np.linalg.svd(psi, full_matrices=False)
     if s[-1] <= s[0] / MAX_CONDITION:
         raise SimulationError(
             f"the design matrix of the successful runs is rank deficient (condition number "

@@ -13,6 +13,7 @@ from collections.abc import Iterator
 
 import numba
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from uqmob.pce.basis import Basis
 
@@ -38,7 +39,9 @@ def iter_blocks(
     rows = max(1, int(chunk_bytes // (8 * max(n_columns, basis.n_terms))))
     for start in range(0, n, rows):
         sl = slice(start, min(start + rows, n))
-        yield sl, basis.evaluate(xi[:, sl]) @ coefficients
+        with _one_blas_thread():
+            block = basis.evaluate(xi[:, sl]) @ coefficients
+        yield sl, block
 
 
 def evaluate(
@@ -119,8 +122,14 @@ def quantiles(
     n_columns = coefficients.shape[1]
     columns = max(1, int(chunk_bytes // (8 * n)))
     out = np.empty((len(q), n_columns))
-    for start in range(0, n_columns, columns):
-        sl = slice(start, min(start + columns, n_columns))
-        values = coefficients[:, sl].T @ psi_t
-        out[:, sl] = np.quantile(values, q, axis=1)
+    with _one_blas_thread():
+        for start in range(0, n_columns, columns):
+            sl = slice(start, min(start + columns, n_columns))
+            values = coefficients[:, sl].T @ psi_t
+            out[:, sl] = np.quantile(values, q, axis=1)
     return out
+
+
+def _one_blas_thread() -> threadpool_limits:
+    """Products with a handful of terms are memory-bound: BLAS threads only add spin-waiting."""
+    return threadpool_limits(limits=1, user_api="blas")
