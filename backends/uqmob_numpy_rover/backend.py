@@ -118,6 +118,16 @@ class NumpyRover(BaseBackend):
         sc = parse_scenario(self.resolve_scenario(scenario))
         return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
 
+    def example_inputs(self, n: int = 4) -> xr.Dataset:
+        """``n`` samples spread around the paper's lunar case (cohesion, friction angle, body mass)."""
+        steps = np.resize([-1.0, 0.0, 1.0, 0.5, -0.5, 0.25], n)
+        params = self.parameters()
+        data = {
+            name: (SAMPLE, params[name].nominal * (1.0 + rel * steps), {"units": params[name].units})
+            for name, rel in (("cohesion", 0.1), ("friction_angle", 0.1), ("body_mass", 0.05))
+        }
+        return xr.Dataset(data, coords={SAMPLE: np.arange(10, 10 + n)})
+
     def example_scenario(self) -> dict[str, Any]:
         """A short, cheap side-slope traverse for the conformance checks."""
         return {"duration_s": 1.0, "output_interval_s": 0.5, "dt_s": 0.02}
@@ -149,6 +159,7 @@ class NumpyRover(BaseBackend):
         resolved = self.resolve_scenario(scenario)
         sc = parse_scenario(resolved)
         values = self.parameter_values(inputs, resolved)
+        values_in = dict(values)
         n = inputs.sizes[SAMPLE]
         invalid = _invalid_samples(values, self.parameters(resolved))
         for name, bad in invalid.items():  # run a harmless stand-in; reported as failed below
@@ -160,7 +171,7 @@ class NumpyRover(BaseBackend):
         for i, reasons in enumerate(zip(*invalid.values(), strict=True) if invalid else []):
             bad_names = [name for name, bad in zip(invalid, reasons, strict=True) if bad]
             if bad_names:
-                status[i] = "invalid input: " + ", ".join(f"{k} = {inputs[k].values[i]!r}" for k in bad_names)
+                status[i] = "invalid input: " + ", ".join(f"{k} = {values_in[k][i]:g}" for k in bad_names)
         sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
         out = _dataset(trajectory, sample, status, sc)
         failed = np.array([s.startswith("invalid input") for s in status])

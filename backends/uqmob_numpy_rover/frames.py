@@ -64,8 +64,7 @@ class Slope:
         horizontal projection along world x.
         """
         z = self.normal
-        x = np.array([1.0, 0.0, 0.0])
-        x = x - (x @ z) * z
+        x = np.array([1.0, 0.0, -z[0] / z[2]])  # in the plane, straight above world x
         x /= np.linalg.norm(x)
         return np.column_stack([x, np.cross(z, x), z])
 

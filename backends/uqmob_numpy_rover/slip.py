@@ -9,12 +9,15 @@ that can also roll back or stand still:
   model is evaluated with ``(v_x, r w)`` negated and the longitudinal force and the torque are
   negated back (``direction = -1``). The lateral force and the sinkage do not change sign.
 - **Standing still** leaves the slip undefined and the patch's front-rear asymmetry would push a
-  resting rover (the model's motion resistance at ``s = 0``). The longitudinal force, the side
-  force and the torque are therefore scaled by ``min(1, v/creep_speed)``, ``v`` the larger of the
-  wheel's rim and travel speeds combined with its lateral speed. Far below any driving speed (the
-  default ``creep_speed`` of 1 mm/s is 6 % of the paper's rim speed of 16.5 mm/s, which the wheels
-  never fall below), this leaves a driving rover untouched and makes a rover at rest exert no
-  horizontal force: a viscous limit, dissipative by construction.
+  resting rover (the model's motion resistance at ``s = 0``). The longitudinal force and the torque
+  are therefore scaled by ``min(1, v_long/creep_speed)``, ``v_long = max(|v_x|, |r w|)`` the wheel's
+  longitudinal speed, and the side force by ``min(1, v/creep_speed)``, ``v = hypot(v_long, v_y)``.
+  (A wheel sliding purely sideways thus gets no longitudinal push from a front-rear asymmetry
+  that only forward travel creates.) Far below any driving speed (the default ``creep_speed`` of
+  1 mm/s is 6 % of the paper's rim speed of 16.5 mm/s, which the wheels never fall below), this
+  leaves a driving rover untouched and makes a rover at rest exert no horizontal force: a viscous
+  limit, dissipative by construction. Its price: a rover parked on a slope with locked wheels
+  creeps downhill at a fraction of ``creep_speed``.
 
 All functions take and return arrays of any common shape.
 """
@@ -39,7 +42,8 @@ class Slip:
     """Slip of each wheel and its partial derivatives with respect to ``vx``, ``vy`` and ``rim``.
 
     ``rim`` is the rim speed ``r w`` [m/s] (``w`` the wheel's absolute spin about its axle).
-    ``scale`` is the low-speed factor of the horizontal forces, ``direction`` +1 or -1.
+    ``scale`` is the low-speed factor of the side force, ``scale_long`` that of the longitudinal
+    force and the torque; ``direction`` is +1 or -1.
     """
 
     slip_ratio: Array
@@ -53,6 +57,9 @@ class Slip:
     dscale_dvx: Array
     dscale_dvy: Array
     dscale_drim: Array
+    scale_long: Array
+    dscale_long_dvx: Array
+    dscale_long_drim: Array
 
 
 def wheel_slip(vx: Array, vy: Array, rim: Array, creep_speed: float = DEFAULT_CREEP_SPEED) -> Slip:
@@ -106,9 +113,14 @@ def wheel_slip(vx: Array, vy: Array, rim: Array, creep_speed: float = DEFAULT_CR
         dscale_dvy = k * vy
         dscale_dvx = np.where(rim_dominates, 0.0, k * vx)
         dscale_drim = np.where(rim_dominates, k * rim, 0.0)
+        scale_long = np.minimum(1.0, longitudinal / creep_speed)
+        slope = np.where(longitudinal < creep_speed, 1.0 / creep_speed, 0.0)
+        dscale_long_dvx = np.where(rim_dominates, 0.0, slope * np.sign(vx))
+        dscale_long_drim = np.where(rim_dominates, slope * np.sign(rim), 0.0)
     else:
-        scale = np.ones_like(speed)
+        scale = scale_long = np.ones_like(speed)
         dscale_dvx = dscale_dvy = dscale_drim = np.zeros_like(speed)
+        dscale_long_dvx = dscale_long_drim = np.zeros_like(speed)
     return Slip(
         slip_ratio=s,
         slip_angle=beta,
@@ -121,4 +133,7 @@ def wheel_slip(vx: Array, vy: Array, rim: Array, creep_speed: float = DEFAULT_CR
         dscale_dvx=dscale_dvx,
         dscale_dvy=dscale_dvy,
         dscale_drim=dscale_drim,
+        scale_long=scale_long,
+        dscale_long_dvx=dscale_long_dvx,
+        dscale_long_drim=dscale_long_drim,
     )

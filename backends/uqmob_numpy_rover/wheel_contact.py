@@ -6,6 +6,8 @@ wheel)``. This module turns the wheel's local velocities into that state (mirror
 fade from :mod:`uqmob_numpy_rover.slip`), adds a vertical damper to the soil's normal force, and
 differentiates the result for the semi-implicit integrator.
 
+The slow-speed fade and the mirror are described in :mod:`uqmob_numpy_rover.slip`.
+
 Local variables of a wheel, ``q = (vx, vy, vz, rim, h)``: the wheel-centre velocity along the
 wheel's heading, to its left and along the terrain normal [m/s], the rim speed ``r w`` [m/s] and the
 sinkage [m]. Local outputs ``f = (fx, fy, fz, torque)`` follow the protocol's conventions.
@@ -100,7 +102,12 @@ class WheelContact:
     ) -> ContactResult:
         """Forces on each wheel from its local velocities and sinkage (all of shape ``(n, 4)``)."""
         slip = wheel_slip(vx, vy, rim, self.creep_speed)
-        s, beta = slip.slip_ratio, slip.slip_angle
+        # The slip ratio of a wheel that hardly moves lengthwise means nothing (0/0): fade it to 0
+        # with the longitudinal force, which also keeps d s / d v bounded by 1/creep_speed.
+        s = slip.scale_long * slip.slip_ratio
+        ds_dvx = slip.scale_long * slip.ds_dvx + slip.slip_ratio * slip.dscale_long_dvx
+        ds_drim = slip.scale_long * slip.ds_drim + slip.slip_ratio * slip.dscale_long_drim
+        beta = slip.slip_angle
         if jacobian:
             # Perturb away from the clip at |s| = 1 and |beta| = 90 deg so the difference sees the slope.
             ds = np.where(s > 0.0, -_STEP_SLIP, _STEP_SLIP)
@@ -118,10 +125,30 @@ class WheelContact:
         else:
             raw = self.soil_forces(h, s, beta)
 
-        # Horizontal outputs get the fade (and the mirror for fx and torque); fz gets the damper.
-        sign = np.stack([slip.direction, np.ones_like(s), np.ones_like(s), slip.direction], axis=-1)
-        horizontal = np.array([1.0, 1.0, 0.0, 1.0])
-        factor = sign * (horizontal * slip.scale[..., None] + (1.0 - horizontal))
+        # fx and torque get the longitudinal fade and the mirror, fy the total fade, fz the damper.
+        one, zero = np.ones_like(s), np.zeros_like(s)
+        factor = np.stack(
+            [slip.direction * slip.scale_long, slip.scale, one, slip.direction * slip.scale_long], axis=-1
+        )
+        d_factor_dvx = np.stack(
+            [
+                slip.direction * slip.dscale_long_dvx,
+                slip.dscale_dvx,
+                zero,
+                slip.direction * slip.dscale_long_dvx,
+            ],
+            axis=-1,
+        )
+        d_factor_dvy = np.stack([zero, slip.dscale_dvy, zero, zero], axis=-1)
+        d_factor_drim = np.stack(
+            [
+                slip.direction * slip.dscale_long_drim,
+                slip.dscale_drim,
+                zero,
+                slip.direction * slip.dscale_long_drim,
+            ],
+            axis=-1,
+        )
         in_contact = h > 0.0
         damper = np.where(in_contact, -self.damping * vz, 0.0)
         fz_total = raw[..., 2] + damper
@@ -132,13 +159,12 @@ class WheelContact:
         jac = None
         if jacobian:
             jac = np.zeros((*s.shape, 4, 5))
-            d_vx = d_s * slip.ds_dvx[..., None] + d_beta * slip.dbeta_dvx[..., None]
+            d_vx = d_s * ds_dvx[..., None] + d_beta * slip.dbeta_dvx[..., None]
             d_vy = d_beta * slip.dbeta_dvy[..., None]
-            d_rim = d_s * slip.ds_drim[..., None]
-            fade = sign * horizontal * raw  # d(forces)/d(scale) for the horizontal outputs
-            jac[..., 0] = factor * d_vx + fade * slip.dscale_dvx[..., None]
-            jac[..., 1] = factor * d_vy + fade * slip.dscale_dvy[..., None]
-            jac[..., 3] = factor * d_rim + fade * slip.dscale_drim[..., None]
+            d_rim = d_s * ds_drim[..., None]
+            jac[..., 0] = factor * d_vx + d_factor_dvx * raw
+            jac[..., 1] = factor * d_vy + d_factor_dvy * raw
+            jac[..., 3] = factor * d_rim + d_factor_drim * raw
             jac[..., 4] = factor * d_h
             jac[..., 2, 2] = np.where(in_contact, -self.damping, 0.0) * np.ones_like(s)
             jac[..., 2, :] = np.where(pulls[..., None], 0.0, jac[..., 2, :])
