@@ -82,7 +82,13 @@ def main() -> None:
     t_1e5_np = per_call(numpy_engine, 25_000, repeat=3)
     rows.append(row("10^5 wheel-state forces, numpy reference engine", t_1e5_np, "s"))
     t_step = per_call(fast, 500, repeat=50)
-    rows.append(row("rover step: 2000 wheel states, numba", t_step * 1e3, "ms", "(0.8 probe)"))
+    rows.append(
+        row("rover step: 2000 wheel states, numba (default: one thread)", t_step * 1e3, "ms", "(0.8 probe)")
+    )
+    t_step_par = per_call(IshigamiWheelModel(parallel_min_states=0), 500, repeat=50)
+    rows.append(row("rover step: 2000 wheel states, numba on the thread pool", t_step_par * 1e3, "ms"))
+    t_serial = per_call(IshigamiWheelModel(parallel_min_states=10**9), 25_000, repeat=3)
+    rows.append(row("10^5 wheel-state forces, numba, one thread", t_serial, "s"))
     t_step_np = per_call(numpy_engine, 500, repeat=20)
     rows.append(row("rover step: 2000 wheel states, numpy", t_step_np * 1e3, "ms", "(2.7 probe)"))
     t_quad, gl_error = quad_per_evaluation()
@@ -100,8 +106,10 @@ def main() -> None:
         t_sink = best_time(lambda so=soil: sinkage_for_load(loads, so, PAPER_WHEEL, slip_ratio=slips), 2)
         rows.append(row(f"sinkage solve F_z(h) = W, 10^4 wheels, {soil_name}", t_sink, "s"))
     threads = os.environ.get("NUMBA_NUM_THREADS", str(os.cpu_count()))
+    load = os.getloadavg()[0]
     notes = (
-        f"numba threads: {threads}. Timings are wall-clock best-of-N on a shared machine; "
+        f"numba threads: {threads}; 1-min load average at the end {load:.1f} on {os.cpu_count()} cores. "
+        "Timings are wall-clock best-of-N on a shared machine; "
         "the 10^5 and 2000-state rows average the two paper soils (Toyoura sand's n = 1.7 costs one "
         "power per node pair, the lunar simulant's n = 1 none)."
     )

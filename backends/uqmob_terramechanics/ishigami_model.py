@@ -57,6 +57,9 @@ class IshigamiWheelModel:
         linearly to full strength at ``|beta| = ramp``, which a time-stepping rover may prefer.
     engine : {"numba", "numpy"}
         Compiled fused kernel (default) or the plain numpy reference.
+    parallel_min_states : int
+        Batches of at least this many wheel states run on numba's thread pool; smaller ones run in
+        one thread, where waking the pool would cost more than it saves (see the benchmark).
 
     Examples
     --------
@@ -83,6 +86,7 @@ class IshigamiWheelModel:
         bulldozing: bool = True,
         bulldozing_ramp: float = 0.0,
         engine: Engine = "numba",
+        parallel_min_states: int = 20_000,
     ) -> None:
         if not (isinstance(nodes, int | np.integer) and 1 <= int(nodes) <= 200):
             raise UserInputError(f"ishigami-wheel option nodes = {nodes!r}: must be an integer in [1, 200]")
@@ -96,6 +100,10 @@ class IshigamiWheelModel:
         if not (np.isfinite(bulldozing_ramp) and bulldozing_ramp >= 0.0):
             raise UserInputError(
                 f"ishigami-wheel option bulldozing_ramp = {bulldozing_ramp!r}: must be >= 0 [rad]"
+            )
+        if not (isinstance(parallel_min_states, int | np.integer) and parallel_min_states >= 0):
+            raise UserInputError(
+                f"ishigami-wheel option parallel_min_states = {parallel_min_states!r}: must be an int >= 0"
             )
         if len(tuple(k_slip_coefficients)) != 4:
             raise UserInputError(
@@ -111,6 +119,7 @@ class IshigamiWheelModel:
         self.bulldozing = bool(bulldozing)
         self.bulldozing_ramp = float(bulldozing_ramp)
         self.engine = engine
+        self.parallel_min_states = int(parallel_min_states)
 
     def __repr__(self) -> str:
         options = ", ".join(f"{k}={v!r}" for k, v in vars(self).items())
@@ -188,56 +197,57 @@ class IshigamiWheelModel:
 
     # -- the compiled fast path -------------------------------------------------------------------
     def _forces_numba(self, state: WheelState, soil: Soil, wheel: Wheel) -> WheelForces:
-        from uqmob_terramechanics._kernel import ishigami_forces_kernel
+        from uqmob_terramechanics import _kernel
 
+        inputs = (
+            state.sinkage,
+            state.slip_ratio,
+            state.slip_angle,
+            *(getattr(soil, f) for f in NUMERIC_FIELDS),
+        )
         shape = _common_shape(state, soil)
-        flat = [
-            _flat(a, shape)
-            for a in (
-                state.sinkage,
-                state.slip_ratio,
-                state.slip_angle,
-                *(getattr(soil, f) for f in NUMERIC_FIELDS),
-            )
-        ]
         size = int(np.prod(shape, dtype=np.int64))
+        # One packed (rows, states) array: broadcasting assignment, no per-field temporaries.
+        packed = np.empty((len(inputs), *shape))
+        for row, value in enumerate(inputs):
+            packed[row] = value
         out = np.empty((4, size))
         x, w = gauss_legendre(self.nodes)
-        ishigami_forces_kernel(
-            *flat,
-            float(wheel.radius),
-            float(wheel.width),
-            self.gravity,
-            self.sinkage_ratio,
-            self.theta_m_a0,
-            self.theta_m_a1,
-            soil.pressure_sinkage == "bekker",
-            self.k_slip_dependent,
-            np.asarray(self.k_slip_coefficients),
-            self.bulldozing,
-            self.bulldozing_ramp,
-            contact.MAX_ABS_SLIP_ANGLE,
-            x,
-            w,
-            out[0],
-            out[1],
-            out[2],
-            out[3],
+        kernel = _kernel.forces_parallel if size >= self.parallel_min_states else _kernel.forces_serial
+        kernel(packed.reshape(len(inputs), size), self._params(wheel, soil), x, w, out)
+        return WheelForces(*(out[i].reshape(shape) for i in range(4)))
+
+    def _params(self, wheel: Wheel, soil: Soil) -> Array:
+        """The constants vector of :data:`uqmob_terramechanics._kernel.PARAMS`."""
+        a_x, b_x, a_y, b_y = self.k_slip_coefficients
+        return np.array(
+            [
+                wheel.radius,
+                wheel.width,
+                self.gravity,
+                self.sinkage_ratio,
+                self.theta_m_a0,
+                self.theta_m_a1,
+                float(soil.pressure_sinkage == "bekker"),
+                float(self.k_slip_dependent),
+                a_x,
+                b_x,
+                a_y,
+                b_y,
+                float(self.bulldozing),
+                self.bulldozing_ramp,
+                contact.MAX_ABS_SLIP_ANGLE,
+            ]
         )
-        fx, fy, fz, torque = (out[i].reshape(shape) for i in range(4))
-        return WheelForces(fx=fx, fy=fy, fz=fz, torque=torque)
 
 
 def _common_shape(state: WheelState, soil: Soil) -> tuple[int, ...]:
     try:
-        return np.broadcast_shapes(state.shape, *(np.shape(getattr(soil, f)) for f in NUMERIC_FIELDS))
+        return np.broadcast(
+            state.sinkage, state.slip_ratio, state.slip_angle, *(getattr(soil, f) for f in NUMERIC_FIELDS)
+        ).shape
     except ValueError as exc:
         shapes = {f: np.shape(getattr(soil, f)) for f in NUMERIC_FIELDS if np.shape(getattr(soil, f))}
         raise UserInputError(
             f"wheel state shape {state.shape} does not broadcast with the soil field shapes {shapes}"
         ) from exc
-
-
-def _flat(value: object, shape: tuple[int, ...]) -> Array:
-    # Always a fresh writable C-contiguous copy: one array type, so numba compiles one signature.
-    return np.array(np.broadcast_to(np.asarray(value, dtype=np.float64), shape), order="C").reshape(-1)

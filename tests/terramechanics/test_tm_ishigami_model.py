@@ -63,6 +63,15 @@ def test_engines_agree_on_array_soils_and_bekker_form():
         assert_forces_close(slow, fast, rtol=1e-12)
 
 
+def test_serial_and_parallel_kernels_give_identical_results():
+    rng = np.random.default_rng(3)
+    state = WheelState(rng.uniform(0, 0.02, 3000), rng.uniform(-1, 1, 3000), rng.uniform(-1.6, 1.6, 3000))
+    soil = get_soil("toyoura-sand")
+    serial = IshigamiWheelModel(parallel_min_states=10**9).forces(state, soil, PAPER_WHEEL)
+    parallel = IshigamiWheelModel(parallel_min_states=0).forces(state, soil, PAPER_WHEEL)
+    np.testing.assert_array_equal(serial.as_array(), parallel.as_array())
+
+
 def test_batch_equals_one_by_one():
     rng = np.random.default_rng(2)
     cohesion = rng.normal(8000.0, 1000.0, (3, 1))
@@ -173,7 +182,12 @@ def test_model_is_a_picklable_terrain_model():
 
 @pytest.mark.parametrize(
     ("options", "fragment"),
-    [({"nodes": 0}, "nodes"), ({"engine": "numbaa"}, "did you mean 'numba'"), ({"gravity": -1.0}, "gravity")],
+    [
+        ({"nodes": 0}, "nodes"),
+        ({"engine": "numbaa"}, "did you mean 'numba'"),
+        ({"gravity": -1.0}, "gravity"),
+        ({"parallel_min_states": -1}, "parallel_min_states"),
+    ],
 )
 def test_bad_options_are_user_errors(options, fragment):
     with pytest.raises(UserInputError, match=fragment):
