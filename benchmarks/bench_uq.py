@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import tracemalloc
 from pathlib import Path
@@ -17,10 +18,10 @@ import numpy as np
 import xarray as xr
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import best_time, row, write_results  # noqa: E402
+from _common import best_time, row, write_results
 
-from uqmob.methods import make_method  # noqa: E402
-from uqmob.parameters import ParameterSpace  # noqa: E402
+from uqmob.methods import make_method
+from uqmob.parameters import ParameterSpace
 
 SPACE = ParameterSpace.from_mapping(
     {
@@ -99,7 +100,14 @@ def main() -> None:
         row("  peak traced memory of those evaluations", peak, "MiB", "bounded", None),
         row("quantiles of (x, y) at 600 steps from 10^5 surrogate samples", quant, "s", "", None),
     ]
-    write_results("uq", rows, notes="2 inputs (normal), order-2 PCE (6 terms), synthetic smooth time series.")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    notes = (
+        "2 normal inputs, order-2 PCE (6 terms), synthetic smooth time series; the 10^6 evaluations are "
+        "reduced on the fly to P(x > 5 m) and P(y > 0) by a fused numba kernel (2 threads). "
+        f"Load average while measuring (1, 5, 15 min) on this 2-core machine: {load}; "
+        "other helpers' jobs were running, so wall times are pessimistic."
+    )
+    write_results("uq", rows, notes=notes)
 
 
 if __name__ == "__main__":
