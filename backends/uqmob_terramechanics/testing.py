@@ -1,0 +1,145 @@
+"""Conformance checks every terrain model must pass; third parties run them on their own models.
+
+Each check is a small named function; :func:`check_terrain_model` runs them all and raises
+:class:`uqmob.errors.ConformanceError` naming the first that fails. The project's tests run them
+over every model registered under ``uqmob.terrain_models``.
+
+Examples
+--------
+>>> from uqmob_terramechanics.bekker_wong import BekkerWongWheelModel
+>>> check_terrain_model(BekkerWongWheelModel())
+"""
+
+from __future__ import annotations
+
+import pickle
+from collections.abc import Callable
+
+import numpy as np
+
+from uqmob.errors import ConformanceError
+from uqmob_terramechanics.protocol import TerrainModel, WheelForces, WheelState
+from uqmob_terramechanics.soil import Soil, get_soil
+from uqmob_terramechanics.wheel import PAPER_WHEEL, Wheel
+
+Check = Callable[[TerrainModel, Soil, Wheel], None]
+OUTPUTS = ("fx", "fy", "fz", "torque")
+
+
+def _grid() -> WheelState:
+    h = np.array([0.0, 1e-6, 1e-3, 8e-3, 0.03])[:, None, None]
+    s = np.array([-1.0, -0.3, 0.0, 0.5, 1.0])[None, :, None]
+    beta = np.deg2rad([-90.0, -20.0, 0.0, 20.0, 90.0])[None, None, :]
+    return WheelState(h, s, beta)
+
+
+def _forces(model: TerrainModel, state: WheelState, soil: Soil, wheel: Wheel) -> WheelForces:
+    result = model.forces(state, soil, wheel)
+    if not isinstance(result, WheelForces):
+        raise ConformanceError(f"forces returned {type(result).__name__}, not WheelForces")
+    return result
+
+
+def check_is_terrain_model(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """The object has the protocol's ``forces`` method."""
+    if not isinstance(model, TerrainModel):
+        raise ConformanceError(f"{type(model).__name__} has no forces(state, soil, wheel) method")
+
+
+def check_shapes_broadcast(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """State (3, 4) against soil fields of shape (3, 1) gives four arrays of shape (3, 4)."""
+    per_sample = soil.replace(cohesion=np.full((3, 1), float(np.mean(soil.cohesion))))
+    state = WheelState(np.full((3, 4), 2e-3), np.zeros((1, 4)), 0.1)
+    f = _forces(model, state, per_sample, wheel)
+    for name in OUTPUTS:
+        if np.shape(getattr(f, name)) != (3, 4):
+            raise ConformanceError(f"{name} has shape {np.shape(getattr(f, name))}, expected (3, 4)")
+
+
+def check_finite_everywhere(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """Finite outputs over sinkage 0..30 mm, slip -1..1, slip angle -90..90 deg."""
+    f = _forces(model, _grid(), soil, wheel)
+    if not np.all(np.isfinite(f.as_array())):
+        raise ConformanceError("non-finite force or torque on the limit grid")
+
+
+def check_no_contact_no_force(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """Zero or negative sinkage gives exactly zero forces and torque."""
+    f = _forces(model, WheelState(np.array([0.0, -1e-3]), 0.4, -0.3), soil, wheel)
+    if not np.all(f.as_array() == 0.0):
+        raise ConformanceError("non-zero force at zero or negative sinkage")
+
+
+def check_normal_force_supports(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """Positive sinkage gives a positive normal force that grows with sinkage."""
+    fz = _forces(model, WheelState(np.linspace(1e-4, 1e-2, 12), 0.2, 0.0), soil, wheel).fz
+    if not (np.all(fz > 0.0) and np.all(np.diff(fz) > 0.0)):
+        raise ConformanceError("normal force is not positive and increasing in sinkage")
+
+
+def check_side_force_resists_slip(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """F_y is odd in the slip angle and opposes the lateral slip (beta < 0 gives F_y > 0)."""
+    beta = np.deg2rad(np.array([2.0, 10.0, 25.0]))
+    left = _forces(model, WheelState(3e-3, 0.3, beta), soil, wheel).fy
+    right = _forces(model, WheelState(3e-3, 0.3, -beta), soil, wheel).fy
+    if not np.allclose(left, -right, rtol=1e-10, atol=1e-12):
+        raise ConformanceError("side force is not odd in the slip angle")
+    if not (np.all(right > 0.0) and np.all(left < 0.0)):
+        raise ConformanceError("side force does not oppose the lateral slip")
+
+
+def check_batch_equals_one_by_one(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """Each element of a batch equals the same state evaluated alone."""
+    rng = np.random.default_rng(0)
+    state = WheelState(rng.uniform(0, 0.01, 6), rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6))
+    batch = _forces(model, state, soil, wheel).as_array()
+    for i in range(6):
+        one = WheelState(state.sinkage[i], state.slip_ratio[i], state.slip_angle[i])
+        alone = _forces(model, one, soil, wheel).as_array()
+        if not np.allclose(alone, batch[i], rtol=1e-12, atol=1e-12):
+            raise ConformanceError(f"batch element {i} differs from the same state alone")
+
+
+def check_inputs_not_mutated(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """The state arrays are left as they were."""
+    state = _grid()
+    before = [a.copy() for a in (state.sinkage, state.slip_ratio, state.slip_angle)]
+    _forces(model, state, soil, wheel)
+    for a, b in zip((state.sinkage, state.slip_ratio, state.slip_angle), before, strict=True):
+        if not np.array_equal(a, b):
+            raise ConformanceError("forces() modified its input state")
+
+
+def check_picklable(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """A pickled copy computes the same forces (needed to ship models to worker processes)."""
+    state = WheelState(np.array([1e-3, 5e-3]), 0.3, -0.2)
+    copy = pickle.loads(pickle.dumps(model))
+    if not np.array_equal(
+        _forces(copy, state, soil, wheel).as_array(), _forces(model, state, soil, wheel).as_array()
+    ):
+        raise ConformanceError("a pickled copy of the model gives different forces")
+
+
+CHECKS: tuple[Check, ...] = (
+    check_is_terrain_model,
+    check_shapes_broadcast,
+    check_finite_everywhere,
+    check_no_contact_no_force,
+    check_normal_force_supports,
+    check_side_force_resists_slip,
+    check_batch_equals_one_by_one,
+    check_inputs_not_mutated,
+    check_picklable,
+)
+
+
+def check_terrain_model(
+    model: TerrainModel, soil: Soil | str = "lunar-simulant", wheel: Wheel = PAPER_WHEEL
+) -> None:
+    """Run every check in :data:`CHECKS`; raise ConformanceError naming the first failure."""
+    soil = get_soil(soil)
+    for check in CHECKS:
+        try:
+            check(model, soil, wheel)
+        except ConformanceError as exc:
+            raise ConformanceError(f"{type(model).__name__}: {check.__name__}: {exc}") from exc

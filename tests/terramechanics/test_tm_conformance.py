@@ -1,0 +1,53 @@
+"""Every registered terrain model passes the conformance checks; a wrong model fails them."""
+
+from __future__ import annotations
+
+import pytest
+
+from uqmob.errors import ConformanceError
+from uqmob_terramechanics.ishigami_model import IshigamiWheelModel
+from uqmob_terramechanics.protocol import WheelForces
+from uqmob_terramechanics.registry import list_terrain_models, load_terrain_model
+from uqmob_terramechanics.testing import CHECKS, check_terrain_model
+
+
+@pytest.mark.parametrize("name", sorted(list_terrain_models()))
+@pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
+def test_registered_models_conform(name, soil):
+    check_terrain_model(load_terrain_model(name), soil)
+
+
+@pytest.mark.parametrize(
+    "options", [{"engine": "numpy"}, {"k_slip_dependent": True, "bulldozing_ramp": 0.05}]
+)
+def test_model_variants_conform(options):
+    check_terrain_model(IshigamiWheelModel(**options), "toyoura-sand")
+
+
+class PushesWithTheSlip(IshigamiWheelModel):
+    """A model with the side-force sign flipped: the checks must catch it."""
+
+    def forces(self, state, soil, wheel):
+        f = super().forces(state, soil, wheel)
+        return WheelForces(f.fx, -f.fy, f.fz, f.torque)
+
+
+class LeaksForceWithoutContact(IshigamiWheelModel):
+    """A model that reports support when the wheel is in the air."""
+
+    def forces(self, state, soil, wheel):
+        f = super().forces(state, soil, wheel)
+        return WheelForces(f.fx, f.fy, f.fz + 1e-9, f.torque)
+
+
+@pytest.mark.parametrize(
+    ("model", "check"),
+    [
+        (PushesWithTheSlip(), "check_side_force_resists_slip"),
+        (LeaksForceWithoutContact(), "check_no_contact_no_force"),
+    ],
+)
+def test_wrong_models_fail_the_named_check(model, check):
+    with pytest.raises(ConformanceError, match=check):
+        check_terrain_model(model)
+    assert check in {c.__name__ for c in CHECKS}
