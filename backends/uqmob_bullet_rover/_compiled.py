@@ -1,6 +1,6 @@
 """The per-step arithmetic of one rover's four wheels, compiled with numba.
 
-Bullet steps one rover at 1 ms, so a 60 s traverse is 60,000 steps of four wheels each: on arrays
+Bullet steps one rover at 2 ms, so a 60 s traverse is 30,000 steps of four wheels each: on arrays
 of four, numpy's per-call overhead (tens of microseconds per ``np.cross`` or ``np.where``) is the
 whole cost. These kernels do the same arithmetic as the readable definitions they mirror, in one
 call each, and the tests hold them to those definitions at round-off:
@@ -71,16 +71,20 @@ def wheel_kinematics(rotation, centres, velocities, spins, axles_body, normal, r
 
 @numba.njit(cache=True)
 def model_inputs(local, rim, creep_speed):  # type: ignore[no-untyped-def]
-    """Slip ratio, slip angle [rad], travel direction (+-1) and low-speed scale of each wheel.
+    """Slip ratio, slip angle [rad], travel direction (+-1) and the two low-speed scales of each wheel.
 
-    ``numpy-rover``'s :func:`~uqmob_numpy_rover.slip.wheel_slip`: a wheel whose dominant motion points
-    backward is evaluated mirrored (``direction = -1``); horizontal forces fade below ``creep_speed``.
+    ``numpy-rover``'s :func:`~uqmob_numpy_rover.slip.wheel_slip` and the start of
+    ``WheelContact.evaluate``: a wheel whose dominant motion points backward is evaluated mirrored
+    (``direction = -1``); below ``creep_speed`` the longitudinal outputs fade with the longitudinal
+    speed (``scale_long``, which also fades the slip ratio to 0) and the side force with the total
+    speed (``scale``).
     """
     n = local.shape[0]
     slip_ratio = np.empty(n)
     slip_angle = np.empty(n)
     direction = np.empty(n)
     scale = np.empty(n)
+    scale_long = np.empty(n)
     for k in range(n):
         vx, vy, w = local[k, 0], local[k, 1], rim[k]
         rim_dominates = abs(w) >= abs(vx)
@@ -88,32 +92,38 @@ def model_inputs(local, rim, creep_speed):  # type: ignore[no-untyped-def]
         vx_m, w_m = d * vx, d * w
         denominator = w_m if abs(w_m) >= abs(vx_m) else vx_m
         s = 0.0 if denominator == 0.0 else (w_m - vx_m) / denominator
-        slip_ratio[k] = min(1.0, max(-1.0, s))
+        longitudinal = max(abs(vx), abs(w))
+        if creep_speed > 0.0:
+            scale_long[k] = min(1.0, longitudinal / creep_speed)
+            scale[k] = min(1.0, math.hypot(longitudinal, vy) / creep_speed)
+        else:
+            scale_long[k] = 1.0
+            scale[k] = 1.0
+        slip_ratio[k] = scale_long[k] * min(1.0, max(-1.0, s))
         slip_angle[k] = math.atan2(vy, abs(vx))
         direction[k] = d
-        speed = math.hypot(max(abs(vx), abs(w)), vy)
-        scale[k] = min(1.0, speed / creep_speed) if creep_speed > 0.0 else 1.0
-    return slip_ratio, slip_angle, direction, scale
+    return slip_ratio, slip_angle, direction, scale, scale_long
 
 
 @numba.njit(cache=True)
-def finish_forces(raw, direction, scale, sinkage, vz, damping, frames, axles):  # type: ignore[no-untyped-def]
+def finish_forces(raw, direction, scale, scale_long, sinkage, vz, damping, frames, axles):  # type: ignore[no-untyped-def]
     """Final wheel-frame forces (4, 4), their world forces (4, 3) and the soil's moments (4, 3).
 
-    ``raw`` is the terrain model's ``(fx, fy, fz, torque)``; the horizontal outputs get the mirror
-    and the fade, ``fz`` the damper ``-damping vz`` while in contact, clipped so the soil never pulls.
-    The moment on a wheel is ``-torque`` about its (left-pointing) axle.
+    ``raw`` is the terrain model's ``(fx, fy, fz, torque)``; ``fx`` and the torque get the mirror
+    and the longitudinal fade, ``fy`` the total fade, ``fz`` the damper ``-damping vz`` while in
+    contact, clipped so the soil never pulls. The moment on a wheel is ``-torque`` about its
+    (left-pointing) axle.
     """
     n = raw.shape[0]
     forces = np.empty((n, 4))
     world = np.empty((n, 3))
     moments = np.empty((n, 3))
     for k in range(n):
-        forces[k, 0] = direction[k] * scale[k] * raw[k, 0]
+        forces[k, 0] = direction[k] * scale_long[k] * raw[k, 0]
         forces[k, 1] = scale[k] * raw[k, 1]
         fz = raw[k, 2] - damping * vz[k] if sinkage[k] > 0.0 else raw[k, 2]
         forces[k, 2] = 0.0 if fz < 0.0 else fz
-        forces[k, 3] = direction[k] * scale[k] * raw[k, 3]
+        forces[k, 3] = direction[k] * scale_long[k] * raw[k, 3]
         for i in range(3):
             world[k, i] = (
                 forces[k, 0] * frames[k, 0, i]

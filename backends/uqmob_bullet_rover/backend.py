@@ -55,7 +55,7 @@ class BulletRover(BaseBackend):
     gravity : float
         [m/s^2], default 9.81.
     max_step_s : float
-        Longest Bullet step [s] (default 1 ms): each scenario ``dt_s`` is split into equal Bullet
+        Longest Bullet step [s] (default 2 ms): each scenario ``dt_s`` is split into equal Bullet
         steps no longer than this, because the explicitly applied wheel forces need short steps.
 
     Examples
@@ -188,7 +188,7 @@ def _failed(sc: RoverScenario, reason: str) -> Trajectory:
 
     nowhere = np.full((1, 3), np.nan)
     return Trajectory(
-        time=np.arange(n_out) * sc.output_every * sc.dt_s,
+        time=np.asarray(np.arange(n_out) * sc.output_every * sc.dt_s, dtype=np.float64),
         position=nan(3),
         roll_pitch_yaw=nan(3),
         slip_ratio=nan(4),

@@ -58,7 +58,7 @@ def to_frame(frames: Array, vectors: npt.ArrayLike) -> Array:
     >>> to_frame(f, [0.0, 2.0, 0.0]).round(12).tolist()
     [2.0, 0.0, 0.0]
     """
-    return np.einsum("...ij,...j->...i", frames, vectors)
+    return np.asarray(np.einsum("...ij,...j->...i", frames, np.asarray(vectors, dtype=np.float64)))
 
 
 def to_world(frames: Array, vectors: npt.ArrayLike) -> Array:
@@ -70,4 +70,4 @@ def to_world(frames: Array, vectors: npt.ArrayLike) -> Array:
     >>> to_world(f, [2.0, 0.0, 0.0]).round(12).tolist()
     [0.0, 2.0, 0.0]
     """
-    return np.einsum("...ji,...j->...i", frames, vectors)
+    return np.asarray(np.einsum("...ji,...j->...i", frames, np.asarray(vectors, dtype=np.float64)))

@@ -17,11 +17,14 @@ Each Bullet step:
 4. ``stepSimulation``: Bullet's semi-implicit Euler for the multibody, with the wheel joints'
    velocity motors solved as constraints.
 
-Time step: the scenario's ``dt_s`` split into equal sub-steps no longer than ``max_step`` (1 ms by
+Time step: the scenario's ``dt_s`` split into equal sub-steps no longer than ``max_step`` (2 ms by
 default). The wheel forces enter explicitly, once per step, and act as stiff velocity dampers
 (at the paper's 16.5 mm/s rim speed, 1 mm/s of velocity moves the slip ratio by 0.06: thousands
-of N s/m on a 13.4 kg rover) and a stiff vertical spring (about 100 rad/s); explicit coupling is
-stable only below about 2 ms, so ``numpy-rover``'s larger implicit steps cannot be used here.
+of N s/m on a 13.4 kg rover) and a stiff vertical spring (about 100 rad/s). Measured on the paper's
+side-slope traverse: steps up to 5 ms are stable on both soils, 10 ms diverges on the lunar
+simulant within 0.4 s; 2 ms keeps a factor 2.5 of margin for off-nominal soils, and moves the final
+position by well under a millimetre against 1 ms. ``numpy-rover``'s linearly implicit 20 ms steps
+cannot be used with explicitly applied forces.
 """
 
 from __future__ import annotations
@@ -97,7 +100,7 @@ def run_traverse(
     n_steps = round(duration / dt) * parts
     every = max(1, round(output_interval / dt)) * parts
     n_out = n_steps // every + 1
-    time = np.arange(n_out) * (every // parts) * dt
+    time = np.asarray(np.arange(n_out) * (every // parts) * dt, dtype=np.float64)
 
     client = fresh_world((0.0, 0.0, -gravity), step)
     start = system.initial_state()
@@ -115,7 +118,7 @@ def run_traverse(
         if wheels.sinkage.max() >= radius:
             status = f"stuck: a wheel sank deeper than its radius at t = {k * step:.3f} s"
             break
-        slip_ratio, slip_angle, direction, scale = model_inputs(
+        slip_ratio, slip_angle, direction, scale, scale_long = model_inputs(
             wheels.local_velocity, wheels.rim_speed, creep_speed
         )
         raw = contact.soil_forces(wheels.sinkage, slip_ratio, slip_angle)
@@ -123,6 +126,7 @@ def run_traverse(
             raw,
             direction,
             scale,
+            scale_long,
             wheels.sinkage,
             wheels.local_velocity[:, 2],
             damping,

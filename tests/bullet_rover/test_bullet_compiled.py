@@ -65,14 +65,14 @@ def test_wheel_forces_are_numpy_rovers_wheel_contact(soil: str) -> None:
     rim[8:12] = 0.0  # locked wheels
     sinkage = RNG.uniform(-0.002, 0.01, n)
     reference = contact.evaluate(local[:, 0], local[:, 1], local[:, 2], rim, sinkage, jacobian=False)
-    slip_ratio, slip_angle, direction, scale = model_inputs(local, rim, contact.creep_speed)
+    slip_ratio, slip_angle, direction, scale, scale_long = model_inputs(local, rim, contact.creep_speed)
     np.testing.assert_allclose(slip_ratio, reference.slip_ratio, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(slip_angle, reference.slip_angle, rtol=1e-13, atol=1e-15)
     raw = contact.soil_forces(sinkage, slip_ratio, slip_angle)
     frames = wheel_frames(RNG.normal(size=(n, 3)), Slope(10.0).normal)
     axles = RNG.normal(size=(n, 3))
     forces, world, moments = finish_forces(
-        raw, direction, scale, sinkage, local[:, 2], float(contact.damping), frames, axles
+        raw, direction, scale, scale_long, sinkage, local[:, 2], float(contact.damping), frames, axles
     )
     np.testing.assert_allclose(forces, reference.forces, rtol=1e-13, atol=1e-12)
     assert (forces[:, 2] >= 0.0).all() and (forces[sinkage <= 0.0] == 0.0).all()
