@@ -63,7 +63,7 @@ class NumpyRover(BaseBackend):
     creep_speed : float
         Speed [m/s] below which horizontal wheel forces fade out (default 1 mm/s).
     jacobian_interval : int
-        Integration steps between refreshes of the wheel-force Jacobian (default 1: every step).
+        Integration steps between refreshes of the wheel-force Jacobians (default 5; 1 is every step).
     gravity : float
         [m/s^2], default 9.81 (the paper's experiments ran on Earth).
 
@@ -89,7 +89,7 @@ class NumpyRover(BaseBackend):
         terrain_options: Mapping[str, Any] | None = None,
         damping_ratio: float = 0.5,
         creep_speed: float = DEFAULT_CREEP_SPEED,
-        jacobian_interval: int = 1,
+        jacobian_interval: int = 5,
         gravity: float = 9.81,
     ) -> None:
         for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):

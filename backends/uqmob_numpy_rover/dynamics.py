@@ -114,13 +114,13 @@ def wheel_geometry(
         Wheel radius [m].
     """
     rot = state.rotation
-    offset = np.einsum("nij,nkj->nki", rot, offsets_body)
+    offset = offsets_body @ np.swapaxes(rot, 1, 2)  # row k: R @ offsets_body[k]
     cos_d, sin_d = np.cos(steering), np.sin(steering)
     zeros = np.zeros_like(cos_d)
     forward_body = np.stack([cos_d, sin_d, zeros], axis=-1)  # (4, 3)
     axle_body = np.stack([-sin_d, cos_d, zeros], axis=-1)
-    forward = np.einsum("nij,kj->nki", rot, forward_body)
-    axle = np.einsum("nij,kj->nki", rot, axle_body)
+    forward = np.swapaxes(rot @ forward_body.T, 1, 2)
+    axle = np.swapaxes(rot @ axle_body.T, 1, 2)
     normal = np.broadcast_to(slope.normal, forward.shape)
     heading = forward - np.sum(forward * normal, axis=-1, keepdims=True) * normal
     heading = heading / np.linalg.norm(heading, axis=-1, keepdims=True)

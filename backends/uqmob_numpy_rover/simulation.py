@@ -130,32 +130,34 @@ class RoverSystem:
         return RoverState(position, rotation, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)))
 
     # -- forces -----------------------------------------------------------------------------------
-    def evaluate(self, state: RoverState, local_jacobian: Array | None, refresh: bool) -> Evaluation:
-        """All forces on the rovers and the Jacobians of the wheel forces.
+    def evaluate(self, state: RoverState, reuse: Linearisation | None = None) -> Evaluation:
+        """All forces on the rovers, and the wheel forces' Jacobians unless ``reuse`` gives them.
 
-        ``local_jacobian`` is the wheel Jacobian from an earlier step, reused when ``refresh`` is
-        false (it must then be given).
+        ``reuse`` is the linearisation of an earlier step: the Jacobians change slowly while the
+        rover drives, and computing them costs three more calls of the terrain model.
         """
         geo = wheel_geometry(state, self.props.wheel_offsets, self.drive.steering, self.slope, self.radius)
         u = np.concatenate([state.velocity, state.angular_velocity], axis=1)
         local = (geo.rows @ u[:, None, :, None])[..., 0]
         local[..., 3] += self.radius * self.drive.wheel_speed
         result = self.contact.evaluate(
-            local[..., 0], local[..., 1], local[..., 2], local[..., 3], geo.sinkage, jacobian=refresh
+            local[..., 0], local[..., 1], local[..., 2], local[..., 3], geo.sinkage, jacobian=reuse is None
         )
-        jac = result.jacobian if refresh else local_jacobian
-        assert jac is not None
         to_wrench = wrench_map(geo)
         wheel_wrench = (to_wrench @ result.forces[..., None])[..., 0].sum(axis=1)
-        # Sum over wheels k and local outputs a of map[k, :, a] (d f_a / d q) rows[k]: one matmul.
-        n = self.n
-        stacked_map = to_wrench.transpose(0, 2, 1, 3).reshape(n, 6, 16)
-        damping = stacked_map @ (jac[..., :4] @ geo.rows).reshape(n, 16, 6)
-        stiffness = stacked_map @ (jac[..., 4, None] * geo.rows[..., None, 2, :]).reshape(n, 16, 6)
+        if reuse is None:
+            jac = result.jacobian
+            assert jac is not None
+            # Sum over wheels k and local outputs a of map[k, :, a] (d f_a / d q) rows[k]: one matmul.
+            n = self.n
+            stacked_map = to_wrench.transpose(0, 2, 1, 3).reshape(n, 6, 16)
+            damping = stacked_map @ (jac[..., :4] @ geo.rows).reshape(n, 16, 6)
+            stiffness = stacked_map @ (jac[..., 4, None] * geo.rows[..., None, 2, :]).reshape(n, 16, 6)
+            reuse = Linearisation(damping, stiffness)
         m, inertia = mass_matrix(self.props.mass, self.props.inertia, state.rotation)
         spin = self.props.wheel_spin_inertia[:, None, None] * self.drive.wheel_speed[None, :, None] * geo.axle
         force = wheel_wrench + body_forces(self.props.mass, inertia, state, spin.sum(axis=1), self.gravity)
-        return Evaluation(geo.sinkage, result, jac, force, m, damping, stiffness, u)
+        return Evaluation(geo.sinkage, result, force, m, reuse, u)
 
     def mechanical_energy(self, state: RoverState) -> Array:
         """Kinetic plus gravitational potential energy [J], shape (n,) (wheel spin at its joint speed)."""
@@ -167,16 +169,26 @@ class RoverSystem:
 
 
 @dataclass(frozen=True, eq=False)
+class Linearisation:
+    """The wheel forces' dependence on the rover's motion, shape (n, 6, 6) each.
+
+    ``damping`` is ``d wrench / d u``; ``stiffness`` is ``K`` with ``wrench(x + dt u) ~ wrench(x) - dt K u``
+    (the normal forces' growth with sinkage).
+    """
+
+    damping: Array
+    stiffness: Array
+
+
+@dataclass(frozen=True, eq=False)
 class Evaluation:
     """Forces at one state: per-wheel results and the assembled (n, 6) / (n, 6, 6) arrays."""
 
     sinkage: Array
     contact: ContactResult
-    local_jacobian: Array
     force: Array
     mass_matrix: Array
-    damping: Array
-    stiffness: Array
+    linearisation: Linearisation
     velocity: Array
 
 
@@ -215,11 +227,11 @@ def run(
     rec = _Recorder(n, n_out)
     alive = np.ones(n, dtype=bool)
     status = [OK] * n
-    jac: Array | None = None
+    linear: Linearisation | None = None
     wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
     for step in range(n_steps + 1):
-        ev = system.evaluate(state, jac, refresh=(step % jacobian_interval == 0) or jac is None)
-        jac = ev.local_jacobian
+        ev = system.evaluate(state, None if step % jacobian_interval == 0 else linear)
+        linear = ev.linearisation
         sank = alive & (ev.sinkage.max(axis=1) >= system.radius)
         _fail(status, alive, sank, "stuck: a wheel sank deeper than its radius", step * dt)
         if step % every == 0:
@@ -228,15 +240,15 @@ def run(
             break
         matrix = np.where(alive[:, None, None], ev.mass_matrix, np.eye(6))
         force = np.where(alive[:, None], ev.force, 0.0)
-        damping = np.where(alive[:, None, None], ev.damping, 0.0)
-        stiffness = np.where(alive[:, None, None], ev.stiffness, 0.0)
+        damping = np.where(alive[:, None, None], linear.damping, 0.0)
+        stiffness = np.where(alive[:, None, None], linear.stiffness, 0.0)
         du = velocity_increment(matrix, force, damping, stiffness, ev.velocity, dt)
         new = advance(state, ev.velocity + du, wheel_speed, dt)
         diverged = alive & ~_sane(new)
         _fail(status, alive, diverged, "diverged", (step + 1) * dt)
         tipped = alive & (_tilt_deg(new, system.slope) > MAX_TILT_DEG)
         _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
-        state = new.select(alive, state)
+        state = new if alive.all() else new.select(alive, state)
     _flag_stuck(status, rec, system, dt * every)
     return rec.trajectory(np.arange(n_out) * every * dt, status, state)
 

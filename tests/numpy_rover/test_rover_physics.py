@@ -65,7 +65,7 @@ def test_flat_straight_drive_is_symmetric_and_slips_as_the_quasi_static_balance(
         out["fz"].sel(wheel=["front_left", "rear_left"]),
         out["fz"].sel(wheel=["front_right", "rear_right"]),
     )
-    assert np.array_equal(left.values, right.values)
+    assert np.allclose(left.values, right.values, rtol=1e-13, atol=0)
 
     steady = quasi_static_straight_drive(rover)
     slip = _final(out, "slip_ratio")[0]

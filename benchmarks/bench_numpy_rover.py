@@ -1,0 +1,116 @@
+"""Speed and memory of the batched numpy rover (area "numpy_rover").
+
+1. The paper's Monte Carlo of Case A: 500 samples of cohesion ~ N(8000 Pa, 1000) and friction
+   angle ~ N(37.2 deg, 4.65) (Table I), 10 deg side slope, wheels at 0.3 rad/s, a 60 s traverse at
+   the default step: one batched ``simulate`` call. Targets: <= 30 s wall, peak memory <= 2 GB.
+2. Steps per second (integration steps x samples per second of wall time), batched and one sample
+   at a time, and their ratio (target >= 30x). The one-sample rate is measured on a 10 s traverse
+   of a few samples run one by one, which is how a non-batched backend would run them.
+
+Peak memory is the process's peak resident set size (``ru_maxrss``), measured in a fresh process
+that imports uqmob and runs only the Monte Carlo, so it includes the interpreter and the imports.
+
+Usage: ``python benchmarks/bench_numpy_rover.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _common import row, write_results
+
+from uqmob_numpy_rover.backend import NumpyRover
+
+N_SAMPLES = 500
+SCENARIO = {"soil": "lunar-simulant", "slope_deg": 10.0, "wheel_speed_rad_s": 0.3, "duration_s": 60.0}
+SHORT = {**SCENARIO, "duration_s": 10.0}
+
+
+def lunar_inputs(n: int, seed: int = 2026) -> xr.Dataset:
+    """Table I, Case A: independent normal cohesion and friction angle."""
+    rng = np.random.default_rng(seed)
+    return xr.Dataset(
+        {
+            "cohesion": ("sample", rng.normal(8000.0, 1000.0, n), {"units": "Pa"}),
+            "friction_angle": ("sample", rng.normal(37.2, 4.65, n), {"units": "deg"}),
+        },
+        coords={"sample": np.arange(n)},
+    )
+
+
+def monte_carlo() -> dict[str, float]:
+    """Run the 500-sample Monte Carlo once; wall time, peak RSS and a summary of the result."""
+    rover = NumpyRover()
+    inputs = lunar_inputs(N_SAMPLES)
+    rover.simulate(inputs.isel(sample=[0, 1]), {**SCENARIO, "duration_s": 0.1})  # compile and warm up
+    start = time.perf_counter()
+    out = rover.simulate(inputs, SCENARIO)
+    wall = time.perf_counter() - start
+    ok = out["status"].values == "ok"
+    final = out.isel(time=-1)
+    return {
+        "wall_s": wall,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "steps": SCENARIO["duration_s"] / rover.resolve_scenario(SCENARIO)["dt_s"],
+        "ok": float(ok.sum()),
+        "y_mean": float(final["y"].values[ok].mean()),
+        "y_std": float(final["y"].values[ok].std()),
+        "slip_ratio_fl": float(final["slip_ratio"].sel(wheel="front_left").values[ok].mean()),
+        "slip_angle_fl": float(final["slip_angle"].sel(wheel="front_left").values[ok].mean()),
+        "roll": float(final["roll"].values[ok].mean()),
+        "yaw": float(final["yaw"].values[ok].mean()),
+    }
+
+
+def one_by_one_rate(n: int = 3) -> float:
+    """Sample-steps per second when each sample is its own simulation."""
+    rover = NumpyRover()
+    inputs = lunar_inputs(n, seed=7)
+    rover.simulate(inputs.isel(sample=[0]), {**SHORT, "duration_s": 0.1})
+    steps = SHORT["duration_s"] / rover.resolve_scenario(SHORT)["dt_s"]
+    start = time.perf_counter()
+    for i in range(n):
+        rover.simulate(inputs.isel(sample=[i]), SHORT)
+    return n * steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    if "--monte-carlo-only" in sys.argv:
+        print(json.dumps(monte_carlo()))
+        return
+    # A fresh process, so that the peak memory is the Monte Carlo's alone.
+    done = subprocess.run(
+        [sys.executable, __file__, "--monte-carlo-only"], capture_output=True, text=True, check=True
+    )
+    mc = json.loads(done.stdout.strip().splitlines()[-1])
+    batched = N_SAMPLES * mc["steps"] / mc["wall_s"]
+    single = one_by_one_rate()
+    ratio = batched / single
+    wall, rss = mc["wall_s"], mc["peak_rss_mb"]
+    rows = [
+        row("500-sample Monte Carlo, 60 s traverse (paper Case A)", wall, "s", "<= 30", wall <= 30),
+        row("peak memory of that run (process RSS)", rss, "MB", "<= 2048", rss <= 2048),
+        row("batched throughput (sample-steps per second)", batched, "1/s", "", None),
+        row("one sample at a time (sample-steps per second)", single, "1/s", "", None),
+        row("batched / one-by-one throughput", ratio, "x", ">= 30", ratio >= 30),
+    ]
+    notes = (
+        f"{int(mc['ok'])}/{N_SAMPLES} samples ok; at 60 s (mean over samples): y = {mc['y_mean']:.3f} m "
+        f"(sd {mc['y_std']:.3f}), front-left slip ratio {mc['slip_ratio_fl']:.3f}, slip angle "
+        f"{mc['slip_angle_fl']:.1f} deg, roll {mc['roll']:.2f} deg, yaw {mc['yaw']:.2f} deg. "
+        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s."
+    )
+    write_results("numpy_rover", rows, notes)
+
+
+if __name__ == "__main__":
+    main()
