@@ -62,7 +62,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _dispatch(build_parser().parse_args(argv))
     except UserInputError as exc:
-        print(f"uqmob: error: {exc}" if "\n" not in str(exc) else f"uqmob: error:\n{exc}", file=sys.stderr)
+        print(exc, file=sys.stderr)  # the message alone: it names the file, key and value
         return EXIT_USAGE
     except (SimulationError, UqmobError) as exc:
         print(f"uqmob: run failed: {exc}", file=sys.stderr)

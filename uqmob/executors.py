@@ -71,6 +71,27 @@ class SerialExecutor(Executor):
             yield i, fn(item)
 
 
+#: Thread-pool sizes each worker process is limited to: the workers are the parallelism, and N
+#: workers each starting N BLAS or numba threads oversubscribe the cores many times over.
+WORKER_THREAD_ENVIRON = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+}
+
+
+def one_thread_per_worker() -> None:
+    """Initializer of worker processes: one thread per numeric library (see above)."""
+    for key, value in WORKER_THREAD_ENVIRON.items():
+        os.environ.setdefault(key, value)
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
+        return
+    threadpool_limits(1)
+
+
 class ProcessExecutor(Executor):
     """Local worker processes (:class:`concurrent.futures.ProcessPoolExecutor`).
 
@@ -87,7 +108,9 @@ class ProcessExecutor(Executor):
         context = multiprocessing.get_context(method)
         if method == "forkserver":
             context.set_forkserver_preload(["uqmob.runner"])
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=context, initializer=one_thread_per_worker
+        )
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         futures: dict[Future[Any], int] = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
@@ -148,6 +171,7 @@ class DaskExecutor(Executor):
                     processes=True,
                     dashboard_address=None,
                     silence_logs=logging.ERROR,
+                    env=WORKER_THREAD_ENVIRON,
                 )
                 self._client = Client(self._cluster)
         except (OSError, TimeoutError) as exc:

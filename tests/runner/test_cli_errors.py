@@ -120,16 +120,8 @@ CASES: dict[str, tuple[str | None, tuple[str, ...], tuple[str, ...]]] = {
 }
 
 
-#: One case of each kind of mistake, also run as a real subprocess end to end.
-SUBPROCESS_CASES = (
-    "toml-syntax",
-    "misspelt-study-key",
-    "unknown-backend",
-    "distribution-name",
-    "method-kind",
-    "unknown-output-at-run",
-    "unknown-executor",
-)
+#: A file error, a backend error, a run-time study error and a usage error, run end to end.
+SUBPROCESS_CASES = ("toml-syntax", "unknown-backend", "unknown-output-at-run", "unknown-executor")
 
 
 def _argv(case_id: str, folder) -> list[str]:

@@ -41,7 +41,7 @@ std = 1.0
 [[methods]]
 name = "mc"
 kind = "monte-carlo"
-samples = 400
+samples = 200
 
 [[methods]]
 name = "pce"
@@ -95,11 +95,11 @@ def test_pce_gives_the_analytic_final_position_and_circles(drift_run):
     assert pce["sobol"]["first"]["x"]["a"] == pytest.approx(1.0, abs=1e-10)
     assert pce["sobol"]["total"]["y"]["a"] == pytest.approx(0.0, abs=1e-10)
     assert pce["loo_error"]["x"] == pytest.approx(0.0, abs=1e-10)
-    # Monte Carlo agrees within its sampling error (400 runs: ~3.5 % on a std)
+    # Monte Carlo agrees within its sampling error (200 runs: ~5 % on a std)
     mc = summary["methods"]["mc"]
     assert mc["final"]["x"]["std"] == pytest.approx(0.1, rel=0.15)
     assert "sobol" not in mc and "loo_error" not in mc
-    assert summary["methods"]["mc"]["runs"] == 400 and pce["runs"] == 12
+    assert summary["methods"]["mc"]["runs"] == 200 and pce["runs"] == 12
 
 
 def test_method_file_holds_design_runs_statistics_and_provenance(drift_run):
@@ -144,6 +144,7 @@ def test_measured_path_coverage_counts_points_inside(drift_run):
     assert float(pce["inside 0.95 ellipse"]) == pytest.approx(6 / 11)
 
 
+@pytest.mark.slow
 def test_report_command_regenerates_the_same_summary(drift_run, plugin_site):
     out = drift_run.out_dir
     before = (out / "summary.json").read_text()

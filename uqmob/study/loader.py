@@ -212,23 +212,24 @@ def _check_backend(
             + unknown_name_message("scenario key", key, keys)
         )
     resolved: dict[str, Any] = {}
-    if not unknown:
-        resolver = getattr(backend, "resolve_scenario", None)
-        try:
-            resolved = dict(resolver(parsed.scenario)) if resolver else dict(parsed.scenario)
-        except (UserInputError, ValueError, TypeError) as exc:
-            problems.extend(f"{source}: [scenario]: {line}" for line in str(exc).splitlines())
-
+    known = {k: v for k, v in parsed.scenario.items() if k in keys}
+    resolver = getattr(backend, "resolve_scenario", None)
     try:
-        declared = backend.parameters(resolved or parsed.scenario)
+        # the known keys alone, so bad values are reported together with unknown keys
+        resolved = dict(resolver(known)) if resolver else known
+    except (UserInputError, ValueError, TypeError) as exc:
+        problems.extend(f"{source}: [scenario]: {line}" for line in str(exc).splitlines())
+    try:
+        # nominal values may depend on the scenario; with a broken one, ask for the defaults
+        declared = backend.parameters(resolved if resolved and not unknown else None)
     except (UserInputError, ValueError, TypeError) as exc:
         problems.append(f"{source}: [scenario]: {exc}")
         return resolved
     for pname, definition in parameters.items():
         if pname not in declared:
             problems.append(
-                f"{source}: [parameters.{pname}]: "
-                + unknown_name_message(f"parameter of backend {name!r}", pname, declared)
+                f"{source}: [parameters.{pname}]: backend {name!r} has no parameter {pname!r}"
+                f"{did_you_mean(pname, declared)}; parameters: {', '.join(sorted(declared))}"
             )
         elif "units" not in definition:
             definition["units"] = declared[pname].units

@@ -1,0 +1,134 @@
+"""Benchmarks of the study runner: what the store and the executors cost on top of the backend.
+
+- runner overhead per batch: a 2000-run Ishigami study through ``run_study`` (design, cache
+  write and read, fit, method file; no report) against one ``backend.simulate`` call on the same
+  design, divided by the number of batches;
+- a fully cached re-run of the same study (every run reused);
+- the demo-sized numpy-rover study on 2 local processes against serial.
+
+Run: ``.venv/bin/python benchmarks/bench_runner.py``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _common import row, write_results
+
+from uqmob.executors import make_executor
+from uqmob.runner import default_batch_size, run_study
+from uqmob.study import parse_study
+
+PARAMS = "".join(
+    f'\n[parameters.{n}]\ndistribution = "uniform"\nlower = -3.14159\nupper = 3.14159\n'
+    for n in ("x1", "x2", "x3")
+)
+ISHIGAMI = f"""
+[study]
+name = "bench"
+backend = "ishigami"
+seed = 1
+[scenario]
+n_time = 50
+{PARAMS}
+[[methods]]
+name = "mc"
+kind = "monte-carlo"
+samples = 2000
+"""
+
+ROVER = """
+[study]
+name = "bench-rover"
+backend = "numpy-rover"
+seed = 3
+[scenario]
+soil = "lunar-simulant"
+slope_deg = 10.0
+duration_s = 20.0
+[parameters.cohesion]
+distribution = "normal"
+mean = 8000.0
+std = 1000.0
+[parameters.friction_angle]
+distribution = "normal"
+mean = 37.2
+std = 4.65
+[[methods]]
+name = "mc"
+kind = "monte-carlo"
+samples = 64
+"""
+
+
+def timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    warnings.simplefilter("ignore", RuntimeWarning)
+    rows = []
+    study = parse_study(ISHIGAMI, "bench.toml")
+    method = study.make_methods()["mc"]
+    design = method.design(study.seed)
+    backend = study.make_backend()
+    direct = min(timed(lambda: backend.simulate(design, dict(study.scenario))) for _ in range(3))
+    batches = -(-2000 // default_batch_size(2000))
+    out = Path(tempfile.mkdtemp())
+    try:
+        first = timed(lambda: run_study(study, out, report=False))
+        again = timed(lambda: run_study(study, out, report=False))
+    finally:
+        shutil.rmtree(out)
+    per_batch = (first - direct) / batches
+    rows.append(
+        row(
+            "runner overhead per batch (Ishigami, 2000 runs, 32 batches)",
+            per_batch * 1e3,
+            "ms",
+            "< 100",
+            per_batch < 0.1,
+        )
+    )
+    rows.append(
+        row("fully cached re-run of 2000 runs (fit and store included)", again, "s", "< 3", again < 3.0)
+    )
+
+    rover = parse_study(ROVER, "bench-rover.toml")
+    times = {}
+    for kind, workers in (("serial", 1), ("process", 2)):
+        out = Path(tempfile.mkdtemp())
+        try:
+            with make_executor(kind, workers) as executor:
+                times[kind] = timed(
+                    lambda executor=executor, out=out: run_study(rover, out, executor, report=False)
+                )
+        finally:
+            shutil.rmtree(out)
+    speedup = times["serial"] / times["process"]
+    rows.append(row("numpy-rover 64 runs x 20 s, serial", times["serial"], "s"))
+    rows.append(
+        row("numpy-rover 64 runs x 20 s, 2 processes: speed-up", speedup, "x", "> 1.3", speedup > 1.3)
+    )
+    write_results(
+        "runner",
+        rows,
+        notes=(
+            "Overhead = (run_study - one direct simulate call) / batches: cache files (classic netCDF), "
+            "gather, fit and the method file (netCDF4). The process speed-up includes starting the "
+            "workers; on this 2-core machine other work competes for the cores."
+        ),
+    )
+
+
+if __name__ == "__main__":
+    main()
