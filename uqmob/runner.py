@@ -426,9 +426,9 @@ def load_study_run(out_dir: str | Path) -> StudyRun:
     for path in files:
         design, runs, statistics, attrs = read_method_file(path)
         stored[str(attrs.get("method", path.stem))] = (design, runs, statistics, attrs)
-    first = next(iter(stored.values()))[3]
-    if len({a["study_sha256"] for *_, a in stored.values()}) > 1:
-        raise UserInputError(f"{out}: method files come from different versions of the study file")
+    # A folder reused for an edited study may hold method files of an older version: report the newest.
+    first = max((a for *_, a in stored.values()), key=lambda a: str(a.get("created", "")))
+    stored = {k: v for k, v in stored.items() if v[3]["study_sha256"] == first["study_sha256"]}
     study = parse_study(
         first["study_text"],
         source=first["study_source"],
