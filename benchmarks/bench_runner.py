@@ -92,7 +92,7 @@ def main() -> None:
     per_batch = (first - direct) / batches
     rows.append(
         row(
-            "runner overhead per batch (Ishigami, 2000 runs, 32 batches)",
+            "runner cost per batch, fit and files included (Ishigami, 2000 runs, 32 batches)",
             per_batch * 1e3,
             "ms",
             "< 100",

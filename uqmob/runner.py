@@ -259,8 +259,7 @@ def run_study(
         keys = run_keys(context, design)
         done = cache.available(keys)
         reused = sum(1 for k in keys if k in done)
-        todo = list(dict.fromkeys(i for i, k in enumerate(keys) if k not in done))
-        todo = _first_of_each_key(todo, keys)
+        todo = _first_of_each_key([i for i, k in enumerate(keys) if k not in done], keys)
         size = batch_size or default_batch_size(len(keys))
         tasks = [
             BatchTask(

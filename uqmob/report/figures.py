@@ -18,6 +18,7 @@ from uqmob.contract import TIME, WHEEL
 from uqmob.ellipses import ellipse_patches
 from uqmob.report.tables import chosen_wheel, has_position, measured_path
 from uqmob.results import PARAMETER, UnsupportedQuery
+from uqmob.store import atomic_write
 
 #: Ellipses drawn along a path (evenly spaced in time, the last step always included).
 ELLIPSES_PER_PATH = 8
@@ -27,7 +28,7 @@ MAX_SOBOL_PANELS = 9
 
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight"))
     return path
 
 

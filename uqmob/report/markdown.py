@@ -74,7 +74,7 @@ def write_report(study_run: Any) -> Path:
     section("Final position by method", "final_position", tables.final_position_table(study_run))
 
     parts.extend(["## Paths with confidence ellipses (Figs. 6-7)", ""])
-    png = figures.paths_figure(study_run, _temp_png(out, "paths"))
+    png = figures.paths_figure(study_run, _figure_path(out, "paths"))
     if png is None:
         parts.extend(["_Paths omitted: the reported outputs lack x and y._", ""])
     else:
@@ -86,7 +86,7 @@ def write_report(study_run: Any) -> Path:
     section("Sobol indices at the last time step", "sobol", tables.sobol_table(study_run))
     drawn = False
     for name, run in study_run.methods.items():
-        png = figures.sobol_figure(name, run, study, _temp_png(out, f"sobol_{name}"))
+        png = figures.sobol_figure(name, run, study, _figure_path(out, f"sobol_{name}"))
         if png is not None:
             parts.extend([f"![Sobol indices of {name}]({FIGURES_DIR}/sobol_{name}.png)", ""])
             drawn = True
@@ -103,6 +103,6 @@ def write_report(study_run: Any) -> Path:
     return path
 
 
-def _temp_png(out: Path, stem: str) -> Path:
-    """Figures are saved directly; matplotlib writes a whole file per call (small files)."""
+def _figure_path(out: Path, stem: str) -> Path:
+    """Where figure ``stem`` goes."""
     return out / FIGURES_DIR / f"{stem}.png"
