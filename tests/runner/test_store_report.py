@@ -173,3 +173,26 @@ def test_report_for_a_backend_without_position_notes_what_is_omitted(tmp_path):
     finish(again)
     assert json.loads((tmp_path / "out" / "summary.json").read_text()) == summary
     assert again.methods["pce"].n_runs == run.methods["pce"].n_runs == 20
+
+
+def test_measured_points_without_time_are_matched_to_the_nearest_mean_path_point():
+    import pandas as pd
+
+    from uqmob.report.tables import _matching_steps, inside_ellipses
+
+    t = np.linspace(0.0, 1.0, 5)
+    ellipses = xr.Dataset(
+        {
+            "center_x": (("probability", "time"), [t]),
+            "center_y": (("probability", "time"), [0 * t]),
+            "semi_major": (("probability", "time"), [0.1 + 0 * t]),
+            "semi_minor": (("probability", "time"), [0.05 + 0 * t]),
+            "angle_deg": (("probability", "time"), [0 * t]),
+        },
+        coords={"probability": [0.95], "time": t},
+    )
+    measured = pd.DataFrame({"x": [0.74, 0.26, 1.0], "y": [0.0, 0.04, 0.2]})
+    steps = _matching_steps(measured, ellipses)
+    assert steps.tolist() == [3, 1, 4]
+    e = ellipses.sel(probability=0.95).isel(time=xr.DataArray(steps, dims="n")).transpose("n", ...)
+    assert inside_ellipses(measured[["x", "y"]].to_numpy(), e).tolist() == [True, True, False]
