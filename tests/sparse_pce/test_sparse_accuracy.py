@@ -1,8 +1,9 @@
 """Sparse PCE against plain least squares on functions with known moments and Sobol indices.
 
 Tolerances (stated per case in ``CASES``, and checked against what OLS can do with the same
-runs): Sobol indices, and mean and standard deviation relative to the true standard deviation. Each case is run on 2 Latin hypercube designs; OLS is given every total degree the runs
-can support (terms < runs), its best case is still outside the tolerance.
+runs): Sobol indices, and mean and standard deviation relative to the true standard deviation.
+Each case is run on 2 Latin hypercube designs; OLS is given every total degree the runs can
+support (terms < runs), and its best is still outside the tolerance.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def _best_ols(case: Analytic, xi: np.ndarray, y: np.ndarray) -> dict[str, float]
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 @pytest.mark.parametrize("fit", [fit_lars, fit_omp], ids=["lars", "omp"])
-def test_sparse_pce_meets_a_tolerance_that_ols_misses_with_the_same_runs(name: str, fit) -> None:  # noqa: ANN001
+def test_sparse_pce_meets_a_tolerance_that_ols_misses_with_the_same_runs(name: str, fit) -> None:
     make, n, max_degree, tol = CASES[name]
     case = make()
     basis = Basis(case.space, max_degree)

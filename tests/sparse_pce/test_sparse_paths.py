@@ -57,7 +57,7 @@ def test_correction_factor_uses_the_trace_of_each_prefix_inverse_gram() -> None:
 
 
 @pytest.mark.parametrize("fit", [fit_lars, fit_omp], ids=["lars", "omp"])
-def test_an_exactly_sparse_polynomial_is_recovered_from_fewer_runs_than_candidates(fit) -> None:  # noqa: ANN001
+def test_an_exactly_sparse_polynomial_is_recovered_from_fewer_runs_than_candidates(fit) -> None:
     rng = np.random.default_rng(7)
     n, p = 40, 120
     psi = np.column_stack([np.ones(n), rng.normal(size=(n, p - 1))])
@@ -70,7 +70,7 @@ def test_an_exactly_sparse_polynomial_is_recovered_from_fewer_runs_than_candidat
 
 
 def test_each_column_gets_its_own_terms_and_a_constant_column_is_only_its_mean() -> None:
-    psi, x = _legendre_design(40, 8, seed=1)
+    psi, _ = _legendre_design(40, 8, seed=1)
     y = np.column_stack([psi[:, 2] * 3.0, np.full(40, 5.0), psi[:, 1] - psi[:, 4]])
     fit = fit_lars(psi, y)
     assert fit.kept[:, 0].nonzero()[0].tolist() == [0, 2]
