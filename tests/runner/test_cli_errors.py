@@ -69,7 +69,7 @@ CASES: dict[str, tuple[str | None, tuple[str, ...], tuple[str, ...]]] = {
     "method-setting-type": (
         _edit("samples = 8", 'samples = "many"'),
         ("validate",),
-        ("methods[0].samples = 'many'",),
+        ("methods[0] (name 'mc')", "setting samples = 'many'"),
     ),
     "method-setting-range": (
         _edit("samples = 8", "samples = 1"),
@@ -79,7 +79,7 @@ CASES: dict[str, tuple[str | None, tuple[str, ...], tuple[str, ...]]] = {
     "method-misspelt-setting": (
         _edit("samples = 8", "sample = 8"),
         ("validate",),
-        ("methods[0].sample", "did you mean 'samples'"),
+        ("methods[0] (name 'mc')", "unknown setting 'sample'", "did you mean 'samples'"),
     ),
     "duplicate-method": (
         GOOD + '\n[[methods]]\nname = "mc"\nkind = "latin-hypercube"\nsamples = 8\n',

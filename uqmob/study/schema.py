@@ -29,25 +29,21 @@ class StudySection(_Section):
     description: str = ""
 
 
-class MethodSection(_Section):
-    """One ``[[methods]]`` entry: a UQ method and its settings."""
+class MethodSection(BaseModel):
+    """One ``[[methods]]`` entry: a UQ method and its settings.
+
+    The settings (every key but ``name`` and ``kind``) are checked by the UQ layer itself
+    (:func:`uqmob.methods.resolve_settings`), so they are documented and validated in one place.
+    """
+
+    model_config = ConfigDict(extra="allow", strict=True, frozen=True)
 
     name: str = Field(pattern=NAME_PATTERN)
     kind: Literal["monte-carlo", "latin-hypercube", "pce"]
-    samples: int | None = None
-    order: int | None = None
-    design: str | None = None
-    fit: str | None = None
-    quantile_samples: int | None = None
-    quantile_seed: int | None = None
 
     def settings(self) -> dict[str, Any]:
         """The settings given in the file, for :func:`uqmob.methods.make_method`."""
-        return {
-            key: value
-            for key, value in self.model_dump(exclude={"name", "kind"}).items()
-            if value is not None
-        }
+        return dict(self.model_extra or {})
 
 
 class AnalysisSection(_Section):
