@@ -49,7 +49,7 @@ def test_thirty_second_traverse_agrees_with_numpy_rover(soil: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
 def test_with_short_steps_both_backends_give_the_same_traverse(soil: str) -> None:
-    """At numpy-rover's 5 ms step its step error is gone and the two dynamics agree to round-off scale.
+    """At numpy-rover's 5 ms step its step error is gone: the two dynamics agree to hundredths of a mm.
 
     Different integrators (Bullet's semi-implicit Euler on a 10-DOF multibody at 2 ms against a
     linearly implicit Euler on a 6-DOF rigid body at 5 ms) and different wheel-speed control (a
