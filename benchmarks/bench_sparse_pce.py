@@ -36,27 +36,27 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import sys  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from pathlib import Path  # noqa: E402
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
-import chaospy as cp  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy.stats import qmc  # noqa: E402
+import chaospy as cp
+import numpy as np
+from scipy.stats import qmc
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _common import best_time, row, write_results  # noqa: E402
+from _common import best_time, row, write_results
 
-from uqmob.parameters import ParameterSpace  # noqa: E402
-from uqmob.pce.adaptive import choose_degree  # noqa: E402
-from uqmob.pce.basis import Basis, number_of_terms  # noqa: E402
-from uqmob.pce.fit import fit_ols  # noqa: E402
-from uqmob.pce.sparse import fit_lars, fit_omp  # noqa: E402
-from uqmob.pce.statistics import sobol_indices  # noqa: E402
-from uqmob.pce.timeseries import fit_shared  # noqa: E402
-from uqmob_analytic.ishigami import Ishigami  # noqa: E402
+from uqmob.parameters import ParameterSpace
+from uqmob.pce.adaptive import choose_degree
+from uqmob.pce.basis import Basis, number_of_terms
+from uqmob.pce.fit import fit_ols
+from uqmob.pce.sparse import fit_lars, fit_omp
+from uqmob.pce.statistics import sobol_indices
+from uqmob.pce.timeseries import fit_shared
+from uqmob_analytic.ishigami import Ishigami
 
 BUDGETS = (50, 100, 200, 400)
 DESIGNS = 3
@@ -166,12 +166,12 @@ def uqmob_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def chaospy_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
-    joint = case.space.standard_joint()
+    joint = case.space.standard_joint
     expansion = cp.generate_expansion(paper_degree(case.space.dimension, y.size), joint, normed=True)
-    surrogate = cp.fit_regression(expansion, xi, y)
+    surrogate, coefficients = cp.fit_regression(expansion, xi, y, retall=1)
     std = float(np.sqrt(cp.Var(surrogate, joint)))
-    first = np.asarray(cp.FirstOrderSobol(surrogate, joint), dtype=float)
-    total = np.asarray(cp.TotalOrderSobol(surrogate, joint), dtype=float)
+    first = np.asarray(cp.FirstOrderSobol(expansion, coefficients), dtype=float)
+    total = np.asarray(cp.TotalOrderSobol(expansion, coefficients), dtype=float)
     return errors(case, float(cp.E(surrogate, joint)), std, first, total)
 
 
@@ -210,9 +210,9 @@ def openturns_lars(case: Case, x: np.ndarray, y: np.ndarray, degree: int) -> np.
     return errors(case, mean, std, first, total)
 
 
-def timed(fn: Callable[[], np.ndarray]) -> tuple[np.ndarray, float]:
+def timed(fn: Callable[..., np.ndarray], *args: object) -> tuple[np.ndarray, float]:
     t0 = time.perf_counter()
-    out = fn()
+    out = fn(*args)
     return out, time.perf_counter() - t0
 
 
@@ -227,18 +227,18 @@ def compare(case: Case) -> list[dict]:
             xi = case.space.from_unit_cube(u)
             x = case.space.to_physical(xi)
             y = case.model(x)
-            contenders = {
-                "uqmob lars auto": lambda: uqmob_sparse(case, xi, y, fit_lars),
-                "uqmob omp auto": lambda: uqmob_sparse(case, xi, y, fit_omp),
-                "uqmob ols": lambda: uqmob_ols(case, xi, y),
-                "chaospy ols": lambda: chaospy_ols(case, xi, y),
+            contenders: dict[str, Callable[[Case, np.ndarray, np.ndarray], np.ndarray]] = {
+                "uqmob lars auto": lambda c, xi, y: uqmob_sparse(c, xi, y, fit_lars),
+                "uqmob omp auto": lambda c, xi, y: uqmob_sparse(c, xi, y, fit_omp),
+                "uqmob ols": uqmob_ols,
+                "chaospy ols": chaospy_ols,
             }
             for name, fn in contenders.items():
-                err, seconds = timed(fn)
+                err, seconds = timed(fn, case, xi, y)
                 results.setdefault(name, []).append(err)
                 times.setdefault(name, []).append(seconds)
             for degree in case.ot_degrees:
-                err, seconds = timed(lambda degree=degree: openturns_lars(case, x, y, degree))
+                err, seconds = timed(openturns_lars, case, x, y, degree)
                 ot_by_degree.setdefault(degree, ([], []))[0].append(err)
                 ot_by_degree[degree][1].append(seconds)
         median = {name: np.median(np.array(v), axis=0) for name, v in results.items()}
@@ -324,10 +324,10 @@ def main() -> None:
         "sparse_pce",
         rows,
         notes=(
-            "Median over 3 Latin hypercube designs per budget. uqmob sparse = LARS or OMP path, OLS refit of "
-            "every prefix, corrected LOO picks terms and degree (order='auto'). OLS contenders use the paper's "
-            "rule (terms <= runs/2). OpenTURNS: LARS + CorrectedLeaveOneOut, credited with its best "
-            "candidate degree against the analytic answer. Single-threaded BLAS for all."
+            "Median over 3 Latin hypercube designs per budget. uqmob sparse = LARS or OMP path, OLS "
+            "refit of every prefix, corrected LOO picks terms and degree (order='auto'). OLS contenders use "
+            "the paper's rule (terms <= runs/2). OpenTURNS: LARS + CorrectedLeaveOneOut, credited with its "
+            "best candidate degree against the analytic answer. Single-threaded BLAS for all."
         ),
     )
 

@@ -129,14 +129,17 @@ def nested_loo(psi: np.ndarray, y: np.ndarray, corrected: bool = True) -> np.nda
     q, r = np.linalg.qr(psi)
     diag = np.abs(np.diag(r))
     # A column that adds no new direction makes this prefix (and every later one) singular.
-    singular = np.maximum.accumulate(diag <= DEPENDENT_RTOL * np.maximum.accumulate(diag))
+    singular = np.asarray(
+        np.maximum.accumulate(diag <= DEPENDENT_RTOL * np.maximum.accumulate(diag)), dtype=bool
+    )
     projections = q.T @ y  # (K, m)
     residual = y[None, :, :] - np.cumsum(q.T[:, :, None] * projections[:, None, :], axis=0)
     leverage = np.cumsum(q.T**2, axis=0)  # (K, n)
     spread = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         loo = ((residual / (1 - leverage)[:, :, None]) ** 2).sum(axis=1) / spread
-        loo = np.where((leverage < 1 - 1e-10).all(axis=1)[:, None], loo, np.inf)
+        interpolates = ~np.asarray((leverage < 1 - 1e-10).all(axis=1), dtype=bool)
+        loo = np.where(interpolates[:, None], np.inf, loo)
         if corrected:
             safe_r = r + np.diag(np.where(singular, 1.0, 0.0))
             r_inverse = solve_triangular(safe_r, np.eye(k_max))
