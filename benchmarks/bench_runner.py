@@ -64,7 +64,7 @@ std = 4.65
 [[methods]]
 name = "mc"
 kind = "monte-carlo"
-samples = 64
+samples = 256
 """
 
 
@@ -115,9 +115,9 @@ def main() -> None:
         finally:
             shutil.rmtree(out)
     speedup = times["serial"] / times["process"]
-    rows.append(row("numpy-rover 64 runs x 20 s, serial", times["serial"], "s"))
+    rows.append(row("numpy-rover 256 runs x 20 s, serial", times["serial"], "s"))
     rows.append(
-        row("numpy-rover 64 runs x 20 s, 2 processes: speed-up", speedup, "x", "> 1.3", speedup > 1.3)
+        row("numpy-rover 256 runs x 20 s, 2 processes: speed-up", speedup, "x", "> 1.3", speedup > 1.3)
     )
     write_results(
         "runner",
