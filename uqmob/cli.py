@@ -189,6 +189,8 @@ class _ProgressBar:
         self._progress.advance(self._task, runs)
 
     def end_method(self, name: str) -> None:
+        # repeated design points run once, so the count may stop short of the total
+        self._progress.update(self._task, completed=self._progress.tasks[-1].total)
         self._progress.refresh()
 
     def stop(self) -> None:

@@ -274,10 +274,10 @@ def run_study(
         if progress:
             progress.start_method(spec.name, len(keys), reused)
         for _, outcome in executor.map(simulate_batch, tasks):
+            cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)  # kept even if...
             if not outputs_checked and has_outputs(outcome.outputs):
-                check_outputs(study, outcome.outputs)
+                check_outputs(study, outcome.outputs)  # ...[analysis] turns out wrong: fix it, rerun
                 outputs_checked = True
-            cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)
             if progress:
                 progress.advance(len(outcome.keys))
         runs = cache.gather(keys)

@@ -103,3 +103,17 @@ def test_validate_prints_the_runs_it_would_do(tmp_path, capsys):
     assert out.startswith(
         f"{path}: valid: study 'ish' on backend 'ishigami'; 40 runs: mc (monte-carlo, 40 runs)"
     )
+
+
+def test_run_command_shows_progress_and_then_reuses_every_run(tmp_path, capsys):
+    path = write_study(tmp_path, ishigami_study())
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--no-report"]) == 0
+    first = capsys.readouterr()
+    assert "mc: 40 runs (0 failed, 0 reused from the cache)" in first.out
+    assert "40/40" in first.err  # the progress bar, on stderr
+    assert not (out / "report.md").exists() and (out / "summary.json").exists()
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
+    second = capsys.readouterr()
+    assert "mc: 40 runs (0 failed, 40 reused from the cache)" in second.out
+    assert "40/40" not in second.err and (out / "report.md").exists()
