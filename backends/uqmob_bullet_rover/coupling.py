@@ -1,13 +1,15 @@
 """The two directions of the Bullet-soil coupling: wheel states out of Bullet, wheel loads into it.
 
-:func:`read_wheels` reads where each wheel is and how it moves (one ``getLinkStates`` call for the
-four wheel links, one for the base) and expresses it in the wheel frames of
-:mod:`uqmob_bullet_rover.frames`: the local velocities ``(vx, vy, vz)``, the rim speed ``r w`` (the
-wheel's absolute spin about its axle, joint speed plus the body's rotation, as in ``numpy-rover``)
-and the sinkage ``r - (height of the wheel centre above the terrain)``.
+:func:`read_body` reads the body (the rover's centre of mass and attitude). :func:`read_wheels`
+reads where each wheel is and how it moves (one ``getLinkStates`` call for the four links) and
+expresses it in the wheel frames of :mod:`uqmob_bullet_rover.frames`: the local velocities
+``(vx, vy, vz)``, the rim speed ``r w`` (the wheel's absolute spin about its axle, joint speed plus
+the body's rotation, as in ``numpy-rover``) and the sinkage ``r - (height of the wheel centre above
+the terrain)``.
 
-:func:`apply_wheel_loads` applies the soil's force on each wheel at the wheel's centre, in world
-coordinates (``WORLD_FRAME``: the point is a world point, not an offset), and the soil's moment
+:func:`apply_wheel_loads` (or :func:`apply_world_loads`, for loads already in world coordinates)
+applies the soil's force on each wheel at the wheel's centre, in world coordinates (``WORLD_FRAME``:
+the point is a world point, not an offset), and the soil's moment
 ``-torque * axle`` on the wheel link (``WORLD_FRAME`` too; the terrain model's torque is positive
 when it opposes forward rolling, and a positive turn about the left-pointing axle rolls forward).
 Acting at the wheel centre, the force reaches the body through the joint; the moment acts on the

@@ -23,7 +23,7 @@ default). The wheel forces enter explicitly, once per step, and act as stiff vel
 of N s/m on a 13.4 kg rover) and a stiff vertical spring (about 100 rad/s). Measured on the paper's
 side-slope traverse: steps up to 5 ms are stable on both soils, 10 ms diverges on the lunar
 simulant within 0.4 s; 2 ms keeps a factor 2.5 of margin for off-nominal soils, and moves the final
-position by well under a millimetre against 1 ms. ``numpy-rover``'s linearly implicit 20 ms steps
+position of a 30 s traverse by 0.01 mm against 1 ms. ``numpy-rover``'s linearly implicit 20 ms steps
 cannot be used with explicitly applied forces.
 """
 
