@@ -9,6 +9,8 @@ for the import so that line does not end up in our command-line output.
 One DIRECT-mode client per process (:func:`physics_client`) is created on first use and reused for
 every sample that process runs; :func:`fresh_world` empties it between samples. The client id lives
 in this module, never in a backend object, so backends pickle and each worker process gets its own.
+(Strictly, one client per thread: should a Dask worker with several threads run two samples at
+once, each thread steps its own world instead of both stepping one.)
 """
 
 from __future__ import annotations
@@ -17,14 +19,14 @@ import ctypes
 import importlib
 import os
 import sys
+import threading
 from types import ModuleType
 
 from uqmob.errors import UserInputError
 
 MISSING_PYBULLET = "bullet-rover needs pybullet: pip install pybullet"
 
-_client: int | None = None
-_client_pid: int | None = None
+_local = threading.local()
 
 
 class PyBulletMissing(UserInputError):
@@ -91,21 +93,22 @@ def _flush_c_stdio() -> None:
 
 
 def physics_client() -> int:
-    """This process's DIRECT-mode physics client, connected on first use.
+    """This process's (this thread's) DIRECT-mode physics client, connected on first use.
 
-    A forked child does not inherit a usable client, so the id is tied to the process id.
+    A forked child does not inherit a usable client, so the id is tied to the process id; each
+    thread gets its own.
 
     Examples
     --------
     >>> physics_client() == physics_client()
     True
     """
-    global _client, _client_pid
     p = import_pybullet()
-    if _client is None or _client_pid != os.getpid() or not p.isConnected(physicsClientId=_client):
-        _client = p.connect(p.DIRECT)
-        _client_pid = os.getpid()
-    return _client
+    client, pid = getattr(_local, "client", None), getattr(_local, "pid", None)
+    if client is None or pid != os.getpid() or not p.isConnected(physicsClientId=client):
+        client = p.connect(p.DIRECT)
+        _local.client, _local.pid = client, os.getpid()
+    return int(client)
 
 
 def fresh_world(gravity: tuple[float, float, float], time_step: float) -> int:

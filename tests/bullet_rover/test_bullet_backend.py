@@ -104,3 +104,15 @@ def test_pybullet_banner_stays_out_of_the_output() -> None:
     assert result.returncode == 0, result.stderr
     assert result.stdout == "ok\n"
     assert "pybullet build time" not in result.stderr
+
+
+def test_threads_running_samples_at_once_do_not_share_a_world() -> None:
+    """Two threads (e.g. a multi-threaded Dask worker) each step their own Bullet world."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    inputs = [xr.Dataset({"cohesion": ("sample", [c])}) for c in (6000.0, 10000.0)]
+    alone = [BulletRover().simulate(x, SHORT) for x in inputs]
+    with ThreadPoolExecutor(2) as pool:
+        together = list(pool.map(lambda x: BulletRover().simulate(x, SHORT), inputs))
+    for a, b in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a["x"].values, b["x"].values)
