@@ -63,7 +63,7 @@ from uqmob.store import (
 )
 from uqmob.study import Study, parse_study
 
-MIN_BATCH = 16
+MIN_BATCH = 32
 MAX_BATCH = 64
 #: Variables the runner adds to a backend's outputs; they are not outputs of the model.
 BOOKKEEPING = (RUN_KEY, "compute_time_s")
@@ -200,7 +200,7 @@ def default_batch_size(n_runs: int) -> int:
     Examples
     --------
     >>> [default_batch_size(n) for n in (12, 100, 500, 2000)]
-    [12, 16, 63, 64]
+    [12, 32, 63, 64]
     """
     return max(1, min(n_runs, max(MIN_BATCH, min(MAX_BATCH, math.ceil(n_runs / 8)))))
 
