@@ -3,7 +3,7 @@
 1. One 60 s traverse of the paper's scenario (lunar simulant, 10 deg side slope, one sample, default
    2 ms Bullet step): target <= 20 s wall. Also per Bullet step, and the share spent in the terrain
    model's ``forces`` call (the plug-in, not Bullet, is the cost: see docs/bullet-rover.md).
-2. Throughput on 2 cores: 4 samples of a 5 s traverse through uqmob's process executor with 2
+2. Throughput on 2 cores: 8 samples of a 10 s traverse through uqmob's process executor with 2
    workers against the serial executor (best of 2, workers started first): target >= 1.7x.
 
 Usage: ``python benchmarks/bench_bullet_rover.py``.
@@ -27,7 +27,7 @@ from uqmob.executors import make_executor
 from uqmob_bullet_rover.backend import BulletRover
 
 SCENARIO = {"soil": "lunar-simulant", "slope_deg": 10.0, "duration_s": 60.0}
-SHORT = {**SCENARIO, "duration_s": 5.0}
+SHORT = {**SCENARIO, "duration_s": 10.0}
 WARM = {**SCENARIO, "duration_s": 0.5}
 
 
@@ -89,7 +89,7 @@ def main() -> None:
     backend.simulate(one_sample(), WARM)  # compile, connect, warm caches
     wall, in_model = timed_traverse(backend)
     steps = round(SCENARIO["duration_s"] / backend.max_step_s)
-    batches = [one_sample(c, i) for i, c in enumerate(np.linspace(7000.0, 9000.0, 4))]
+    batches = [one_sample(c, i) for i, c in enumerate(np.linspace(7000.0, 9000.0, 8))]
     serial, serial_cpu = throughput("serial", 1, batches)
     parallel, worker_cpu = throughput("process", 2, batches)
     speedup = parallel / serial
@@ -97,11 +97,11 @@ def main() -> None:
         row("one 60 s traverse (lunar simulant, 10 deg, 2 ms step)", wall, "s", "<= 20", wall <= 20.0),
         row("per Bullet step (read, soil model, apply, step)", wall / steps * 1e6, "us"),
         row("share of the step in the terrain model's forces()", 100.0 * in_model / wall, "%"),
-        row("serial throughput, 5 s traverses", serial, "1/s"),
-        row("process executor, 2 workers, 5 s traverses", parallel, "1/s"),
+        row("serial throughput, 10 s traverses", serial, "1/s"),
+        row("process executor, 2 workers, 10 s traverses", parallel, "1/s"),
         row("process speed-up on 2 cores", speedup, "x", ">= 1.7", speedup >= 1.7),
-        row("CPU per 5 s traverse, serial", serial_cpu, "s"),
-        row("CPU per 5 s traverse, in a worker", worker_cpu, "s"),
+        row("CPU per 10 s traverse, serial", serial_cpu, "s"),
+        row("CPU per 10 s traverse, in a worker", worker_cpu, "s"),
     ]
     load = os.getloadavg()[0]
     notes = (
