@@ -51,7 +51,7 @@ def monte_carlo() -> dict[str, float]:
     """Run the 500-sample Monte Carlo once; wall time, peak RSS and a summary of the result."""
     rover = NumpyRover()
     inputs = lunar_inputs(N_SAMPLES)
-    rover.simulate(inputs.isel(sample=[0, 1]), {**SCENARIO, "duration_s": 0.1})  # compile and warm up
+    rover.simulate(inputs.isel(sample=[0, 1]), {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1})  # compile and warm up
     start = time.perf_counter()
     out = rover.simulate(inputs, SCENARIO)
     wall = time.perf_counter() - start
@@ -75,7 +75,7 @@ def one_by_one_rate(n: int = 3) -> float:
     """Sample-steps per second when each sample is its own simulation."""
     rover = NumpyRover()
     inputs = lunar_inputs(n, seed=7)
-    rover.simulate(inputs.isel(sample=[0]), {**SHORT, "duration_s": 0.1})
+    rover.simulate(inputs.isel(sample=[0]), {**SHORT, "duration_s": 0.1, "output_interval_s": 0.1})
     steps = SHORT["duration_s"] / rover.resolve_scenario(SHORT)["dt_s"]
     start = time.perf_counter()
     for i in range(n):

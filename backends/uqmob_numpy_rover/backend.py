@@ -7,12 +7,10 @@ Every sample of a batch advances in the same array operations (sample x wheel x 
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from typing import Any
 
-import numba
 import numpy as np
 import xarray as xr
 
@@ -37,8 +35,11 @@ DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
     "ishigami-wheel": {"bulldozing_ramp": math.radians(1.0)}
 }
 
-#: Below this many samples the compiled wheel kernel runs on one thread (thread start-up costs more).
-SMALL_BATCH = 64
+#: Options changed for the model instance that only linearises the wheel forces (the integrator's
+#: Jacobians; the forces themselves use the full model). Three Gauss-Legendre nodes per side instead
+#: of eight differ from a 32-node reference by under 3e-4 of the normal force on both paper soils,
+#: ample for a Jacobian, and make three of the four terrain evaluations per step cheaper.
+DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
 
 # (lower, lower inclusive, upper, upper inclusive) of each parameter a sample may take.
 _VALID: dict[str, tuple[float, bool, float, bool]] = {
@@ -58,12 +59,17 @@ class NumpyRover(BaseBackend):
         Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
     terrain_options : mapping, optional
         Options of that model (merged over :data:`DEFAULT_TERRAIN_OPTIONS`).
+    jacobian_options : mapping, optional
+        Options changed for the instance that computes the Jacobians (merged over
+        :data:`DEFAULT_JACOBIAN_OPTIONS`; ``{}`` with an empty default uses the full model).
     damping_ratio : float
         Damping ratio of the vertical soil damper (default 0.5).
     creep_speed : float
         Speed [m/s] below which horizontal wheel forces fade out (default 1 mm/s).
     jacobian_interval : int
-        Integration steps between refreshes of the wheel-force Jacobians (default 5; 1 is every step).
+        Integration steps between refreshes of the wheel-force Jacobians (default 1: every step).
+        Reusing them saves three of the four terrain-model calls per step, but a stale Jacobian of
+        such stiff forces can bias the result (see the step-size study in docs/rover.md).
     gravity : float
         [m/s^2], default 9.81 (the paper's experiments ran on Earth).
 
@@ -87,9 +93,10 @@ class NumpyRover(BaseBackend):
         self,
         terrain_model: str = DEFAULT_TERRAIN_MODEL,
         terrain_options: Mapping[str, Any] | None = None,
+        jacobian_options: Mapping[str, Any] | None = None,
         damping_ratio: float = 0.5,
         creep_speed: float = DEFAULT_CREEP_SPEED,
-        jacobian_interval: int = 5,
+        jacobian_interval: int = 1,
         gravity: float = 9.81,
     ) -> None:
         for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
@@ -110,7 +117,12 @@ class NumpyRover(BaseBackend):
         self.creep_speed = float(creep_speed)
         self.jacobian_interval = int(jacobian_interval)
         self.gravity = float(gravity)
+        self.jacobian_options = {
+            **DEFAULT_JACOBIAN_OPTIONS.get(self.terrain_model, {}),
+            **dict(jacobian_options or {}),
+        }
         self._model: TerrainModel | None = None
+        self._jacobian_model: TerrainModel | None = None
 
     # -- declarations ---------------------------------------------------------------------------
     def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
@@ -139,15 +151,25 @@ class NumpyRover(BaseBackend):
             self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
         return self._model
 
+    @property
+    def jacobian_model(self) -> TerrainModel | None:
+        """The cheaper instance for the Jacobians, or None to use :attr:`model`."""
+        if not self.jacobian_options:
+            return None
+        if self._jacobian_model is None:
+            options = {**self.terrain_options, **self.jacobian_options}
+            self._jacobian_model = load_terrain_model(self.terrain_model, **options)
+        return self._jacobian_model
+
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        state["_model"] = None  # rebuilt from its name and options after unpickling
+        state["_model"] = state["_jacobian_model"] = None  # rebuilt from name and options after unpickling
         return state
 
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
-            f"terrain_options={self.terrain_options!r}, "
+            f"terrain_options={self.terrain_options!r}, jacobian_options={self.jacobian_options!r}, "
             f"damping_ratio={self.damping_ratio!r}, creep_speed={self.creep_speed!r}, "
             f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r})"
         )
@@ -165,8 +187,7 @@ class NumpyRover(BaseBackend):
         for name, bad in invalid.items():  # run a harmless stand-in; reported as failed below
             values[name] = np.where(bad, self.parameters(resolved)[name].nominal, values[name])
         system = self.build_system(sc, values, n)
-        with _kernel_threads(n):
-            trajectory = run(system, sc.duration_s, sc.dt_s, sc.output_interval_s, self.jacobian_interval)
+        trajectory = run(system, sc.duration_s, sc.dt_s, sc.output_interval_s, self.jacobian_interval)
         status = list(trajectory.status)
         for i, reasons in enumerate(zip(*invalid.values(), strict=True) if invalid else []):
             bad_names = [name for name, bad in zip(invalid, reasons, strict=True) if bad]
@@ -194,6 +215,7 @@ class NumpyRover(BaseBackend):
             gravity=self.gravity,
             damping_ratio=self.damping_ratio,
             creep_speed=self.creep_speed,
+            jacobian_model=self.jacobian_model,
         )
 
 
@@ -245,17 +267,3 @@ def _dataset(traj: Trajectory, sample: np.ndarray, status: list[str], sc: RoverS
         "dt_s": sc.dt_s,
     }
     return rover_dataset(sample, traj.time, body, wheels, status, attrs)
-
-
-@contextlib.contextmanager
-def _kernel_threads(n: int) -> Iterator[None]:
-    """One numba thread for small batches: a parallel launch costs more than it saves there."""
-    if n >= SMALL_BATCH:
-        yield
-        return
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)

@@ -62,6 +62,8 @@ class RoverSystem:
         zeta of the vertical soil damper (see :mod:`uqmob_numpy_rover.wheel_contact`).
     creep_speed : float
         Low-speed fade of the horizontal wheel forces [m/s] (see :mod:`uqmob_numpy_rover.slip`).
+    jacobian_model : TerrainModel, optional
+        A cheaper instance of the terrain model for the wheel-force Jacobians (default: ``model``).
     """
 
     def __init__(
@@ -75,6 +77,7 @@ class RoverSystem:
         gravity: float = 9.81,
         damping_ratio: float = 0.5,
         creep_speed: float = DEFAULT_CREEP_SPEED,
+        jacobian_model: TerrainModel | None = None,
     ) -> None:
         self.n = n
         self.slope = slope
@@ -84,7 +87,7 @@ class RoverSystem:
         self.props = mass_properties(vehicle, n)
         self.wheel = Wheel(self.radius, float(vehicle.wheel_width))
         self.soil = _per_sample(soil, n)
-        self.contact = WheelContact(model, self.soil, self.wheel, 0.0, creep_speed)
+        self.contact = WheelContact(model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model)
         self.static_sinkage = self._static_sinkage()
         stiffness = self._normal_stiffness(self.static_sinkage)
         quarter_mass = self.props.mass[:, None] / 4.0
@@ -238,10 +241,12 @@ def run(
             rec.record(step // every, state, ev, alive)
         if step == n_steps:
             break
-        matrix = np.where(alive[:, None, None], ev.mass_matrix, np.eye(6))
-        force = np.where(alive[:, None], ev.force, 0.0)
-        damping = np.where(alive[:, None, None], linear.damping, 0.0)
-        stiffness = np.where(alive[:, None, None], linear.stiffness, 0.0)
+        matrix, force, damping, stiffness = ev.mass_matrix, ev.force, linear.damping, linear.stiffness
+        if not alive.all():  # failed samples stand still: a unit mass under no force
+            matrix = np.where(alive[:, None, None], matrix, np.eye(6))
+            force = np.where(alive[:, None], force, 0.0)
+            damping = np.where(alive[:, None, None], damping, 0.0)
+            stiffness = np.where(alive[:, None, None], stiffness, 0.0)
         du = velocity_increment(matrix, force, damping, stiffness, ev.velocity, dt)
         new = advance(state, ev.velocity + du, wheel_speed, dt)
         diverged = alive & ~_sane(new)

@@ -20,7 +20,9 @@ normal stiffness ``k`` at the static sinkage and a quarter of the rover's mass `
 
 Derivatives: those of the terrain model with respect to slip ratio, slip angle and sinkage are
 forward differences, computed in one call of the model on a stacked batch (base state and three
-perturbed copies), then chained analytically to ``q``.
+perturbed copies), then chained analytically to ``q``. They may come from a cheaper instance of
+the model (``jacobian_model``, e.g. fewer quadrature nodes): the linearisation only has to be close
+for the step to be stable, while the forces themselves always come from ``model``.
 """
 
 from __future__ import annotations
@@ -85,17 +87,21 @@ class WheelContact:
         wheel: Wheel,
         damping: Array | float = 0.0,
         creep_speed: float = DEFAULT_CREEP_SPEED,
+        jacobian_model: TerrainModel | None = None,
     ) -> None:
         self.model = model
+        self.jacobian_model = jacobian_model
         self.soil = soil
         self.wheel = wheel
         self.damping = np.asarray(damping, dtype=np.float64)
         self.creep_speed = float(creep_speed)
 
-    def soil_forces(self, sinkage: Array, slip_ratio: Array, slip_angle: Array) -> Array:
+    def soil_forces(
+        self, sinkage: Array, slip_ratio: Array, slip_angle: Array, model: TerrainModel | None = None
+    ) -> Array:
         """The terrain model's ``(fx, fy, fz, torque)`` on the last axis (no fade, no damping)."""
         state = WheelState(sinkage=sinkage, slip_ratio=slip_ratio, slip_angle=slip_angle)
-        return self.model.forces(state, self.soil, self.wheel).as_array()
+        return (model or self.model).forces(state, self.soil, self.wheel).as_array()
 
     def evaluate(
         self, vx: Array, vy: Array, vz: Array, rim: Array, h: Array, jacobian: bool
@@ -117,11 +123,13 @@ class WheelContact:
                 np.stack([h, h, h, h + dh]),
                 np.stack([s, s + ds, s, s]),
                 np.stack([beta, beta, beta + db, beta]),
+                self.jacobian_model,
             )
-            raw = stacked[0]
-            d_s = (stacked[1] - raw) / ds[..., None]
-            d_beta = (stacked[2] - raw) / db[..., None]
-            d_h = (stacked[3] - raw) / dh
+            base = stacked[0]
+            d_s = (stacked[1] - base) / ds[..., None]
+            d_beta = (stacked[2] - base) / db[..., None]
+            d_h = (stacked[3] - base) / dh
+            raw = base if self.jacobian_model is None else self.soil_forces(h, s, beta)
         else:
             raw = self.soil_forces(h, s, beta)
 
