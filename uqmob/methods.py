@@ -5,11 +5,16 @@
 ``monte-carlo``, ``latin-hypercube``
     setting ``samples`` (int >= 2, required): the number of runs.
 ``pce``
-    settings ``order`` (int >= 1, default 2, the paper's eq. 8), ``design`` (``"srsm"``
-    (default), ``"monte-carlo"``, ``"latin-hypercube"`` or ``"sobol"``), ``samples`` (int, default
-    ``None`` = twice the number of terms, the paper's rule), ``fit`` (``"ols"``), and for
+    settings ``order`` (int >= 1, default 2, the paper's eq. 8; with ``max_order`` the first
+    degree tried), ``design`` (``"srsm"`` (default), ``"monte-carlo"``, ``"latin-hypercube"`` or
+    ``"sobol"``), ``samples`` (int, default ``None`` = twice the number of candidate terms at
+    ``order``, the paper's rule), ``fit`` (``"ols"`` (default, the paper's least squares),
+    ``"lars"`` or ``"omp"``: sparse, chosen by corrected leave-one-out), ``max_order`` (int >=
+    ``order`` or ``None`` (default): search the degree from ``order`` to ``max_order`` per output,
+    by corrected leave-one-out; needs a space-filling design, not ``"srsm"``), ``q_norm`` (float
+    in (0, 1], default 1.0 = total degree: hyperbolic truncation of the candidates), and for
     surrogate-sampled quantiles ``quantile_samples`` (default 100000) and ``quantile_seed``
-    (default 0).
+    (default 0). See :mod:`uqmob.pce.selection`.
 
 ``method.design(seed)`` gives the points to run; ``method.analyze(design, outputs)`` drops the
 failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
@@ -30,7 +35,8 @@ from uqmob.designs import DESIGN_KINDS, make_design
 from uqmob.errors import SimulationError, UserInputError, unknown_name_message
 from uqmob.parameters import ParameterSpace
 from uqmob.pce.basis import Basis
-from uqmob.pce.fit import FITS, ColumnLayout, get_fit
+from uqmob.pce.fit import FITS, ColumnLayout
+from uqmob.pce.selection import candidate_columns, fit_expansion
 from uqmob.pce.statistics import deterministic
 from uqmob.results import PCEResult, Result, SampleResult
 
@@ -49,6 +55,10 @@ def _is_int(value: Any, low: int) -> bool:
     return bool(isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= low)
 
 
+def _is_q_norm(value: Any) -> bool:
+    return bool(isinstance(value, int | float | np.number) and not isinstance(value, bool) and 0 < value <= 1)
+
+
 _SAMPLES = Setting(None, lambda v: _is_int(v, 2), "an integer >= 2", required=True)
 _PCE_SETTINGS = {
     "order": Setting(2, lambda v: _is_int(v, 1), "an integer >= 1"),
@@ -57,6 +67,10 @@ _PCE_SETTINGS = {
         None, lambda v: v is None or _is_int(v, 1), "an integer >= the number of terms, or None"
     ),
     "fit": Setting("ols", lambda v: v in FITS, "one of " + ", ".join(FITS)),
+    "max_order": Setting(
+        None, lambda v: v is None or _is_int(v, 1), "an integer >= 1 (and >= order), or None"
+    ),
+    "q_norm": Setting(1.0, _is_q_norm, "a number in (0, 1] (1 = total degree)"),
     "quantile_samples": Setting(100_000, lambda v: _is_int(v, 10), "an integer >= 10"),
     "quantile_seed": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),
 }
@@ -97,7 +111,10 @@ def resolve_settings(kind: str, settings: Mapping[str, Any]) -> dict[str, Any]:
     if problems:
         raise UserInputError("\n".join(f"{kind}: {p}" for p in problems))
     resolved = {name: settings.get(name, setting.default) for name, setting in spec.items()}
-    return {k: (int(v) if isinstance(v, np.integer) else v) for k, v in resolved.items()}
+    resolved = {k: (int(v) if isinstance(v, np.integer) else v) for k, v in resolved.items()}
+    if "q_norm" in resolved:
+        resolved["q_norm"] = float(resolved["q_norm"])
+    return resolved
 
 
 class Method:
@@ -201,7 +218,7 @@ class SamplingMethod(Method):
 
 
 class PCEMethod(Method):
-    """Polynomial chaos expansion (SRSM) of total degree ``order``, fitted by least squares.
+    """Polynomial chaos expansion (SRSM) of total degree ``order``, by least squares or sparse.
 
     Examples
     --------
@@ -219,22 +236,63 @@ class PCEMethod(Method):
     >>> result = method.analyze(design, xr.Dataset({"y": y.assign_attrs(units="1")}))
     >>> round(float(result.mean()["y"]), 10), round(float(result.var()["y"]), 10)
     (1.25, 2.375)
+
+    A sparse fit with the degree chosen from 1 to 6:
+
+    >>> method = make_method("pce", space, fit="omp", order=1, max_order=6, design="sobol", samples=32)
+    >>> design = method.design(seed=0)
+    >>> y = (design["a"] * design["b"]).assign_attrs(units="1")
+    >>> result = method.analyze(design, xr.Dataset({"y": y}))
+    >>> kept = result.kept_terms()["y"]
+    >>> int(result.degree()["y"]), kept.term_label[kept].values.tolist()
+    (2, ['1', 'P1[b]', 'P1[a] P1[b]'])
     """
 
     def __init__(self, kind: str, space: ParameterSpace, settings: dict[str, Any]) -> None:
         super().__init__(kind, space, settings)
-        self.basis = Basis(space, settings["order"])
-        samples = settings["samples"]
-        if samples is not None and samples < self.basis.n_terms:
-            raise UserInputError(
-                f"pce: setting samples = {samples}: must be >= the {self.basis.n_terms} terms of an "
-                f"order-{settings['order']} expansion in {space.dimension} parameters"
+        order, max_order = settings["order"], settings["max_order"]
+        problems = []
+        if max_order is not None and max_order < order:
+            problems.append(
+                f"setting max_order = {max_order}: must be >= order = {order} (the first degree tried)"
             )
+        if max_order is not None and settings["design"] == "srsm":
+            problems.append(
+                f"setting max_order = {max_order}: the degree search needs a space-filling design; the "
+                "'srsm' collocation points are built for one order (the roots of the degree order + 1 "
+                "polynomials, where higher terms vanish): set design = 'latin-hypercube', 'sobol' or "
+                "'monte-carlo'"
+            )
+        if problems:
+            raise UserInputError("\n".join(f"pce: {p}" for p in problems))
+        #: Every term any degree may use; a result keeps the subset its fits chose.
+        self.candidates = Basis(space, max(order, max_order or order))
+        self.n_start_terms = int(
+            candidate_columns(self.candidates.multi_indices, order, settings["q_norm"]).sum()
+        )
+        self.min_runs = self.n_start_terms if settings["fit"] == "ols" else MIN_SPARSE_RUNS
+        samples = settings["samples"]
+        if samples is not None and samples < self.min_runs:
+            raise UserInputError(f"pce: setting samples = {samples}: must be >= {self._runs_needed()}")
+
+    def _runs_needed(self) -> str:
+        order = self.settings["order"]
+        if self.settings["fit"] == "ols":
+            return (
+                f"the {self.n_start_terms} terms of an order-{order} expansion in "
+                f"{self.space.dimension} parameters (least squares)"
+            )
+        return f"{MIN_SPARSE_RUNS} (a sparse fit needs runs left for its leave-one-out error)"
+
+    @property
+    def basis(self) -> Basis:
+        """The candidate basis (all terms a fit may keep)."""
+        return self.candidates
 
     @property
     def n_runs(self) -> int:
         samples = self.settings["samples"]
-        return int(samples) if samples is not None else 2 * self.basis.n_terms
+        return int(samples) if samples is not None else 2 * self.n_start_terms
 
     def design(self, seed: int) -> xr.Dataset:
         return make_design(
@@ -244,28 +302,53 @@ class PCEMethod(Method):
     def analyze(self, design: xr.Dataset, outputs: xr.Dataset) -> Result:
         design_ok, ok, n_failed = self._successful(design, outputs)
         n_ok = ok.sizes[SAMPLE]
-        if n_ok < self.basis.n_terms:
+        if n_ok < self.min_runs:
             raise SimulationError(
-                f"pce: only {n_ok} of {design.sizes[SAMPLE]} runs succeeded ({n_failed} failed); an order-"
-                f"{self.settings['order']} expansion in {self.space.dimension} parameters needs at least "
-                f"{self.basis.n_terms}"
+                f"pce: only {n_ok} of {design.sizes[SAMPLE]} runs succeeded ({n_failed} failed); "
+                + (
+                    f"an order-{self.settings['order']} expansion in {self.space.dimension} parameters "
+                    f"needs at least {self.n_start_terms}"
+                    if self.settings["fit"] == "ols"
+                    else f"a sparse fit needs at least {MIN_SPARSE_RUNS}"
+                )
             )
         names: tuple[Hashable, ...] = tuple(ok.data_vars)
         y, layout = ColumnLayout.stack(ok, names)
-        psi = self.basis.evaluate(self.space.to_standard(design_ok))
-        fit = get_fit(self.settings["fit"])(psi, y)
+        psi = self.candidates.evaluate(self.space.to_standard(design_ok))
+        s = self.settings
+        fit = fit_expansion(
+            psi,
+            self.candidates.multi_indices,
+            y,
+            layout.slices,
+            s["fit"],
+            s["order"],
+            s["max_order"],
+            s["q_norm"],
+        )
+        # Keep only terms some column uses: a 680-term candidate set would make surrogate sampling
+        # (quantiles, probabilities) evaluate mostly zero columns.
+        used = np.flatnonzero(fit.kept.any(axis=1))
+        coefficients = fit.coefficients[used]
         scale = np.abs(y).max(axis=0)
         return PCEResult(
             self.space,
-            self.basis,
+            self.candidates.subset(used),
             layout,
-            fit.coefficients,
+            coefficients,
             fit.loo_error,
-            deterministic(fit.coefficients, scale),
+            deterministic(coefficients, scale),
             design.sizes[SAMPLE],
             n_failed,
             self.settings,
+            kept=fit.kept[used],
+            degree=fit.degree,
+            n_candidates=self.candidates.n_terms,
         )
+
+
+#: Fewest successful runs a sparse fit accepts (one term and the constant, with a run left over).
+MIN_SPARSE_RUNS = 3
 
 
 _CLASSES: dict[str, type[Method]] = {

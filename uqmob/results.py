@@ -14,7 +14,10 @@ query               Monte Carlo / LHS            PCE
 ``standard_error``  ``s / sqrt(n)``              unsupported
 ``sobol_first``,    unsupported                  from the coefficients (NaN if deterministic)
 ``sobol_total``
-``loo_error``       unsupported                  analytic leave-one-out (hat matrix)
+``loo_error``       unsupported                  analytic leave-one-out (hat matrix); corrected
+                                                 for sparse fits
+``kept_terms``      unsupported                  which terms each output kept (dim ``term``)
+``degree``          unsupported                  the (chosen) total degree per output
 ``surrogate``       unsupported                  the polynomial at new points
 ``coefficients``    unsupported                  Dataset with a ``term`` dim
 =================== =========================== =================================================
@@ -32,7 +35,7 @@ import numpy as np
 import xarray as xr
 
 from uqmob import sample_statistics as ss
-from uqmob.contract import SAMPLE
+from uqmob.contract import SAMPLE, TERM
 from uqmob.ellipses import confidence_ellipses
 from uqmob.errors import UqmobError, UserInputError, unknown_name_message
 from uqmob.parameters import ParameterSpace
@@ -147,6 +150,14 @@ class Result:
         """True where an output does not vary with the inputs."""
         raise self._unsupported("deterministic")
 
+    def kept_terms(self) -> xr.Dataset:
+        """Which expansion terms each output kept (booleans with a ``term`` dim)."""
+        raise self._unsupported("kept_terms")
+
+    def degree(self) -> xr.Dataset:
+        """The total degree of the candidate basis each output was fitted with."""
+        raise self._unsupported("degree")
+
     def surrogate(self, points: xr.Dataset) -> xr.Dataset:
         """The surrogate evaluated at new points (physical units, dim ``sample``)."""
         raise self._unsupported("surrogate")
@@ -169,17 +180,21 @@ class Result:
         ellipse_xy
             Outputs whose 68 % and 95 % ellipses are stored as ``ellipse__<variable>`` when both
             exist.
+
+        Booleans (``__deterministic``, ``__kept_terms``) are stored as int8; the ``term`` dim has
+        a string coordinate ``term_label``.
         """
         parts: dict[str, xr.Dataset] = {"mean": self.mean(), "std": self.std()}
         if len(quantiles):
             parts["quantile"] = self.quantile(quantiles)
-        for query in ("standard_error", "sobol_first", "sobol_total", "loo_error", "deterministic"):
+        queries = ("standard_error", "sobol_first", "sobol_total", "loo_error", "deterministic")
+        for query in (*queries, "kept_terms", "degree"):
             try:
                 parts[query] = getattr(self, query)()
             except UnsupportedQuery:
                 continue
         try:
-            parts["coefficients"] = self.coefficients.drop_vars("term_label")
+            parts["coefficients"] = self.coefficients
         except UnsupportedQuery:
             pass
         variables: dict[str, xr.DataArray] = {}
@@ -256,7 +271,11 @@ class SampleResult(Result):
 class PCEResult(Result):
     """A polynomial chaos expansion fitted to the successful runs, and what follows from it.
 
-    Built by :class:`uqmob.methods.PCEMethod`; statistics come from the coefficients.
+    Built by :class:`uqmob.methods.PCEMethod`; statistics come from the coefficients. ``basis``
+    holds the terms that at least one output kept (all candidates for least squares);
+    ``kept`` says, per column, which of them it uses (default: all), ``degree`` the candidate
+    degree per output variable (default: the ``order`` setting) and ``n_candidates`` how many
+    candidate terms the fit chose from (default: the basis size).
     """
 
     def __init__(
@@ -270,6 +289,9 @@ class PCEResult(Result):
         n_runs: int,
         n_failed: int,
         settings: dict,
+        kept: np.ndarray | None = None,
+        degree: np.ndarray | None = None,
+        n_candidates: int | None = None,
     ) -> None:
         super().__init__("pce", n_runs, n_failed, layout.names, settings)
         self.space = space
@@ -278,6 +300,10 @@ class PCEResult(Result):
         self._c = coefficients
         self._loo = loo
         self._deterministic = is_deterministic
+        self._kept = np.ones(coefficients.shape, dtype=bool) if kept is None else np.asarray(kept, dtype=bool)
+        order = int(settings.get("order", basis.order))
+        self._degree = np.full(len(layout.names), order) if degree is None else np.asarray(degree, dtype=int)
+        self.n_candidates = basis.n_terms if n_candidates is None else int(n_candidates)
         self.quantile_samples = int(settings.get("quantile_samples", 100_000))
         self.quantile_seed = int(settings.get("quantile_seed", 0))
 
@@ -327,6 +353,38 @@ class PCEResult(Result):
 
     def deterministic(self) -> xr.Dataset:
         return self.layout.unstack(self._deterministic, units="")
+
+    def kept_terms(self) -> xr.Dataset:
+        """Which terms each output kept: bool over ``term`` (labels in ``term_label``).
+
+        An output fitted on one basis for all its columns (a time series under a sparse fit, or
+        least squares) has dims ``(term,)``; otherwise ``(term, *its dims)``. The Dataset's
+        ``n_candidates`` attribute is the size of the candidate set the terms were chosen from.
+        """
+        labels = np.asarray(self.basis.term_labels(), dtype=str)
+        terms = np.arange(self.basis.n_terms)
+        full = self.layout.unstack(self._kept, lead=(TERM, terms), units="")
+        variables = {}
+        for name, sl in zip(self.layout.names, self.layout.slices, strict=True):
+            block = self._kept[:, sl]
+            da = full[name]
+            if (block == block[:, :1]).all():
+                da = xr.DataArray(block[:, 0], dims=TERM, coords={TERM: terms}, attrs=da.attrs)
+            variables[name] = da.assign_attrs(long_name=f"term kept in the expansion of {name}")
+        ds = xr.Dataset(variables).assign_coords(term_label=(TERM, labels))
+        return ds.assign_attrs(n_candidates=self.n_candidates)
+
+    def degree(self) -> xr.Dataset:
+        """The candidate degree of each output: the ``order`` setting, or the degree the
+        corrected-LOO search chose (``max_order`` setting)."""
+        return xr.Dataset(
+            {
+                name: xr.DataArray(
+                    int(d), attrs={"units": "1", "long_name": f"total degree of {name}'s basis"}
+                )
+                for name, d in zip(self.layout.names, self._degree, strict=True)
+            }
+        )
 
     def _surrogate_points(self, n: int | None, seed: int | None) -> np.ndarray:
         n = self.quantile_samples if n is None else int(n)

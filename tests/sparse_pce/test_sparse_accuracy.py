@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import Analytic, ishigami, mixed_normal
+from analytic_cases import Analytic, ishigami, mixed_normal
 
 from uqmob.errors import SimulationError
 from uqmob.pce.adaptive import choose_degree

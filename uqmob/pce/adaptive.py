@@ -2,11 +2,14 @@
 
 The candidates of degree ``q`` are the terms with ``|alpha| <= q`` (optionally hyperbolic,
 ``||alpha||_qnorm <= q``). Because the basis is graded, the design matrix of the largest degree is
-evaluated once and every smaller degree is a subset of its columns. For ``q = 1, 2, ...`` the
-fit is repeated and scored by its LOO error (the corrected LOO of a sparse fit); the search
-stops when ``patience`` degrees in a row did not beat the best so far, or when the runs cannot
-support a larger candidate set (plain least squares needs more runs than terms), and the best
-degree wins. This is the degree-adaptive scheme of Blatman & Sudret (2011) and UQLab.
+evaluated once and every smaller degree is a subset of its columns. For ``q = min_degree,
+min_degree + 1, ...`` the fit is repeated and scored by its *corrected* LOO error (a sparse fit
+reports it; for plain least squares the plain LOO is multiplied by the same factor
+:func:`~uqmob.pce.sparse.correction_factor`, which penalises degrees whose terms approach the
+runs); the search stops when ``patience`` degrees in a row did not beat the best so far, or when
+the runs cannot support a larger candidate set (plain least squares needs more runs than terms),
+and the best degree wins. This is the degree-adaptive scheme of Blatman & Sudret (2011) and
+UQLab.
 
 Works on plain arrays, like :mod:`uqmob.pce.sparse`.
 """
@@ -19,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from uqmob.errors import SimulationError
-from uqmob.pce.fit import Fit
-from uqmob.pce.sparse import SparseFit, hyperbolic_mask
+from uqmob.pce.fit import Fit, single_blas_thread
+from uqmob.pce.sparse import SparseFit, correction_factor, hyperbolic_mask
 
 #: Degrees that may fail to improve the LOO error before the search stops.
 DEFAULT_PATIENCE = 2
@@ -40,7 +43,8 @@ class DegreeChoice:
     degrees
         Degrees tried, ascending.
     loo_by_degree
-        ``(len(degrees), n_columns)`` LOO error of each column at each degree tried.
+        ``(len(degrees), n_columns)`` corrected LOO error of each column at each degree tried
+        (what the choice was made on).
     """
 
     degree: int
@@ -65,8 +69,10 @@ def choose_degree(
     max_degree: int | None = None,
     q_norm: float = 1.0,
     patience: int = DEFAULT_PATIENCE,
+    min_degree: int = 1,
 ) -> DegreeChoice:
-    """Fit degrees ``1..max_degree`` on the columns of ``psi`` until the LOO error stops improving.
+    """Fit degrees ``min_degree..max_degree`` on the columns of ``psi`` until the corrected LOO
+    error stops improving.
 
     Parameters
     ----------
@@ -84,6 +90,8 @@ def choose_degree(
         Hyperbolic truncation of each degree's candidates (:func:`~uqmob.pce.sparse.hyperbolic_mask`).
     patience
         Degrees in a row without improvement before stopping.
+    min_degree
+        The first degree tried.
 
     Examples
     --------
@@ -96,14 +104,30 @@ def choose_degree(
     >>> choice.degree, choice.fit.kept[:, 0].nonzero()[0].tolist()
     (3, [0, 1, 3])
     """
+    with single_blas_thread():
+        return _choose_degree(psi, multi_indices, y, fit, max_degree, q_norm, patience, min_degree)
+
+
+def _choose_degree(
+    psi: np.ndarray,
+    multi_indices: np.ndarray,
+    y: np.ndarray,
+    fit: Callable[[np.ndarray, np.ndarray], Fit],
+    max_degree: int | None,
+    q_norm: float,
+    patience: int,
+    min_degree: int,
+) -> DegreeChoice:
     degree_of_term = np.asarray(multi_indices).sum(axis=1)
     top = int(degree_of_term.max()) if max_degree is None else int(max_degree)
+    if not 0 <= min_degree <= top:
+        raise ValueError(f"min_degree must be in 0..{top}, got {min_degree}")
     n_candidates, m = psi.shape[1], y.shape[1]
     degrees: list[int] = []
     losses: list[np.ndarray] = []
     best: tuple[float, int, SparseFit] | None = None
     misses = 0
-    for degree in range(1, top + 1):
+    for degree in range(min_degree, top + 1):
         columns = np.flatnonzero(hyperbolic_mask(multi_indices, degree, q_norm) & (degree_of_term <= degree))
         try:
             result = fit(psi[:, columns], y)
@@ -116,9 +140,10 @@ def choose_degree(
         kept = np.zeros((n_candidates, m), dtype=bool)
         kept[columns] = result.kept if isinstance(result, SparseFit) else True
         embedded = SparseFit(coefficients, result.loo_error, kept)
+        corrected = result.loo_error if isinstance(result, SparseFit) else _corrected(psi[:, columns], result)
         degrees.append(degree)
-        losses.append(result.loo_error)
-        value = score(result.loo_error)
+        losses.append(corrected)
+        value = score(corrected)
         if best is None or value < best[0] or (np.isnan(best[0]) and not np.isnan(value)):
             best, misses = (value, degree, embedded), 0
         else:
@@ -127,3 +152,10 @@ def choose_degree(
                 break
     assert best is not None  # degree 1 either fitted or raised
     return DegreeChoice(best[1], best[2], tuple(degrees), np.array(losses))
+
+
+def _corrected(psi: np.ndarray, result: Fit) -> np.ndarray:
+    """The plain LOO error of a least-squares fit on all of ``psi``, times Chapelle's factor."""
+    s = np.linalg.svd(psi, compute_uv=False)
+    factor = correction_factor(psi.shape[0], np.array(psi.shape[1]), np.array((s**-2.0).sum()))
+    return result.loo_error * factor

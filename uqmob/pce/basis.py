@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
+from typing import Any
 
 import chaospy as cp
 import numpy as np
@@ -37,10 +38,20 @@ def number_of_terms(dimension: int, order: int) -> int:
     return math.comb(dimension + order, order)
 
 
-def _recurrence(dist: object, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Monic recurrence coefficients ``alpha_k, beta_k`` for ``k = 0..order``."""
-    coefficients = np.asarray(cp.stieltjes(order, dist)[0], dtype=float)
-    return coefficients[0, 0, : order + 1], coefficients[1, 0, : order + 1]
+def _recurrence(dist: Any, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Monic recurrence coefficients ``alpha_k, beta_k`` for ``k = 0..order``.
+
+    The analytic coefficients (``dist.ttr``) where chaospy has them: ``chaospy.stieltjes`` builds
+    numpoly polynomials on the way and took 0.4 s per input at degree 16. ``beta_0`` (only a
+    normalisation, unused here) is set to 1 as ``stieltjes`` does.
+    """
+    try:
+        coefficients = np.asarray(dist.ttr(np.arange(order + 1)), dtype=float).reshape(2, order + 1)
+    except cp.UnsupportedFeature:  # e.g. the truncated normal: discretised Stieltjes
+        coefficients = np.asarray(cp.stieltjes(order, dist)[0], dtype=float)[:, 0, : order + 1]
+    alpha, beta = coefficients[0].copy(), coefficients[1].copy()
+    beta[0] = 1.0
+    return alpha, beta
 
 
 def gauss_nodes(dist: object, n_nodes: int) -> np.ndarray:
@@ -64,7 +75,7 @@ def gauss_nodes(dist: object, n_nodes: int) -> np.ndarray:
 
 
 class Basis:
-    """Total-degree orthonormal basis over a parameter space.
+    """Total-degree orthonormal basis over a parameter space (or a chosen subset of its terms).
 
     Parameters
     ----------
@@ -72,6 +83,9 @@ class Basis:
         The uncertain parameters; the basis lives in their standard space.
     order
         Total degree ``q``.
+    multi_indices
+        Optional ``(n_terms, dimension)`` exponents of a subset of the total-degree-``order`` terms
+        (a sparse fit's kept terms, see :meth:`subset`); default: all of them.
 
     Examples
     --------
@@ -85,11 +99,16 @@ class Basis:
     [[1.0, 2.0, 1.0, 2.1213, 2.0, 0.0]]
     """
 
-    def __init__(self, space: ParameterSpace, order: int) -> None:
+    def __init__(self, space: ParameterSpace, order: int, multi_indices: np.ndarray | None = None) -> None:
         if order < 0:
             raise ValueError(f"order must be >= 0, got {order}")
         self.space = space
         self.order = int(order)
+        if multi_indices is not None:
+            alpha = np.asarray(multi_indices, dtype=int).reshape(-1, space.dimension)
+            if alpha.size and (alpha.min() < 0 or alpha.sum(axis=1).max() > self.order):
+                raise ValueError(f"multi_indices must have total degree <= {self.order}")
+            self.__dict__["multi_indices"] = alpha  # fills the cached property
 
     @cached_property
     def multi_indices(self) -> np.ndarray:
@@ -100,6 +119,18 @@ class Basis:
             ),
             dtype=int,
         ).reshape(-1, self.space.dimension)
+
+    def subset(self, terms: np.ndarray) -> Basis:
+        """The basis of the terms selected by ``terms`` (boolean mask or indices), same order.
+
+        Examples
+        --------
+        >>> from uqmob.parameters import ParameterSpace
+        >>> space = ParameterSpace.from_mapping({"a": {"distribution": "uniform", "lower": 0, "upper": 1}})
+        >>> Basis(space, 4).subset(np.array([0, 3])).multi_indices.ravel().tolist()
+        [0, 3]
+        """
+        return Basis(self.space, self.order, self.multi_indices[np.asarray(terms)])
 
     @property
     def n_terms(self) -> int:

@@ -10,8 +10,9 @@ U U^T``, the residual of run ``i`` when it is left out of the fit is ``e_i / (1 
 ``sum_i (e_i / (1 - h_ii))^2 / sum_i (y_i - mean(y))^2``, the normalisation of UQLab and
 OpenTURNS (0 is a perfect surrogate, 1 is no better than the sample mean).
 
-``fit`` is a dispatch point: :data:`FITS` maps a name (``"ols"``) to a function
-``(psi, y) -> Fit``; a sparse regression adds one entry.
+``fit`` is a dispatch point: :data:`FITS` maps a name to a function ``(psi, y) -> Fit``:
+``"ols"`` (here), and the sparse ``"lars"`` and ``"omp"`` of :mod:`uqmob.pce.sparse`, which
+choose one basis per column (:mod:`uqmob.pce.selection` gives a time series one shared basis).
 """
 
 from __future__ import annotations
@@ -105,10 +106,17 @@ def fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
     n, n_terms = psi.shape
     if n < n_terms:
         raise SimulationError(f"cannot fit {n_terms} terms from {n} successful runs: need at least {n_terms}")
-    # The design matrix is small (runs x terms): BLAS threads buy nothing here, and OpenBLAS's
-    # spinning threads made this SVD 100x slower on a loaded 2-core machine.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with single_blas_thread():
         return _fit_ols(psi, y)
+
+
+def single_blas_thread() -> threadpool_limits:
+    """Context limiting BLAS to one thread, for the small factorisations of a PCE fit.
+
+    The design matrix is small (runs x terms): BLAS threads buy nothing, and OpenBLAS's spinning
+    threads made a 100 x 20 SVD 100x slower on a loaded 2-core machine.
+    """
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
@@ -131,8 +139,24 @@ def _fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
     return Fit(coefficients, loo)
 
 
+def _fit_lars(psi: np.ndarray, y: np.ndarray) -> Fit:
+    from uqmob.pce.sparse import fit_lars  # sparse imports Fit from here
+
+    return fit_lars(psi, y)
+
+
+def _fit_omp(psi: np.ndarray, y: np.ndarray) -> Fit:
+    from uqmob.pce.sparse import fit_omp
+
+    return fit_omp(psi, y)
+
+
 #: Fitting methods by name (``Method`` setting ``fit``).
-FITS: dict[str, Callable[[np.ndarray, np.ndarray], Fit]] = {"ols": fit_ols}
+FITS: dict[str, Callable[[np.ndarray, np.ndarray], Fit]] = {
+    "ols": fit_ols,
+    "lars": _fit_lars,
+    "omp": _fit_omp,
+}
 
 
 def get_fit(name: str) -> Callable[[np.ndarray, np.ndarray], Fit]:

@@ -41,7 +41,7 @@ from scipy.linalg import solve_triangular
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.linear_model import lars_path, orthogonal_mp
 
-from uqmob.pce.fit import Fit
+from uqmob.pce.fit import Fit, single_blas_thread
 
 #: A path step whose new column is this close to the span of the earlier ones adds no information.
 DEPENDENT_RTOL = 1e-10
@@ -247,7 +247,11 @@ def fit_path(psi: np.ndarray, y: np.ndarray, path: str = "lars") -> SparseFit:
     >>> fit.kept[:, 0].tolist(), np.round(fit.coefficients[:, 0], 10).tolist()
     ([True, False, False, True, False], [2.0, 0.0, 0.0, 3.0, 0.0])
     """
-    order_of = PATHS[path]
+    with single_blas_thread():
+        return _fit_path(psi, y, PATHS[path])
+
+
+def _fit_path(psi: np.ndarray, y: np.ndarray, order_of: PathFunction) -> SparseFit:
     n, p = psi.shape
     m = y.shape[1]
     coefficients = np.zeros((p, m))

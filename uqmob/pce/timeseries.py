@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from uqmob.pce.fit import single_blas_thread
 from uqmob.pce.sparse import (
     DEPENDENT_RTOL,
     SparseFit,
@@ -129,6 +130,11 @@ def fit_shared(psi: np.ndarray, y: np.ndarray, energy: float = DEFAULT_ENERGY) -
     >>> float(np.nanmax(fit.loo_error)) < 1e-20
     True
     """
+    with single_blas_thread():
+        return _fit_shared(psi, y, energy)
+
+
+def _fit_shared(psi: np.ndarray, y: np.ndarray, energy: float) -> SparseFit:
     n, p = psi.shape
     m = y.shape[1]
     scores = kl_scores(y, energy)
