@@ -2,7 +2,7 @@
 
 1. One 60 s traverse of the paper's scenario (lunar simulant, 10 deg side slope, one sample, default
    2 ms Bullet step): target <= 20 s wall. Also per Bullet step, and the share spent in the terrain
-   model's ``forces`` call (the plug-in, not Bullet, is the cost: see docs/bullet-rover.md).
+   model's ``forces`` call (the plug-in, not Bullet, is the cost: see docs/backends.md (the two rover backends)).
 2. Throughput on 2 cores: 8 samples of a 10 s traverse through uqmob's process executor with 2
    workers against the serial executor (best of 2, workers started first): target >= 1.7x.
 
@@ -110,7 +110,7 @@ def main() -> None:
         "share, so two workers cannot get more CPU than one serial process: compare the CPU per "
         "traverse in a worker with the serial one (no per-sample overhead) to see what 2 free cores "
         "give. The terrain model's forces() call for 4 wheels is dominated by its Python-side "
-        "argument handling, not its compiled kernel; see docs/bullet-rover.md."
+        "argument handling, not its compiled kernel; see docs/backends.md (the two rover backends)."
     )
     write_results("bullet_rover", rows, notes)
 

@@ -4,7 +4,7 @@ Same scenario keys, uncertain parameters, terrain-model plug-in and output Datas
 ``numpy-rover`` (they are imported from it, not copied), so a study runs unchanged on either backend
 and the two can be compared sample by sample. What differs is how the rover moves: a PyBullet
 multibody (a body and four velocity-controlled revolute wheels) stepped by Bullet, see
-``docs/bullet-rover.md``.
+``docs/backends.md (the two rover backends)``.
 
 Samples run one at a time in this process's physics client (created on first use, emptied between
 samples). Spread a batch over cores or machines with the runner's process or Dask executors; the

@@ -1,4 +1,4 @@
-"""The example in docs/bullet-rover.md runs as printed and both backends agree in it."""
+"""The two-backend example in docs/backends.md runs as printed and both backends agree in it."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import io
 import re
 from pathlib import Path
 
-DOC = Path(__file__).parents[2] / "docs" / "bullet-rover.md"
+DOC = Path(__file__).parents[2] / "docs" / "backends.md"
 
 
 def test_doc_example_runs_and_the_backends_agree() -> None:
-    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
-    assert blocks, "docs/bullet-rover.md has no python example"
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S) if "bullet-rover" in b]
+    assert blocks, "docs/backends.md has no bullet-rover example"
     printed, namespace = io.StringIO(), {}
     with contextlib.redirect_stdout(printed):
         exec(compile(blocks[0], str(DOC), "exec"), namespace)
