@@ -2,7 +2,7 @@
 
 1. One 60 s traverse of the paper's scenario (lunar simulant, 10 deg side slope, one sample, default
    2 ms Bullet step): target <= 20 s wall. Also per Bullet step, and the share spent in the terrain
-   model's ``forces`` call (the plug-in, not Bullet, is the cost: see docs/backends.md (the two rover backends)).
+   model's ``forces`` call (the plug-in, not Bullet, is the cost: see docs/backends.md).
 2. Throughput on 2 cores: 8 samples of a 10 s traverse through uqmob's process executor with 2
    workers against the serial executor (best of 2, workers started first): target >= 1.7x.
 

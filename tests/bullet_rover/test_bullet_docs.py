@@ -11,7 +11,8 @@ DOC = Path(__file__).parents[2] / "docs" / "backends.md"
 
 
 def test_doc_example_runs_and_the_backends_agree() -> None:
-    blocks = [b for b in re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S) if "bullet-rover" in b]
+    examples = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
+    blocks = [b for b in examples if "bullet-rover" in b]
     assert blocks, "docs/backends.md has no bullet-rover example"
     printed, namespace = io.StringIO(), {}
     with contextlib.redirect_stdout(printed):

@@ -6,7 +6,7 @@ steps, against numpy-rover's rigid body with ideal wheel speeds and a linearly i
 20 ms by default). Tolerances: 2 cm of final position and 0.03 of mean slip ratio (issue 7), 2 deg
 of attitude. Measured at the default scenario: 2 mm / 0.001 on the lunar simulant, 15 mm / 0.009
 and 1 deg of yaw on Toyoura sand; nearly all of it is numpy-rover's 20 ms step error: both
-backends converge to the same traverse (within 0.03 mm at 2 ms steps, see docs/backends.md (the two rover backends)).
+backends converge to the same traverse (within 0.03 mm at 2 ms steps, see docs/backends.md).
 """
 
 from __future__ import annotations
