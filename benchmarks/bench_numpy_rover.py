@@ -51,7 +51,8 @@ def monte_carlo() -> dict[str, float]:
     """Run the 500-sample Monte Carlo once; wall time, peak RSS and a summary of the result."""
     rover = NumpyRover()
     inputs = lunar_inputs(N_SAMPLES)
-    rover.simulate(inputs.isel(sample=[0, 1]), {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1})  # compile and warm up
+    warm_up = {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1}  # compile the kernels first
+    rover.simulate(inputs.isel(sample=[0, 1]), warm_up)
     start = time.perf_counter()
     out = rover.simulate(inputs, SCENARIO)
     wall = time.perf_counter() - start

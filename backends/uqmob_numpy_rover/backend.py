@@ -36,10 +36,10 @@ DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
 }
 
 #: Options changed for the model instance that only linearises the wheel forces (the integrator's
-#: Jacobians; the forces themselves use the full model). Three Gauss-Legendre nodes per side instead
-#: of eight differ from a 32-node reference by under 3e-4 of the normal force on both paper soils,
-#: ample for a Jacobian, and make three of the four terrain evaluations per step cheaper.
-DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
+#: Jacobians; the forces themselves use the full model). Two Gauss-Legendre nodes per side instead of
+#: eight make the four evaluations of the Jacobian batch four times cheaper; a 60 s traverse's final
+#: position moves by under 0.01 mm against full-model Jacobians on both paper soils (docs/rover.md).
+DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 2}}
 
 # (lower, lower inclusive, upper, upper inclusive) of each parameter a sample may take.
 _VALID: dict[str, tuple[float, bool, float, bool]] = {

@@ -128,12 +128,13 @@ def test_diverging_and_tipping_samples_are_flagged_and_the_others_unaffected(rov
             "com_height": ("sample", [0.10, 0.10, 2.0, 0.10]),  # a 2 m high centre of mass: tips over
         }
     )
-    out = rover.simulate(inputs, {**SHORT, "duration_s": 3.0})
+    scenario = {**SHORT, "duration_s": 2.0, "dt_s": 0.01}  # a step that resolves the wheels lifting off
+    out = rover.simulate(inputs, scenario)
     status = out["status"].values.tolist()
     assert status[0] == "ok" and status[3] == "ok"
     assert status[1].startswith("diverged at t =") and status[2].startswith("tipped over at t =")
     assert ok_mask(out).values.tolist() == [True, False, False, True]
-    good = rover.simulate(inputs.isel(sample=[0, 3]), {**SHORT, "duration_s": 3.0})
+    good = rover.simulate(inputs.isel(sample=[0, 3]), scenario)
     for name in ("x", "y", "yaw", "slip_angle", "fz"):
         assert np.allclose(out[name].values[[0, 3]], good[name].values, rtol=1e-12, atol=0), name
     # The failed sample's record up to its failure is kept; after it, NaN.

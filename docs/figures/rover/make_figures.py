@@ -34,7 +34,8 @@ def plot_traverse(out: xr.Dataset, soil: str) -> None:
     fig, axes = plt.subplots(2, 2, figsize=(8, 5.5), constrained_layout=True)
     t = out["time"].values
     axes[0, 0].plot(out["x"], out["y"], color="k")
-    axes[0, 0].set(xlabel="x [m]", ylabel="y (uphill) [m]", title="path of the centre of mass", aspect="equal")
+    axes[0, 0].set(xlabel="x [m]", ylabel="y (uphill) [m]", title="path of the centre of mass")
+    axes[0, 0].set_aspect("equal")
     axes[0, 1].plot(t, out["roll"], label="roll")
     axes[0, 1].plot(t, out["pitch"], label="pitch")
     axes[0, 1].plot(t, out["yaw"], label="yaw")
