@@ -16,6 +16,7 @@ Usage: ``python benchmarks/bench_numpy_rover.py``.
 from __future__ import annotations
 
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -93,6 +94,7 @@ def main() -> None:
         [sys.executable, __file__, "--monte-carlo-only"], capture_output=True, text=True, check=True
     )
     mc = json.loads(done.stdout.strip().splitlines()[-1])
+    load = os.getloadavg()[0]
     batched = N_SAMPLES * mc["steps"] / mc["wall_s"]
     single = one_by_one_rate()
     ratio = batched / single
@@ -108,7 +110,8 @@ def main() -> None:
         f"{int(mc['ok'])}/{N_SAMPLES} samples ok; at 60 s (mean over samples): y = {mc['y_mean']:.3f} m "
         f"(sd {mc['y_std']:.3f}), front-left slip ratio {mc['slip_ratio_fl']:.3f}, slip angle "
         f"{mc['slip_angle_fl']:.1f} deg, roll {mc['roll']:.2f} deg, yaw {mc['yaw']:.2f} deg. "
-        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s."
+        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s. Load average at the end "
+        f"{load:.1f} on {os.cpu_count()} cores (other jobs share the machine; times scale with it)."
     )
     write_results("numpy_rover", rows, notes)
 

@@ -138,25 +138,6 @@ class WheelContact:
         factor = np.stack(
             [slip.direction * slip.scale_long, slip.scale, one, slip.direction * slip.scale_long], axis=-1
         )
-        d_factor_dvx = np.stack(
-            [
-                slip.direction * slip.dscale_long_dvx,
-                slip.dscale_dvx,
-                zero,
-                slip.direction * slip.dscale_long_dvx,
-            ],
-            axis=-1,
-        )
-        d_factor_dvy = np.stack([zero, slip.dscale_dvy, zero, zero], axis=-1)
-        d_factor_drim = np.stack(
-            [
-                slip.direction * slip.dscale_long_drim,
-                slip.dscale_drim,
-                zero,
-                slip.direction * slip.dscale_long_drim,
-            ],
-            axis=-1,
-        )
         in_contact = h > 0.0
         damper = np.where(in_contact, -self.damping * vz, 0.0)
         fz_total = raw[..., 2] + damper
@@ -167,6 +148,25 @@ class WheelContact:
         jac = None
         if jacobian:
             jac = np.zeros((*s.shape, 4, 5))
+            d_factor_dvx = np.stack(
+                [
+                    slip.direction * slip.dscale_long_dvx,
+                    slip.dscale_dvx,
+                    zero,
+                    slip.direction * slip.dscale_long_dvx,
+                ],
+                axis=-1,
+            )
+            d_factor_dvy = np.stack([zero, slip.dscale_dvy, zero, zero], axis=-1)
+            d_factor_drim = np.stack(
+                [
+                    slip.direction * slip.dscale_long_drim,
+                    slip.dscale_drim,
+                    zero,
+                    slip.direction * slip.dscale_long_drim,
+                ],
+                axis=-1,
+            )
             d_vx = d_s * ds_dvx[..., None] + d_beta * slip.dbeta_dvx[..., None]
             d_vy = d_beta * slip.dbeta_dvy[..., None]
             d_rim = d_s * ds_drim[..., None]
