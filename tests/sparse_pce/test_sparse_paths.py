@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from sklearn.linear_model import orthogonal_mp
+from sklearn.linear_model import lars_path, orthogonal_mp
 
 from uqmob.pce.fit import fit_ols
+from uqmob.pce.lar import lar_order
 from uqmob.pce.sparse import (
     _centred_unit,
     correction_factor,
@@ -63,10 +64,16 @@ def test_an_exactly_sparse_polynomial_is_recovered_from_fewer_runs_than_candidat
     psi = np.column_stack([np.ones(n), rng.normal(size=(n, p - 1))])
     true = np.zeros(p)
     true[[0, 5, 17, 60, 99]] = [1.0, 2.0, -1.5, 0.7, 0.3]
-    fit = fit(psi, (psi @ true)[:, None])
-    assert fit.kept[:, 0].nonzero()[0].tolist() == [0, 5, 17, 60, 99]
-    np.testing.assert_allclose(fit.coefficients[:, 0], true, atol=1e-10)
-    assert fit.loo_error[0] < 1e-20
+    result = fit(psi, (psi @ true)[:, None])
+    kept = set(result.kept[:, 0].nonzero()[0].tolist())
+    if fit is fit_omp:
+        assert kept == {0, 5, 17, 60, 99}
+    else:
+        # LAR may activate a wrong term before the last true one (here 11 before 99); the exact
+        # prefix then carries it with a zero coefficient.
+        assert {0, 5, 17, 60, 99} <= kept and len(kept) <= 6
+    np.testing.assert_allclose(result.coefficients[:, 0], true, atol=1e-10)
+    assert result.loo_error[0] < 1e-20
 
 
 def test_each_column_gets_its_own_terms_and_a_constant_column_is_only_its_mean() -> None:
@@ -103,3 +110,18 @@ def test_hyperbolic_truncation_keeps_univariate_terms_and_drops_high_interaction
     assert alpha[~hyperbolic].tolist() == [[1, 2], [1, 3], [2, 1], [2, 2], [3, 1]]
     with pytest.raises(ValueError, match="q_norm"):
         hyperbolic_mask(alpha, 4, q_norm=1.5)
+
+
+def test_lar_on_orthogonal_columns_enters_terms_by_the_size_of_their_coefficient() -> None:
+    q, _ = np.linalg.qr(np.random.default_rng(5).normal(size=(50, 8)))
+    coefficients = np.array([0.3, -2.0, 0.05, 1.1, -0.7, 0.0, 0.9, -1.6])
+    order = lar_order(q, q @ coefficients, 8, first=None)
+    assert order.tolist() == np.argsort(-np.abs(coefficients))[:7].tolist()  # the zero never enters
+
+
+def test_lar_follows_scikit_learns_path_on_a_well_conditioned_design() -> None:
+    rng = np.random.default_rng(6)
+    x = rng.normal(size=(80, 12))
+    y = x @ rng.normal(size=12) + 0.1 * rng.normal(size=80)
+    _, active, _ = lars_path(x, y, method="lar", max_iter=10, return_path=False)
+    assert lar_order(x, y, 10, first=None).tolist() == list(active)

@@ -27,6 +27,8 @@ from uqmob.pce.sparse import SparseFit, correction_factor, hyperbolic_mask
 
 #: Degrees that may fail to improve the LOO error before the search stops.
 DEFAULT_PATIENCE = 2
+#: A LOO error this small is round-off: a fit that reaches it cannot be beaten by a higher degree.
+ROUNDOFF_LOO = 1e-14
 
 
 @dataclass(frozen=True)
@@ -144,7 +146,11 @@ def _choose_degree(
         degrees.append(degree)
         losses.append(corrected)
         value = score(corrected)
-        if best is None or value < best[0] or (np.isnan(best[0]) and not np.isnan(value)):
+        if (
+            best is None
+            or (value < best[0] and best[0] > ROUNDOFF_LOO)
+            or (np.isnan(best[0]) and not np.isnan(value))
+        ):
             best, misses = (value, degree, embedded), 0
         else:
             misses += 1

@@ -4,9 +4,10 @@ A sparse fit keeps only the terms the data support (Blatman & Sudret 2011). It w
 arrays: the candidate design matrix ``psi`` of shape ``(n_runs, n_candidates)`` whose first column
 is the constant term, and the outputs ``y`` of shape ``(n_runs, n_columns)``.
 
-1. A *path* orders the non-constant candidates by when they enter the model: least-angle
-   regression (:func:`sklearn.linear_model.lars_path`, ``method="lar"``) or orthogonal matching
-   pursuit (:func:`sklearn.linear_model.orthogonal_mp`), on centred, unit-norm columns.
+1. A *path* orders the candidates by when they enter the model, after the constant:
+   least-angle regression on the raw design (:mod:`uqmob.pce.lar`, the path OpenTURNS' ``LARS``
+   follows) or orthogonal matching pursuit (:func:`sklearn.linear_model.orthogonal_mp`, on
+   centred, unit-norm columns).
 2. Every prefix of the path (the constant plus the first ``k`` terms) is refitted by ordinary
    least squares ("hybrid LARS"), which removes the shrinkage of the path's own coefficients.
    One QR factorisation of the ordered columns gives all prefixes at once: the prefix-``k`` fit
@@ -38,15 +39,22 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_triangular
-from sklearn.exceptions import ConvergenceWarning
-from sklearn.linear_model import lars_path, orthogonal_mp
+from sklearn.linear_model import orthogonal_mp
 
 from uqmob.pce.fit import Fit, single_blas_thread
+from uqmob.pce.lar import lar_order
 
 #: A path step whose new column is this close to the span of the earlier ones adds no information.
 DEPENDENT_RTOL = 1e-10
 
-#: A path orders candidate columns: ``(x, z) -> indices``, ``x`` centred unit-norm, ``z`` centred.
+#: The LARS path stops when the corrected LOO error of its refit exceeds this many times its
+#: minimum so far. OpenTURNS stops at 2; on the Ishigami, g and lognormal benchmarks 2 lost
+#: accuracy (a later, better prefix was never reached) and 5 gave the same models as no stop,
+#: 20-40 % faster.
+LARS_STOP_FACTOR = 5.0
+
+#: A path orders candidate terms: ``(psi, y, max_terms) -> term indices``, the constant (column 0)
+#: first, then at most ``max_terms`` others.
 PathFunction = Callable[[np.ndarray, np.ndarray, int], np.ndarray]
 
 
@@ -156,22 +164,20 @@ def _centred_unit(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x / np.where(norms > 0, norms, 1.0), norms
 
 
-def lars_order(x: np.ndarray, z: np.ndarray, max_terms: int) -> np.ndarray:
-    """Columns of ``x`` in the order least-angle regression activates them for the target ``z``.
+def lars_terms(psi: np.ndarray, y: np.ndarray, max_terms: int) -> np.ndarray:
+    """The constant, then up to ``max_terms`` columns of ``psi`` in least-angle regression order.
+
+    The path of :func:`uqmob.pce.lar.lar_order` on the raw design (as OpenTURNS' ``LARS``),
+    stopped once its corrected LOO error exceeds :data:`LARS_STOP_FACTOR` times its minimum.
 
     Examples
     --------
     >>> rng = np.random.default_rng(1)
-    >>> x = rng.normal(size=(40, 5))
-    >>> x = (x - x.mean(0)) / np.linalg.norm(x - x.mean(0), axis=0)
-    >>> lars_order(x, 3 * x[:, 4] + x[:, 1], 3)[:2].tolist()
-    [4, 1]
+    >>> psi = np.column_stack([np.ones(40), rng.normal(size=(40, 5))])
+    >>> lars_terms(psi, 1 + 3 * psi[:, 5] + psi[:, 2], 2).tolist()
+    [0, 5, 2]
     """
-    with warnings.catch_warnings():
-        # Past the informative terms the path meets degenerate steps; those prefixes score badly anyway.
-        warnings.simplefilter("ignore", ConvergenceWarning)
-        _, active, _ = lars_path(x, z, method="lar", max_iter=max_terms, return_path=False)
-    return np.asarray(active, dtype=int)[:max_terms]
+    return lar_order(psi, y, max_terms + 1, first=0, stop_factor=LARS_STOP_FACTOR)
 
 
 def omp_order(x: np.ndarray, z: np.ndarray, max_terms: int) -> np.ndarray:
@@ -196,7 +202,31 @@ def omp_order(x: np.ndarray, z: np.ndarray, max_terms: int) -> np.ndarray:
     return chosen[np.argsort(entered[chosen], kind="stable")]
 
 
-PATHS: dict[str, PathFunction] = {"lars": lars_order, "omp": omp_order}
+def omp_terms(psi: np.ndarray, y: np.ndarray, max_terms: int) -> np.ndarray:
+    """The constant, then up to ``max_terms`` columns of ``psi`` in OMP order.
+
+    OMP (:func:`sklearn.linear_model.orthogonal_mp`) runs on the centred, unit-norm non-constant
+    columns: the constant is always in the model, and a greedy choice by correlation needs
+    comparable column norms.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(1)
+    >>> psi = np.column_stack([np.ones(40), rng.normal(size=(40, 5))])
+    >>> omp_terms(psi, 1 + 3 * psi[:, 5] + psi[:, 2], 2).tolist()
+    [0, 5, 2]
+    """
+    x, norms = _centred_unit(psi)
+    usable = np.flatnonzero(norms > DEPENDENT_RTOL * max(float(norms.max(initial=0.0)), 1.0))
+    z = y - y.mean()
+    order = np.zeros(0, dtype=int)
+    if usable.size and max_terms > 0 and np.any(z != 0):
+        order = usable[omp_order(x[:, usable], z, min(max_terms, usable.size))] + 1
+    return np.concatenate([[0], order]).astype(int)
+
+
+#: Path functions by name (``fit`` setting).
+PATHS: dict[str, PathFunction] = {"lars": lars_terms, "omp": omp_terms}
 
 
 def max_path_terms(n_runs: int, n_candidates: int) -> int:
@@ -251,21 +281,17 @@ def fit_path(psi: np.ndarray, y: np.ndarray, path: str = "lars") -> SparseFit:
         return _fit_path(psi, y, PATHS[path])
 
 
-def _fit_path(psi: np.ndarray, y: np.ndarray, order_of: PathFunction) -> SparseFit:
+def _fit_path(psi: np.ndarray, y: np.ndarray, terms_of: PathFunction) -> SparseFit:
     n, p = psi.shape
     m = y.shape[1]
     coefficients = np.zeros((p, m))
     kept = np.zeros((p, m), dtype=bool)
     loo = np.full(m, np.nan)
-    x, norms = _centred_unit(psi)
-    usable = np.flatnonzero(norms > DEPENDENT_RTOL * max(float(norms.max(initial=0.0)), 1.0))
-    max_terms = min(max_path_terms(n, p), usable.size)
+    max_terms = max_path_terms(n, p)
     for j in range(m):
-        z = y[:, j] - y[:, j].mean()
-        order = np.zeros(0, dtype=int)
-        if max_terms > 0 and np.any(z != 0):
-            order = usable[order_of(x[:, usable], z, max_terms)] + 1
-        terms = np.concatenate([[0], order])
+        terms = np.zeros(1, dtype=int)
+        if max_terms > 0 and np.ptp(y[:, j]) > 0:
+            terms = terms_of(psi, y[:, j], max_terms)[: max_terms + 1]
         k, column_loo = best_prefix(psi[:, terms], y[:, j : j + 1])
         chosen = terms[:k]
         coefficients[chosen, j] = ols_on(psi[:, chosen], y[:, j])
