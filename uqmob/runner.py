@@ -1,10 +1,11 @@
 """The study runner: the one place where a study's backend, parameters and methods meet.
 
-:func:`run_study` draws each method's design from the study seed, runs every sample not yet in
-the run cache on an executor in fixed-size batches, stores each finished batch at once, then
-fits the method on the successful runs and writes ``DIR/<method>.nc``, ``DIR/summary.json`` and
-the report. A study killed at any moment and run again redoes only the batches that had not
-finished. :func:`load_study_run` rebuilds the same results from the store alone (``uqmob report``).
+:func:`run_study` draws each method's design from its own seed (derived from the study seed),
+runs every sample not yet in the run cache on an executor in fixed-size batches, stores each
+finished batch at once, then fits the method on the successful runs and writes
+``DIR/<method>.nc``, ``DIR/summary.json`` and the report. A study killed at any moment and run
+again redoes only the batches that had not finished.
+:func:`load_study_run` rebuilds the same results from the store alone (``uqmob report``).
 
 Examples
 --------
@@ -255,7 +256,7 @@ def run_study(
     for spec in study.methods:
         method = methods[spec.name]
         t0 = time.perf_counter()
-        design = method.design(study.seed)
+        design = method.design(spec.design_seed(study.seed))
         keys = run_keys(context, design)
         done = cache.available(keys)
         reused = sum(1 for k in keys if k in done)

@@ -7,6 +7,7 @@ UQ layer -- distributions and method settings -- is checked by :mod:`uqmob.study
 
 from __future__ import annotations
 
+import hashlib
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -40,10 +41,32 @@ class MethodSection(BaseModel):
 
     name: str = Field(pattern=NAME_PATTERN)
     kind: Literal["monte-carlo", "latin-hypercube", "pce"]
+    seed: int | None = Field(default=None, ge=0, description="seed of this method's design")
 
     def settings(self) -> dict[str, Any]:
         """The settings given in the file, for :func:`uqmob.methods.make_method`."""
         return dict(self.model_extra or {})
+
+    def design_seed(self, study_seed: int) -> int:
+        """This method's own ``seed``, else one derived from the study seed and the method's name.
+
+        Deriving it from the name gives every method an independent design (two methods of the
+        same kind and size no longer run the same points) that stays the same when methods are
+        added, removed or reordered.
+
+        Examples
+        --------
+        >>> mc = MethodSection(name="mc", kind="monte-carlo")
+        >>> mc2 = MethodSection(name="mc2", kind="monte-carlo")
+        >>> mc.design_seed(1) == mc.design_seed(1) != mc2.design_seed(1)
+        True
+        >>> MethodSection(name="mc", kind="monte-carlo", seed=5).design_seed(1)
+        5
+        """
+        if self.seed is not None:
+            return self.seed
+        digest = hashlib.sha256(f"{study_seed}\x00{self.name}".encode()).digest()
+        return int.from_bytes(digest[:8], "little") >> 1
 
 
 class AnalysisSection(_Section):
