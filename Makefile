@@ -31,7 +31,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
 
 paper: $(STAMP)
-	$(BIN)/python -m uqmob_paper.reproduce --out docs
+	$(BIN)/python paper/reproduce.py --docs docs --work out/paper --workers 2
 
 clean:
 	rm -rf $(VENV) out build *.egg-info
