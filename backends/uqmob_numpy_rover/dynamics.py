@@ -144,9 +144,8 @@ def wrench_map(geometry: WheelGeometry) -> Array:
     """
     g = geometry
     cols = np.zeros((*g.offset.shape[:2], 6, 4))
-    for i, e in enumerate((g.heading, g.lateral, g.normal)):
-        cols[..., :3, i] = e
-        cols[..., 3:, i] = cross(g.offset, e)
+    # A force along e at r has the wrench (e, r x e): the velocity rows of the same directions.
+    cols[..., :3] = np.swapaxes(g.rows[..., :3, :], -1, -2)
     cols[..., 3:, 3] = -g.axle
     return cols
 
