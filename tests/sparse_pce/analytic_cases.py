@@ -99,3 +99,39 @@ def mixed_normal() -> Analytic:
         np.array([v0, 0.5, 0.75, v3, 0.0]) / variance,
         absent,
     )
+
+
+def additive_sines() -> Analytic:
+    """``sum_i c_i s_i(x_i) + 0.5 s_0 s_1 + 0.4 s_2 s_5`` of 4 uniforms on [-1, 1] and 4 standard normals.
+
+    ``s_i = sin(pi x_i / 2)`` for the uniforms (``x0..x3``), ``sin(x_i)`` for the normals; each
+    ``s_i`` has mean 0 and variance ``v_i`` = ``1/2``, resp. ``(1 - e^-2) / 2``. The mean is 0, the
+    variance ``sum c_i^2 v_i + 0.25 v_0 v_1 + 0.16 v_2 v_5``; first-order indices ``c_i^2 v_i / Var``,
+    total ones add the two interactions. Smooth but of high degree in each input, with only two
+    interactions: what a sparse basis is for. Every ``s_i`` is odd, so terms with an even non-zero
+    degree, and interactions other than (0, 1) and (2, 5), are absent.
+    """
+    c = np.array([1.0, 0.8, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1])
+    uniform = {"distribution": "uniform", "lower": -1.0, "upper": 1.0}
+    normal = {"distribution": "normal", "mean": 0.0, "std": 1.0}
+    space = ParameterSpace.from_mapping({f"x{i}": uniform if i < 4 else normal for i in range(8)})
+    is_uniform = np.arange(8) < 4
+    v = np.where(is_uniform, 0.5, (1 - np.exp(-2.0)) / 2)
+
+    def model(x: np.ndarray) -> np.ndarray:
+        s = np.where(is_uniform[:, None], np.sin(np.pi * x / 2), np.sin(x))
+        return c @ s + 0.5 * s[0] * s[1] + 0.4 * s[2] * s[5]
+
+    def absent(alpha: np.ndarray) -> np.ndarray:
+        on = alpha > 0
+        pair = on.sum(axis=1) == 2
+        allowed = pair & ((on[:, 0] & on[:, 1]) | (on[:, 2] & on[:, 5]))
+        return ((alpha % 2 == 0) & on).any(axis=1) | ((on.sum(axis=1) > 1) & ~allowed)
+
+    first = c**2 * v
+    interactions = np.array([0.25 * v[0] * v[1], 0.16 * v[2] * v[5]])
+    variance = float(first.sum() + interactions.sum())
+    total = first.copy()
+    total[[0, 1]] += interactions[0]
+    total[[2, 5]] += interactions[1]
+    return Analytic(space, model, 0.0, float(np.sqrt(variance)), first / variance, total / variance, absent)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from analytic_cases import Analytic, ishigami, mixed_normal
+from analytic_cases import Analytic, additive_sines, ishigami, mixed_normal
 
 from uqmob.errors import SimulationError
 from uqmob.pce.adaptive import choose_degree
@@ -18,8 +18,13 @@ from uqmob.pce.basis import Basis, number_of_terms
 from uqmob.pce.fit import fit_ols
 from uqmob.pce.sparse import fit_lars, fit_omp
 
-#: name -> (function, runs, largest candidate degree, tolerance on Sobol indices and moments)
-CASES = {"ishigami-3-uniform": (ishigami, 150, 14, 5e-3), "mixed-5-normal": (mixed_normal, 200, 8, 2e-3)}
+#: name -> (function, runs, largest candidate degree, q_norm, tolerance on Sobol indices and moments)
+CASES = {
+    "ishigami-3-uniform": (ishigami, 150, 14, 1.0, 5e-3),
+    "mixed-5-normal": (mixed_normal, 200, 8, 1.0, 2e-3),
+    # Degree 9 in 8 inputs is 24310 terms; the hyperbolic set (q = 0.5) keeps 353.
+    "additive-8-mixed": (additive_sines, 150, 9, 0.5, 5e-3),
+}
 
 
 def _best_ols(case: Analytic, xi: np.ndarray, y: np.ndarray) -> dict[str, float]:
@@ -36,16 +41,15 @@ def _best_ols(case: Analytic, xi: np.ndarray, y: np.ndarray) -> dict[str, float]
     return best
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
 @pytest.mark.parametrize("fit", [fit_lars, fit_omp], ids=["lars", "omp"])
 def test_sparse_pce_meets_a_tolerance_that_ols_misses_with_the_same_runs(name: str, fit) -> None:
-    make, n, max_degree, tol = CASES[name]
+    make, n, max_degree, q_norm, tol = CASES[name]
     case = make()
     basis = Basis(case.space, max_degree)
     for seed in (100, 101):
         xi, y = case.design(n, seed)
-        choice = choose_degree(basis.evaluate(xi), basis.multi_indices, y[:, None], fit)
+        choice = choose_degree(basis.evaluate(xi), basis.multi_indices, y[:, None], fit, q_norm=q_norm)
         sparse = case.errors(basis, choice.fit.coefficients)
         assert sparse["sobol"] < tol, (seed, sparse, choice.degree)
         assert sparse["mean"] < tol and sparse["std"] < tol, (seed, sparse)
@@ -57,7 +61,6 @@ def test_sparse_pce_meets_a_tolerance_that_ols_misses_with_the_same_runs(name: s
         assert choice.fit.kept.sum() < basis.n_terms
 
 
-@pytest.mark.slow
 def test_corrected_loo_ranks_degrees_like_an_independent_validation_sample() -> None:
     case = ishigami()
     xi, y = case.design(150, seed=7)

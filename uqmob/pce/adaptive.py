@@ -25,8 +25,10 @@ from uqmob.errors import SimulationError
 from uqmob.pce.fit import Fit, single_blas_thread
 from uqmob.pce.sparse import SparseFit, correction_factor, hyperbolic_mask
 
-#: Degrees that may fail to improve the LOO error before the search stops.
-DEFAULT_PATIENCE = 2
+#: Degrees that may fail to improve the LOO error before the search stops. With 2, an odd response
+#: under hyperbolic truncation stopped early: the next two degrees added only even-degree terms it
+#: does not contain (8-input test, Sobol error 8e-3 instead of 9e-4).
+DEFAULT_PATIENCE = 3
 #: A LOO error this small is round-off: a fit that reaches it cannot be beaten by a higher degree.
 ROUNDOFF_LOO = 1e-14
 

@@ -83,24 +83,27 @@ def simultaneous_omp_order(x: np.ndarray, z: np.ndarray, max_terms: int) -> np.n
     [0, 2, 5]
     """
     n, p = x.shape
-    basis = np.zeros((n, 0))
-    residual = z.copy()
+    steps = min(max_terms, p, n)
+    basis = np.empty((n, steps))  # orthonormal directions of the chosen columns
+    # X^T R, updated by a rank-one term per step instead of recomputed (r times cheaper).
+    correlation = x.T @ z
     available = np.ones(p, dtype=bool)
     order: list[int] = []
-    for _ in range(min(max_terms, p)):
-        strength = np.linalg.norm(x.T @ residual, axis=1)
+    for _ in range(steps):
+        strength = np.einsum("ij,ij->i", correlation, correlation)
         strength[~available] = -1.0
         j = int(np.argmax(strength))
+        k = len(order)
         # Gram-Schmidt twice: stays orthogonal to round-off even after many steps.
-        direction = x[:, j] - basis @ (basis.T @ x[:, j])
-        direction -= basis @ (basis.T @ direction)
+        direction = x[:, j] - basis[:, :k] @ (basis[:, :k].T @ x[:, j])
+        direction -= basis[:, :k] @ (basis[:, :k].T @ direction)
         norm = float(np.linalg.norm(direction))
         available[j] = False
         if strength[j] <= 0 or norm <= DEPENDENT_RTOL:
             break
         direction /= norm
-        basis = np.column_stack([basis, direction])
-        residual -= np.outer(direction, direction @ residual)
+        basis[:, k] = direction
+        correlation -= np.outer(x.T @ direction, direction @ z)
         order.append(j)
     return np.asarray(order, dtype=int)
 
