@@ -3,6 +3,8 @@
 1. The paper's Monte Carlo of Case A: 500 samples of cohesion ~ N(8000 Pa, 1000) and friction
    angle ~ N(37.2 deg, 4.65) (Table I), 10 deg side slope, wheels at 0.3 rad/s, a 60 s traverse at
    the default step: one batched ``simulate`` call. Targets: <= 30 s wall, peak memory <= 2 GB.
+   The same run with the Jacobians refreshed every second step (``jacobian_interval=2``), for
+   comparison: about a third faster, at a cost of about 0.8 mm in the final position (docs/rover.md).
 2. Steps per second (integration steps x samples per second of wall time), batched and one sample
    at a time, and their ratio (target >= 30x). The one-sample rate is measured on a 10 s traverse
    of a few samples run one by one, which is how a non-batched backend would run them.
@@ -48,9 +50,9 @@ def lunar_inputs(n: int, seed: int = 2026) -> xr.Dataset:
     )
 
 
-def monte_carlo() -> dict[str, float]:
+def monte_carlo(jacobian_interval: int = 1) -> dict[str, float]:
     """Run the 500-sample Monte Carlo once; wall time, peak RSS and a summary of the result."""
-    rover = NumpyRover()
+    rover = NumpyRover(jacobian_interval=jacobian_interval)
     inputs = lunar_inputs(N_SAMPLES)
     warm_up = {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1}  # compile the kernels first
     rover.simulate(inputs.isel(sample=[0, 1]), warm_up)
@@ -85,15 +87,18 @@ def one_by_one_rate(n: int = 3) -> float:
     return n * steps / (time.perf_counter() - start)
 
 
+def _fresh_monte_carlo(jacobian_interval: int) -> dict[str, float]:
+    """The Monte Carlo in a fresh process, so that the peak memory is its alone."""
+    command = [sys.executable, __file__, "--monte-carlo-only", str(jacobian_interval)]
+    done = subprocess.run(command, capture_output=True, text=True, check=True)
+    return dict(json.loads(done.stdout.strip().splitlines()[-1]))
+
+
 def main() -> None:
     if "--monte-carlo-only" in sys.argv:
-        print(json.dumps(monte_carlo()))
+        print(json.dumps(monte_carlo(int(sys.argv[-1]))))
         return
-    # A fresh process, so that the peak memory is the Monte Carlo's alone.
-    done = subprocess.run(
-        [sys.executable, __file__, "--monte-carlo-only"], capture_output=True, text=True, check=True
-    )
-    mc = json.loads(done.stdout.strip().splitlines()[-1])
+    mc, mc_reuse = (_fresh_monte_carlo(interval) for interval in (1, 2))
     load = os.getloadavg()[0]
     batched = N_SAMPLES * mc["steps"] / mc["wall_s"]
     single = one_by_one_rate()
@@ -105,6 +110,7 @@ def main() -> None:
         row("batched throughput (sample-steps per second)", batched, "1/s", "", None),
         row("one sample at a time (sample-steps per second)", single, "1/s", "", None),
         row("batched / one-by-one throughput", ratio, "x", ">= 30", ratio >= 30),
+        row("same Monte Carlo, jacobian_interval=2 (not the default)", mc_reuse["wall_s"], "s", "", None),
     ]
     notes = (
         f"{int(mc['ok'])}/{N_SAMPLES} samples ok; at 60 s (mean over samples): y = {mc['y_mean']:.3f} m "
