@@ -10,14 +10,16 @@ Three functions with analytic moments and Sobol indices, on the same Latin hyper
 
 Contenders:
 
-- uqmob sparse: ``fit = "lars"`` and ``"omp"`` with ``order = "auto"`` (corrected LOO picks the
-  degree; nothing tuned per function);
+- uqmob sparse: ``fit = "lars"`` and ``"omp"`` with a degree search (``max_order``: corrected
+  LOO picks the degree; nothing tuned per function), and, for a like-for-like fit time, uqmob
+  LARS at OpenTURNS' oracle degree;
 - uqmob OLS and chaospy OLS (``chaospy.fit_regression``): the paper's rule, the largest total
   degree whose term count is at most half the runs;
 - OpenTURNS ``FunctionalChaosAlgorithm`` with ``LeastSquaresMetaModelSelectionFactory(LARS(),
   CorrectedLeaveOneOut())`` on a total-degree candidate basis. OpenTURNS has no degree search, so
-  it is run at several degrees and credited with the degree that turned out best *against the
-  analytic answer* (an oracle no user has), per function and budget.
+  it is run at several degrees and reported twice: at the degree its own corrected LOO prefers
+  (per design: what a user of OpenTURNS would do), and credited with the degree that turned out
+  best *against the analytic answer* (an oracle no user has), per function and budget.
 
 The error is the largest absolute error over all first and total Sobol indices, and the absolute
 errors of mean and standard deviation relative to the true standard deviation; each is the median
@@ -25,8 +27,11 @@ over the 3 designs. Fit time is the median wall time of one fit (for OpenTURNS a
 degree). Linear algebra runs single-threaded (``OPENBLAS_NUM_THREADS=1``) for every contender: on
 this shared 2-core machine multi-threaded BLAS makes small factorisations 100x slower.
 
-A second part times the shared time-series basis: 200 runs x 10 outputs x 600 steps against a
-single step's sparse fit (target: less than 5x).
+A second part times the time-series fit as ``PCEMethod.analyze`` does it
+(:func:`uqmob.pce.selection.fit_expansion`, one shared basis per output variable): 200 runs x 10
+outputs x 600 steps against one time step's sparse fit of the same 10 outputs (each its own LARS
+path; target: less than 5x). A single column's fit and one basis for all 6000 columns are shown
+too.
 """
 
 from __future__ import annotations
@@ -53,9 +58,9 @@ from uqmob.parameters import ParameterSpace
 from uqmob.pce.adaptive import choose_degree
 from uqmob.pce.basis import Basis, number_of_terms
 from uqmob.pce.fit import fit_ols
+from uqmob.pce.selection import fit_expansion
 from uqmob.pce.sparse import fit_lars, fit_omp
 from uqmob.pce.statistics import sobol_indices
-from uqmob.pce.timeseries import fit_shared
 from uqmob_analytic.ishigami import Ishigami
 
 BUDGETS = (50, 100, 200, 400)
@@ -160,6 +165,11 @@ def uqmob_sparse(case: Case, xi: np.ndarray, y: np.ndarray, fit: Callable) -> np
     return from_coefficients(case, basis, choice.fit.coefficients)
 
 
+def uqmob_lars_at(case: Case, xi: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
+    basis = Basis(case.space, degree)
+    return from_coefficients(case, basis, fit_lars(basis.evaluate(xi), y[:, None]).coefficients)
+
+
 def uqmob_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
     basis = Basis(case.space, paper_degree(case.space.dimension, y.size))
     return from_coefficients(case, basis, fit_ols(basis.evaluate(xi), y[:, None]).coefficients)
@@ -175,7 +185,8 @@ def chaospy_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
     return errors(case, float(cp.E(surrogate, joint)), std, first, total)
 
 
-def openturns_lars(case: Case, x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
+def openturns_lars(case: Case, x: np.ndarray, y: np.ndarray, degree: int) -> tuple[np.ndarray, float]:
+    """Errors, and OpenTURNS' own corrected LOO error of the selected model."""
     import openturns as ot
 
     marginals = []
@@ -207,7 +218,7 @@ def openturns_lars(case: Case, x: np.ndarray, y: np.ndarray, degree: int) -> np.
     vector = ot.FunctionalChaosRandomVector(result)
     mean = float(vector.getMean()[0])
     std = float(np.sqrt(vector.getCovariance()[0, 0]))
-    return errors(case, mean, std, first, total)
+    return errors(case, mean, std, first, total), float(np.min(np.asarray(result.getErrorHistory())))
 
 
 def timed(fn: Callable[..., np.ndarray], *args: object) -> tuple[np.ndarray, float]:
@@ -221,12 +232,14 @@ def compare(case: Case) -> list[dict]:
     for n in BUDGETS:
         results: dict[str, list[np.ndarray]] = {}
         times: dict[str, list[float]] = {}
-        ot_by_degree: dict[int, tuple[list[np.ndarray], list[float]]] = {}
+        designs = []
+        ot_runs: dict[int, list[tuple[np.ndarray, float, float]]] = {}  # degree -> (errors, own LOO, s)
         for seed in range(DESIGNS):
             u = qmc.LatinHypercube(d=case.space.dimension, rng=np.random.default_rng(seed)).random(n).T
             xi = case.space.from_unit_cube(u)
             x = case.space.to_physical(xi)
             y = case.model(x)
+            designs.append((xi, y))
             contenders: dict[str, Callable[[Case, np.ndarray, np.ndarray], np.ndarray]] = {
                 "uqmob lars auto": lambda c, xi, y: uqmob_sparse(c, xi, y, fit_lars),
                 "uqmob omp auto": lambda c, xi, y: uqmob_sparse(c, xi, y, fit_omp),
@@ -238,29 +251,35 @@ def compare(case: Case) -> list[dict]:
                 results.setdefault(name, []).append(err)
                 times.setdefault(name, []).append(seconds)
             for degree in case.ot_degrees:
-                err, seconds = timed(openturns_lars, case, x, y, degree)
-                ot_by_degree.setdefault(degree, ([], []))[0].append(err)
-                ot_by_degree[degree][1].append(seconds)
+                (err, own_loo), seconds = timed(openturns_lars, case, x, y, degree)
+                ot_runs.setdefault(degree, []).append((err, own_loo, seconds))
+        # OpenTURNS at the degree its own corrected LOO prefers, design by design.
+        own = [min(case.ot_degrees, key=lambda q, i=i: ot_runs[q][i][1]) for i in range(DESIGNS)]
+        results["openturns lars (own LOO degree)"] = [ot_runs[q][i][0] for i, q in enumerate(own)]
+        times["openturns lars (own LOO degree)"] = [ot_runs[q][i][2] for i, q in enumerate(own)]
+        best_degree = min(case.ot_degrees, key=lambda q: np.median([r[0][0] for r in ot_runs[q]]))
+        oracle = "openturns lars (oracle degree)"
+        results[oracle] = [r[0] for r in ot_runs[best_degree]]
+        times[oracle] = [r[2] for r in ot_runs[best_degree]]
+        same_degree = f"uqmob lars at degree {best_degree}"
+        for xi, y in designs:
+            err, seconds = timed(uqmob_lars_at, case, xi, y, best_degree)
+            results.setdefault(same_degree, []).append(err)
+            times.setdefault(same_degree, []).append(seconds)
         median = {name: np.median(np.array(v), axis=0) for name, v in results.items()}
-        best_degree = min(ot_by_degree, key=lambda q: np.median(np.array(ot_by_degree[q][0])[:, 0]))
-        median["openturns lars (oracle degree)"] = np.median(np.array(ot_by_degree[best_degree][0]), axis=0)
-        times["openturns lars (oracle degree)"] = ot_by_degree[best_degree][1]
-        ot_sobol, ot_time = (
-            median["openturns lars (oracle degree)"][0],
-            float(np.median(times["openturns lars (oracle degree)"])),
-        )
+        ot_sobol, ot_time = median[oracle][0], float(np.median(times[oracle]))
         for name, err in median.items():
             seconds = float(np.median(times[name]))
-            label = f"{case.name} n={n} {name}" + (
-                f" (degree {best_degree})" if name.startswith("openturns") else ""
-            )
+            label = f"{case.name} n={n} {name}" + (f" (degree {best_degree})" if name == oracle else "")
+            if name.endswith("own LOO degree)"):
+                label += f" (degrees {', '.join(map(str, own))})"
             sparse = name.startswith("uqmob lars") or name.startswith("uqmob omp")
             rows.append(
                 row(
                     f"{label}: Sobol error",
                     float(err[0]),
                     "abs",
-                    "<= OpenTURNS" if sparse else "",
+                    "<= OpenTURNS oracle" if sparse else "",
                     bool(err[0] <= ot_sobol) if sparse else None,
                 )
             )
@@ -271,7 +290,7 @@ def compare(case: Case) -> list[dict]:
                     f"{label}: fit time",
                     seconds,
                     "s",
-                    "<= 2x OpenTURNS" if sparse else "",
+                    "<= 2x OpenTURNS oracle" if sparse else "",
                     bool(seconds <= 2 * ot_time) if sparse else None,
                 )
             )
@@ -279,7 +298,7 @@ def compare(case: Case) -> list[dict]:
 
 
 def time_series() -> list[dict]:
-    """A smooth 10-output x 600-step series of 4 inputs: shared basis vs one step's fit."""
+    """A smooth 10-output x 600-step series of 4 inputs, fitted as ``PCEMethod.analyze`` does."""
     space = ParameterSpace.from_mapping(
         {f"x{i}": {"distribution": "uniform", "lower": -1.0, "upper": 1.0} for i in range(4)}
     )
@@ -293,21 +312,44 @@ def time_series() -> list[dict]:
         series.append(np.sin(np.outer(speed, t) * (2 + k / 3)) * (1 + 0.2 * xi[3, :, None]))
     y = np.concatenate(series, axis=1)
     basis = Basis(space, 6)
-    psi = basis.evaluate(xi)
-    one_step = best_time(lambda: fit_lars(psi, y[:, 300:301]))
-    shared = best_time(lambda: fit_shared(psi, y))
-    fit = fit_shared(psi, y)
+    psi, alpha = basis.evaluate(xi), basis.multi_indices
+    per_variable = [slice(k * steps, (k + 1) * steps) for k in range(outputs)]
+    step = 300
+    one_step_columns = y[:, step::steps]  # the 10 outputs at one time step
+    one_step = best_time(
+        lambda: fit_expansion(psi, alpha, one_step_columns, [slice(k, k + 1) for k in range(10)], "lars", 6)
+    )
+    columns = [
+        best_time(lambda k=k: fit_lars(psi, one_step_columns[:, k : k + 1]), repeat=2) for k in range(10)
+    ]
+    shared = best_time(lambda: fit_expansion(psi, alpha, y, per_variable, "lars", 6))
+    single_basis = best_time(lambda: fit_expansion(psi, alpha, y, [slice(0, y.shape[1])], "lars", 6))
+    fit = fit_expansion(psi, alpha, y, per_variable, "lars", 6)
+    ratio = shared / one_step
     return [
-        row("time series: one step's sparse fit (lars, 200 runs, 210 candidates)", one_step, "s"),
         row(
-            "time series: 600 steps x 10 outputs on one shared basis",
+            "time series: one step's fit of the 10 outputs (10 LARS paths, 200 runs, 210 candidates)",
+            one_step,
+            "s",
+        ),
+        row(
+            "time series: one column's LARS fit (median over the 10 outputs)", float(np.median(columns)), "s"
+        ),
+        row(
+            "time series: 600 steps x 10 outputs, one shared basis per output (as analyze)",
             shared,
             "s",
             "< 5x one step",
-            bool(shared < 5 * one_step),
+            bool(ratio < 5),
         ),
-        row("time series: ratio", shared / one_step, "x", "< 5", bool(shared < 5 * one_step)),
-        row("time series: terms kept in the shared basis", float(fit.kept[:, 0].sum()), "terms"),
+        row("time series: ratio to one step's fit", ratio, "x", "< 5", bool(ratio < 5)),
+        row("time series: ratio to one column's fit", shared / float(np.median(columns)), "x"),
+        row("time series: 6000 columns on a single basis", single_basis, "s"),
+        row(
+            "time series: terms kept per output (median)",
+            float(np.median(fit.kept[:, ::steps].sum(axis=0))),
+            "terms",
+        ),
         row(
             "time series: largest corrected LOO error over the 6000 columns",
             float(np.nanmax(fit.loo_error)),
@@ -324,10 +366,14 @@ def main() -> None:
         "sparse_pce",
         rows,
         notes=(
-            "Median over 3 Latin hypercube designs per budget. uqmob sparse = LARS or OMP path, OLS "
-            "refit of every prefix, corrected LOO picks terms and degree (order='auto'). OLS contenders use "
-            "the paper's rule (terms <= runs/2). OpenTURNS: LARS + CorrectedLeaveOneOut, credited with its "
-            "best candidate degree against the analytic answer. Single-threaded BLAS for all."
+            "Median over 3 Latin hypercube designs per budget. uqmob sparse = LARS (own path on the raw "
+            "design, as OpenTURNS) or OMP path, OLS refit of every prefix, corrected LOO picks terms and "
+            "degree (max_order search, patience 3). OLS contenders use the paper's rule (terms <= runs/2). "
+            "OpenTURNS 1.27: LARS + CorrectedLeaveOneOut at a fixed degree, shown at the degree its own "
+            "LOO prefers and at the oracle degree (best against the analytic answer); targets compare "
+            "with the oracle. uqmob auto times include basis building and the whole degree search; "
+            "'uqmob lars at degree q' is the like-for-like time. Single-threaded BLAS for all; "
+            "shared, loaded 2-core machine."
         ),
     )
 
