@@ -4,8 +4,9 @@ Same mathematics as the numpy path of :mod:`uqmob_terramechanics.ishigami_model`
 from :mod:`uqmob_terramechanics.contact`), rearranged to do less work per node:
 
 - the rear region's stress law is the front one mirrored (eq. 23 maps ``[theta_r, theta_m]``
-  linearly onto ``[theta_f, theta_m]``), and the Gauss-Legendre rule is symmetric, so front node
-  ``i`` and rear node ``n-1-i`` share one normal stress: one power per node pair, none for n = 1;
+  linearly onto ``[theta_f, theta_m]``), and both intervals use the same graded rule measured from
+  their zero-stress end (``theta_f`` in front, ``theta_r`` behind), so front node ``i`` and rear
+  node ``i`` share one normal stress: one power per node pair, none for n = 1;
 - per-wheel constants (tan phi, tan beta, the bulldozing coefficients, sin theta_f) are computed
   once per wheel, not per node;
 - all four outputs are accumulated in the same pass;
@@ -64,7 +65,12 @@ def _sign(x):
 
 @numba.njit(cache=True)
 def wheel_forces(state, params, nodes, weights, out, k):
-    """Forces of wheel state ``k`` (column of ``state``) into column ``k`` of ``out`` (fx, fy, fz, torque)."""
+    """Forces of wheel state ``k`` (column of ``state``) into column ``k`` of ``out`` (fx, fy, fz, torque).
+
+    ``nodes``, ``weights`` are the graded rule of :func:`graded_gauss_legendre` on [0, 1]: the
+    front node is ``theta_f - (theta_f - theta_m) nodes[i]``, the rear one
+    ``theta_r + (theta_m - theta_r) nodes[i]``, each with weight ``span * weights[i]``.
+    """
     r = params[0]
     b = params[1]
     gravity = params[2]
@@ -95,13 +101,14 @@ def wheel_forces(state, params, nodes, weights, out, k):
     theta_f = 2.0 * math.asin(math.sqrt(0.5 * h / r))
     theta_r = -2.0 * math.asin(math.sqrt(min(0.5 * sinkage_ratio * h / r, 1.0)))
     # Rim depth r(cos theta - cos theta_f) = r(versin theta_f - versin theta), with
-    # versin theta = sin^2 / (1 + cos) at the nodes (interior, so 1 + cos > 0): no cancellation.
+    # versin theta = sin^2 / (1 + cos) at the nodes: no cancellation. 1 + cos = 0 only at a node on
+    # theta = +-pi (an interval of zero length at two radii of sinkage), where the depth is 0.
     half_sin_f = math.sin(0.5 * theta_f)
     depth_f = 2.0 * r * half_sin_f * half_sin_f
     theta_m = min(max((theta_m_a0 + theta_m_a1 * s) * theta_f, theta_r), theta_f)
     sin_f = math.sin(theta_f)
-    half_f = 0.5 * (theta_f - theta_m)
-    half_r = 0.5 * (theta_m - theta_r)
+    span_f = theta_f - theta_m
+    span_r = theta_m - theta_r
 
     if bekker_form:
         modulus = state[5, k] / b + state[6, k]
@@ -141,14 +148,14 @@ def wheel_forces(state, params, nodes, weights, out, k):
     sum_ty = 0.0
     sum_rb = 0.0
     for i in range(n_nodes):
-        # Front node i; its normal stress is also that of rear node n-1-i.
-        theta = theta_m + half_f * (1.0 + nodes[i])
+        # Front node i; its normal stress is also that of rear node i.
+        theta = theta_f - span_f * nodes[i]
         cos_t = math.cos(theta)
         sin_t = math.sin(theta)
-        depth = max(depth_f - r * sin_t * sin_t / (1.0 + cos_t), 0.0)
+        depth = max(depth_f - r * sin_t * sin_t / max(1.0 + cos_t, 1e-300), 0.0)
         sigma = modulus * depth if n == 1.0 else modulus * depth**n
         strength = c + sigma * tan_phi
-        wgt = half_f * weights[i]
+        wgt = span_f * weights[i]
         jx = r * (theta_f - theta - one_minus_s * (sin_f - sin_t))
         jy = lateral_j_per_angle * (theta_f - theta)
         tau_x = -strength * math.expm1(-abs(jx) / kx) * _sign(jx)
@@ -161,11 +168,11 @@ def wheel_forces(state, params, nodes, weights, out, k):
             rb = d1 * (c * depth + 0.5 * d2 * rho_g * depth * depth)
             sum_rb += wgt * rb * (r - depth * cos_t)
 
-        # Rear node n-1-i (the rule is symmetric: same weight, mirrored abscissa).
-        theta = theta_r + half_r * (1.0 - nodes[i])
+        # Rear node i, the same distance (in the rule's variable) from theta_r.
+        theta = theta_r + span_r * nodes[i]
         cos_t = math.cos(theta)
         sin_t = math.sin(theta)
-        wgt = half_r * weights[i]
+        wgt = span_r * weights[i]
         jx = r * (theta_f - theta - one_minus_s * (sin_f - sin_t))
         jy = lateral_j_per_angle * (theta_f - theta)
         tau_x = -strength * math.expm1(-abs(jx) / kx) * _sign(jx)
@@ -175,7 +182,7 @@ def wheel_forces(state, params, nodes, weights, out, k):
         sum_tx += wgt * tau_x
         sum_ty += wgt * tau_y
         if bulldozing:
-            depth = max(depth_f - r * sin_t * sin_t / (1.0 + cos_t), 0.0)
+            depth = max(depth_f - r * sin_t * sin_t / max(1.0 + cos_t, 1e-300), 0.0)
             rb = d1 * (c * depth + 0.5 * d2 * rho_g * depth * depth)
             sum_rb += wgt * rb * (r - depth * cos_t)
 
@@ -203,3 +210,16 @@ def symmetric_gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on [-1, 1], made exactly symmetric (``x[i] = -x[n-1-i]``)."""
     x, w = np.polynomial.legendre.leggauss(n)
     return 0.5 * (x - x[::-1]), 0.5 * (w + w[::-1])
+
+
+def graded_gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The n-point Gauss-Legendre rule for ``int_0^1 f(t) dt`` after the substitution ``t = u^2``.
+
+    Returns nodes ``t_i = u_i^2`` and weights ``2 u_i w_i`` with ``(u_i, w_i)`` Gauss-Legendre on
+    [0, 1]. An integrand that behaves like ``t^n`` at ``t = 0`` becomes ``u^(2n+1)`` times a smooth
+    function, so the error falls like ``N^-(4n+4)`` instead of ``N^-(2n+2)``; smooth integrands stay
+    exponentially convergent. Ascending in t.
+    """
+    x, w = symmetric_gauss_legendre(n)
+    u = 0.5 * (1.0 + x)
+    return u * u, u * w

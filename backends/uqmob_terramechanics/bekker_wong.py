@@ -23,6 +23,9 @@ No bulldozing, no stress distribution, no theta_m: a first-order model, not a re
 
 from __future__ import annotations
 
+import math
+import numbers
+
 import numpy as np
 import numpy.typing as npt
 from scipy.special import gammaln
@@ -82,9 +85,14 @@ class BekkerWongWheelModel:
     description = "closed-form Bekker-Wong rigid wheel (no quadrature; a simple second model)"
 
     def __init__(self, gravity: float = 9.81) -> None:
-        if not (np.isfinite(gravity) and gravity >= 0.0):
+        if not (
+            isinstance(gravity, numbers.Real)
+            and not isinstance(gravity, bool)
+            and math.isfinite(gravity)
+            and gravity >= 0.0
+        ):
             raise UserInputError(f"bekker-wong option gravity = {gravity!r}: must be a finite number >= 0")
-        self.gravity = float(gravity)
+        self.gravity: float = float(gravity)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(gravity={self.gravity!r})"

@@ -107,7 +107,8 @@ def normal_stress(
     True
     """
     theta_eq = equivalent_stress_angle(theta, theta_f, theta_r, theta_m)
-    return np.asarray(modulus * rim_depth(theta_eq, theta_f, radius) ** exponent, dtype=np.float64)
+    k, n = np.asarray(modulus, dtype=np.float64), np.asarray(exponent, dtype=np.float64)
+    return np.asarray(k * rim_depth(theta_eq, theta_f, radius) ** n, dtype=np.float64)
 
 
 def rim_depth(theta: ArrayLike, theta_f: ArrayLike, radius: float) -> Array:
@@ -205,8 +206,8 @@ def bulldozing_resistance(
     depth: ArrayLike, cohesion: ArrayLike, weight_density: ArrayLike, d1: ArrayLike, d2: ArrayLike
 ) -> Array:
     """Bulldozing resistance per unit length of side wall [N/m]: ``D1 (c h + D2 rho g h^2 / 2)``."""
-    h = np.asarray(depth, dtype=np.float64)
-    return np.asarray(d1 * (cohesion * h + 0.5 * d2 * weight_density * h**2))
+    h, c, rho_g, a, b = (np.asarray(v, dtype=np.float64) for v in (depth, cohesion, weight_density, d1, d2))
+    return np.asarray(a * (c * h + 0.5 * b * rho_g * h**2))
 
 
 def slip_direction(slip_angle: ArrayLike, ramp: float = 0.0) -> Array:

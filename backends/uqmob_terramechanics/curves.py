@@ -22,6 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 
 from uqmob.errors import UserInputError
 from uqmob_terramechanics.protocol import Array, TerrainModel
@@ -67,7 +68,7 @@ def curve_points(
     beta_deg = np.linspace(0.0, 30.0, points)
     loads = np.linspace(0.0, 3.0 * load, points)
 
-    def solve(w: Array, s: Array, beta_deg: Array) -> dict[str, Array]:
+    def solve(w: npt.ArrayLike, s: npt.ArrayLike, beta_deg: npt.ArrayLike) -> dict[str, Array]:
         w, s, beta_deg = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in (w, s, beta_deg)))
         sol = sinkage_for_load(w, soil, wheel, slip_ratio=s, slip_angle=-np.deg2rad(beta_deg), model=model)
         if not np.all(sol.converged | (w == 0.0)):

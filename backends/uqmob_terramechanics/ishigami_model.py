@@ -2,7 +2,14 @@
 
 The normal stress has a kink at the angle of maximum stress ``theta_m``, so each side of it is
 integrated separately with an ``nodes``-point Gauss-Legendre rule (``2*nodes`` evaluations per
-wheel). Two engines compute the same numbers: ``"numpy"``, the readable reference built from
+wheel). The stress vanishes like ``(theta_f - theta)^n`` at the entry angle and like
+``(theta - theta_r)^n`` at the exit angle, which for a non-integer exponent n slows plain
+Gauss-Legendre to an algebraic rate (0.7 % error at n = 0.3 with 8 nodes). Each interval is
+therefore graded toward its zero-stress end, ``theta = theta_f - (theta_f - theta_m) u^2`` in front
+and ``theta = theta_r + (theta_m - theta_r) u^2`` behind, with Gauss-Legendre in u
+(:func:`graded_gauss_legendre`).
+
+Two engines compute the same numbers: ``"numpy"``, the readable reference built from
 :mod:`uqmob_terramechanics.contact`, and ``"numba"`` (default), a fused compiled loop over wheel
 states from :mod:`uqmob_terramechanics._kernel`.
 """
@@ -10,6 +17,8 @@ states from :mod:`uqmob_terramechanics._kernel`.
 from __future__ import annotations
 
 import functools
+import math
+import numbers
 from typing import Literal
 
 import numpy as np
@@ -30,6 +39,30 @@ def gauss_legendre(nodes: int) -> tuple[Array, Array]:
     from uqmob_terramechanics._kernel import symmetric_gauss_legendre
 
     return symmetric_gauss_legendre(nodes)
+
+
+@functools.cache
+def graded_gauss_legendre(nodes: int) -> tuple[Array, Array]:
+    """Nodes ``t_i`` and weights of the graded rule for ``int_0^1 f(t) dt`` (cached: do not modify).
+
+    Gauss-Legendre in u after ``t = u^2``: ``t_i = u_i^2``, weights ``2 u_i w_i`` (``u_i, w_i`` on
+    [0, 1]). The model measures t from each interval's zero-stress end.
+
+    Examples
+    --------
+    >>> t, w = graded_gauss_legendre(8)
+    >>> x, v = gauss_legendre(8)  # the plain rule, mapped to [0, 1], for comparison
+    >>> exact = 1 / 1.3  # int_0^1 t^0.3 dt
+    >>> plain, graded = float(0.5 * v @ (0.5 * (1 + x)) ** 0.3), float(w @ t**0.3)
+    >>> f"{abs(plain - exact) / exact:.0e} {abs(graded - exact) / exact:.0e}", round(float(w.sum()), 14)
+    ('5e-04 3e-06', 1.0)
+    """
+    from uqmob_terramechanics._kernel import graded_gauss_legendre as rule
+
+    t, w = rule(nodes)
+    t.flags.writeable = False
+    w.flags.writeable = False
+    return t, w
 
 
 class IshigamiWheelModel:
@@ -88,38 +121,19 @@ class IshigamiWheelModel:
         engine: Engine = "numba",
         parallel_min_states: int = 20_000,
     ) -> None:
-        if not (isinstance(nodes, int | np.integer) and 1 <= int(nodes) <= 200):
-            raise UserInputError(f"ishigami-wheel option nodes = {nodes!r}: must be an integer in [1, 200]")
         if engine not in ENGINES:
             raise UserInputError(unknown_name_message("ishigami-wheel engine", str(engine), ENGINES))
-        for option, value in (("sinkage_ratio", sinkage_ratio), ("gravity", gravity)):
-            if not (np.isfinite(value) and value >= 0.0):
-                raise UserInputError(
-                    f"ishigami-wheel option {option} = {value!r}: must be a finite number >= 0"
-                )
-        if not (np.isfinite(bulldozing_ramp) and bulldozing_ramp >= 0.0):
-            raise UserInputError(
-                f"ishigami-wheel option bulldozing_ramp = {bulldozing_ramp!r}: must be >= 0 [rad]"
-            )
-        if not (isinstance(parallel_min_states, int | np.integer) and parallel_min_states >= 0):
-            raise UserInputError(
-                f"ishigami-wheel option parallel_min_states = {parallel_min_states!r}: must be an int >= 0"
-            )
-        if len(tuple(k_slip_coefficients)) != 4:
-            raise UserInputError(
-                "ishigami-wheel option k_slip_coefficients: must be 4 numbers (a_x, b_x, a_y, b_y)"
-            )
-        self.nodes = int(nodes)
-        self.sinkage_ratio = float(sinkage_ratio)
-        self.theta_m_a0 = float(theta_m_a0)
-        self.theta_m_a1 = float(theta_m_a1)
+        self.nodes = _integer_option("nodes", nodes, 1, 200)
+        self.sinkage_ratio = _number_option("sinkage_ratio", sinkage_ratio, 0.0, 1.0)
+        self.theta_m_a0 = _number_option("theta_m_a0", theta_m_a0)
+        self.theta_m_a1 = _number_option("theta_m_a1", theta_m_a1)
         self.k_slip_dependent = bool(k_slip_dependent)
-        self.k_slip_coefficients = tuple(float(v) for v in k_slip_coefficients)
-        self.gravity = float(gravity)
+        self.k_slip_coefficients = _k_slip_coefficients(k_slip_coefficients)
+        self.gravity = _number_option("gravity", gravity, 0.0)
         self.bulldozing = bool(bulldozing)
-        self.bulldozing_ramp = float(bulldozing_ramp)
+        self.bulldozing_ramp = _number_option("bulldozing_ramp", bulldozing_ramp, 0.0)
         self.engine = engine
-        self.parallel_min_states = int(parallel_min_states)
+        self.parallel_min_states = _integer_option("parallel_min_states", parallel_min_states, 0)
 
     def __repr__(self) -> str:
         options = ", ".join(f"{k}={v!r}" for k, v in vars(self).items())
@@ -185,14 +199,15 @@ class IshigamiWheelModel:
         return WheelForces(fx=fx, fy=0.0 - fy, fz=fz, torque=torque)
 
     def _nodes_and_weights(self, theta_f: Array, theta_r: Array, theta_m: Array) -> tuple[Array, Array]:
-        """Quadrature angles and weights, shape ``(..., 2*nodes)``: front interval, then rear."""
-        x, w = gauss_legendre(self.nodes)
-        half_f = (0.5 * (theta_f - theta_m))[..., None]
-        half_r = (0.5 * (theta_m - theta_r))[..., None]
-        theta = np.concatenate(
-            [theta_m[..., None] + half_f * (1.0 + x), theta_r[..., None] + half_r * (1.0 + x)], -1
-        )
-        weight = np.concatenate([half_f * w, half_r * w], axis=-1)
+        """Quadrature angles and weights, shape ``(..., 2*nodes)``: front interval, then rear.
+
+        Each interval is graded toward its zero-stress end (theta_f in front, theta_r behind).
+        """
+        t, w = graded_gauss_legendre(self.nodes)
+        span_f = (theta_f - theta_m)[..., None]
+        span_r = (theta_m - theta_r)[..., None]
+        theta = np.concatenate([theta_f[..., None] - span_f * t, theta_r[..., None] + span_r * t], -1)
+        weight = np.concatenate([span_f * w, span_r * w], axis=-1)
         return theta, weight
 
     # -- the compiled fast path -------------------------------------------------------------------
@@ -212,7 +227,7 @@ class IshigamiWheelModel:
         for row, value in enumerate(inputs):
             packed[row] = value
         out = np.empty((4, size))
-        x, w = gauss_legendre(self.nodes)
+        x, w = graded_gauss_legendre(self.nodes)
         kernel = _kernel.forces_parallel if size >= self.parallel_min_states else _kernel.forces_serial
         kernel(packed.reshape(len(inputs), size), self._params(wheel, soil), x, w, out)
         return WheelForces(*(out[i].reshape(shape) for i in range(4)))
@@ -239,6 +254,54 @@ class IshigamiWheelModel:
                 contact.MAX_ABS_SLIP_ANGLE,
             ]
         )
+
+
+def _number_option(option: str, value: object, low: float = -math.inf, high: float = math.inf) -> float:
+    """``value`` as a float if it is a real number (not a bool) in ``[low, high]``, finite."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
+        number = float(value)
+        if math.isfinite(number) and low <= number <= high:
+            return number
+    if math.isinf(low) and math.isinf(high):
+        allowed = "a finite number"
+    elif math.isinf(high):
+        allowed = f"a finite number >= {low:g}"
+    else:
+        allowed = f"a finite number in [{low:g}, {high:g}]"
+    raise UserInputError(f"ishigami-wheel option {option} = {value!r}: must be {allowed}")
+
+
+def _integer_option(option: str, value: object, low: int, high: float = math.inf) -> int:
+    """``value`` as an int if it is an integer (not a bool) in ``[low, high]``."""
+    if (
+        isinstance(value, numbers.Integral)
+        and not isinstance(value, bool | np.bool_)
+        and low <= int(value) <= high
+    ):
+        return int(value)
+    allowed = f"in [{low}, {high:g}]" if math.isfinite(high) else f">= {low}"
+    raise UserInputError(f"ishigami-wheel option {option} = {value!r}: must be an integer {allowed}")
+
+
+def _k_slip_coefficients(values: object) -> tuple[float, float, float, float]:
+    """Four finite numbers ``(a_x, b_x, a_y, b_y)`` with ``a |beta| + b > 0`` for every |beta| <= 90 deg."""
+    try:
+        a_x, b_x, a_y, b_y = (_number_option("k_slip_coefficients", v) for v in values)  # type: ignore[attr-defined]
+    except (TypeError, ValueError) as exc:
+        raise UserInputError(
+            f"ishigami-wheel option k_slip_coefficients = {values!r}: "
+            "must be 4 finite numbers (a_x, b_x, a_y, b_y)"
+        ) from exc
+    for axis, a, b in (("x", a_x, b_x), ("y", a_y, b_y)):
+        # k is linear in |beta|: positive at both ends of [0, pi/2] means positive everywhere.
+        worst = min(b, a * contact.MAX_ABS_SLIP_ANGLE + b)
+        if not worst > 0.0:
+            raise UserInputError(
+                f"ishigami-wheel option k_slip_coefficients = {values!r}: "
+                f"k_{axis} = a_{axis} |beta| + b_{axis} must be > 0 [m] for |beta| in [0, 90 deg], "
+                f"got {worst:g} m"
+            )
+    return a_x, b_x, a_y, b_y
 
 
 def _common_shape(state: WheelState, soil: Soil) -> tuple[int, ...]:

@@ -30,7 +30,7 @@ from uqmob_terramechanics.wheel import Wheel
 Array = npt.NDArray[np.float64]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class WheelState:
     """Kinematic state of a batch of wheels; the three arrays broadcast to one shape.
 
@@ -53,9 +53,11 @@ class WheelState:
     slip_ratio: Array
     slip_angle: Array
 
-    def __post_init__(self) -> None:
-        for name in ("sinkage", "slip_ratio", "slip_angle"):
-            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=np.float64))
+    def __init__(self, sinkage: npt.ArrayLike, slip_ratio: npt.ArrayLike, slip_angle: npt.ArrayLike) -> None:
+        # Array-likes in, float arrays stored: the attributes are always ndarrays.
+        object.__setattr__(self, "sinkage", np.asarray(sinkage, dtype=np.float64))
+        object.__setattr__(self, "slip_ratio", np.asarray(slip_ratio, dtype=np.float64))
+        object.__setattr__(self, "slip_angle", np.asarray(slip_angle, dtype=np.float64))
 
     @property
     def shape(self) -> tuple[int, ...]:

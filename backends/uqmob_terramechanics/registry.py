@@ -10,6 +10,7 @@ same entry points as a third party's would.
 from __future__ import annotations
 
 import functools
+import inspect
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -111,12 +112,16 @@ def get_terrain_model_class(name: str) -> type:
 def load_terrain_model(name: str = DEFAULT_TERRAIN_MODEL, **options: Any) -> TerrainModel:
     """Construct the terrain model ``name`` with keyword ``options``.
 
+    The option names are checked against the constructor's signature first, so an unknown name
+    gets a did-you-mean message; any error the constructor itself raises (its own validation, or a
+    bug in a plugin) propagates unchanged.
+
     Raises
     ------
     TerrainModelNotFound
         ``name`` is not installed (the message lists what is).
     UserInputError
-        The options are not accepted by the model.
+        An option the model's constructor does not take, or a required one missing.
 
     Examples
     --------
@@ -127,13 +132,53 @@ def load_terrain_model(name: str = DEFAULT_TERRAIN_MODEL, **options: Any) -> Ter
     ...
     uqmob_terramechanics.registry.TerrainModelNotFound: unknown terrain model 'ishigami-whel' (did you mean...
     """
-    cls = get_terrain_model_class(name)
-    try:
-        model = cls(**options)
-    except TypeError as exc:
-        raise UserInputError(f"terrain model {name!r}: invalid options {options}: {exc}") from exc
+    return construct_terrain_model(get_terrain_model_class(name), options, name)
+
+
+def construct_terrain_model(cls: type, options: Mapping[str, Any], name: str | None = None) -> TerrainModel:
+    """``cls(**options)``, with the option names checked against the constructor first.
+
+    What :func:`load_terrain_model` does once it has found the class; also usable on a model
+    class that is not (yet) registered. ``name`` labels the messages (default: the class name).
+
+    Examples
+    --------
+    >>> from uqmob_terramechanics.bekker_wong import BekkerWongWheelModel
+    >>> construct_terrain_model(BekkerWongWheelModel, {"gravity": 1.62})
+    BekkerWongWheelModel(gravity=1.62)
+    >>> construct_terrain_model(BekkerWongWheelModel, {"gravty": 1.62})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: unknown terrain model 'BekkerWongWheelModel' option 'gravty' (did you mean...
+    """
+    label = name if name is not None else cls.__name__
+    _check_options(label, cls, options)
+    model = cls(**options)  # the constructor's own errors, and a plugin's bugs, propagate as they are
     if not isinstance(model, TerrainModel):
         raise UserInputError(
-            f"terrain model {name!r} ({cls.__name__}) has no forces(state, soil, wheel) method"
+            f"terrain model {label!r} ({cls.__name__}) has no forces(state, soil, wheel) method"
         )
     return model
+
+
+def _check_options(name: str, cls: type, options: Mapping[str, Any]) -> None:
+    """Raise :class:`UserInputError` unless ``cls(**options)`` binds to the constructor's signature."""
+    try:
+        signature = inspect.signature(cls)
+    except (TypeError, ValueError):  # no introspectable signature (some C types): let the call decide
+        return
+    parameters = signature.parameters.values()
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
+        return
+    accepted = [p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    unknown = [
+        unknown_name_message(f"terrain model {name!r} option", k, accepted)
+        for k in options
+        if k not in accepted
+    ]
+    if unknown:
+        raise UserInputError("; ".join(unknown))
+    try:
+        signature.bind(**options)
+    except TypeError as exc:  # e.g. a required option is missing
+        raise UserInputError(f"terrain model {name!r}: {exc}") from exc

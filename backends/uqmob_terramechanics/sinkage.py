@@ -5,10 +5,12 @@ with SciPy's vectorised Chandrupatla solver (:func:`scipy.optimize.elementwise.f
 is guaranteed to stay in the bracket and has a bounded iteration count. The cases it cannot
 solve are flagged, never NaN:
 
-- zero load: ``h = 0`` exactly, converged;
-- a load the soil cannot carry before the wheel sinks to ``max_sinkage``: ``buried``, with
-  ``h = max_sinkage`` and ``converged = False``;
-- a negative or non-finite load is a user error (:class:`uqmob.errors.UserInputError`).
+- zero load: ``h = 0`` exactly, converged, never buried (also on a soil that carries nothing);
+- a positive load the soil cannot carry before the wheel sinks to ``max_sinkage``: ``buried``,
+  with ``h = max_sinkage`` and ``converged = False``;
+- a negative or non-finite load is a user error (:class:`uqmob.errors.UserInputError`) naming the
+  first bad element. The soil's values were checked when the soil was built
+  (:class:`~uqmob_terramechanics.soil.Soil`), so no NaN soil reaches the solver.
 """
 
 from __future__ import annotations
@@ -90,9 +92,11 @@ def sinkage_for_load(
     ([0.0, 0.79, 55.0], [True, True, False], [False, False, True])
     """
     model = model if model is not None else IshigamiWheelModel()
-    w = np.asarray(load, dtype=np.float64)
-    if not np.all(np.isfinite(w)) or np.any(w < 0.0):
-        raise UserInputError(f"wheel load must be finite and >= 0 N, got {load!r}")
+    w = _checked_load(load)
+    if not (isinstance(maxiter, int) and not isinstance(maxiter, bool) and maxiter >= 1):
+        raise UserInputError(f"maxiter = {maxiter!r}: must be an integer >= 1")
+    if not (isinstance(rtol, float | int) and 0.0 < rtol < 1.0):
+        raise UserInputError(f"rtol = {rtol!r}: must be a number in (0, 1)")
     h_max = float(wheel.radius if max_sinkage is None else max_sinkage)
     if not (np.isfinite(h_max) and h_max > 0.0):
         raise UserInputError(f"max_sinkage = {max_sinkage!r} m: must be a positive finite number")
@@ -108,7 +112,9 @@ def sinkage_for_load(
     flat_soil = soil.replace(**flat)
 
     capacity = model.forces(WheelState(np.full(w.shape, h_max), s, beta), flat_soil, wheel).fz
-    buried = capacity < w
+    # A soil may carry nothing, or even pull (a slightly negative F_z from shear alone): zero
+    # load is still solved by h = 0, so only a positive load can bury the wheel.
+    buried = (capacity < w) & (w > 0.0)
     active = (w > 0.0) & ~buried
     h = np.where(buried, h_max, 0.0)
     iterations = np.zeros(w.shape, dtype=int)
@@ -138,3 +144,25 @@ def sinkage_for_load(
         buried=buried.reshape(shape),
         iterations=iterations.reshape(shape),
     )
+
+
+def _checked_load(load: npt.ArrayLike) -> Array:
+    """The loads as a float array; a non-number, NaN, inf or negative load names the first one."""
+    try:
+        w = np.asarray(load, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise UserInputError(f"wheel load must be numbers [N], got {type(load).__name__}") from exc
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.isfinite(w) & (w >= 0.0))
+    if bad.any():
+        first = np.flatnonzero(bad)[0]
+        where = (
+            ""
+            if w.ndim == 0
+            else "[" + ", ".join(str(int(i)) for i in np.unravel_index(first, w.shape)) + "]"
+        )
+        raise UserInputError(
+            f"wheel load{where} = {w.flat[first].item()!r} N: must be finite and >= 0 "
+            f"({int(bad.sum())} of {w.size} loads)"
+        )
+    return w

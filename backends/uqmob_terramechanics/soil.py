@@ -67,6 +67,19 @@ class Soil:
     name, description : str
         Labels for reports.
 
+    Raises
+    ------
+    SoilError
+        A value that is not a finite number in its range (see :func:`soil_value_problems`),
+        naming the field and, for an array, the first bad index and value.
+
+    Notes
+    -----
+    The values are checked once, here, when the soil is built (also by :meth:`replace`): one
+    vectorised min/max per array field, so the terrain models' ``forces``, called thousands of
+    times per rover run, do not check them again. An array changed in place after the soil was
+    built is not re-checked: build a new soil (``soil.replace(cohesion=...)``) instead.
+
     Examples
     --------
     >>> soil = get_soil("toyoura-sand")
@@ -74,6 +87,10 @@ class Soil:
     (38.0, 'reece')
     >>> soil.replace(cohesion=0.0).cohesion
     0.0
+    >>> soil.replace(cohesion=np.array([80.0, -1.0, 90.0]))  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    uqmob_terramechanics.soil.SoilError: soil cohesion[1] = -1.0: must be a finite number in [0, inf)...
     """
 
     cohesion: FloatOrArray
@@ -88,9 +105,84 @@ class Soil:
     name: str = "custom"
     description: str = ""
 
+    def __post_init__(self) -> None:
+        problems = soil_value_problems(self)
+        if problems:
+            raise SoilError("; ".join(problems))
+
     def replace(self, **changes: Any) -> Soil:
         """A copy with some fields changed (:func:`dataclasses.replace`)."""
         return dataclasses.replace(self, **changes)
+
+
+# (lower bound, lower inclusive, upper bound): what each number must satisfy to make physical sense.
+_RANGES: dict[str, tuple[float, bool, float]] = {
+    "cohesion": (0.0, True, math.inf),
+    "friction_angle": (0.0, True, 90.0),
+    "k_c": (0.0, True, math.inf),
+    "k_phi": (0.0, True, math.inf),
+    "density": (0.0, False, math.inf),
+    "sinkage_exponent": (0.0, False, math.inf),
+    "shear_modulus_x": (0.0, False, math.inf),
+    "shear_modulus_y": (0.0, False, math.inf),
+}
+
+
+def soil_value_problems(soil: Soil) -> list[str]:
+    """Every numeric field of ``soil`` that is not a finite number in its range, as messages.
+
+    Ranges: cohesion, k_c, k_phi in [0, inf); friction_angle in [0, 90) deg; density,
+    sinkage_exponent, shear_modulus_x, shear_modulus_y in (0, inf). One vectorised min/max per
+    array field; the index of the first bad element is only searched for when there is one.
+
+    Examples
+    --------
+    >>> soil_value_problems(get_soil("lunar-simulant"))
+    []
+    """
+    problems = []
+    if soil.pressure_sinkage not in PRESSURE_SINKAGE_FORMS:
+        problems.append(
+            unknown_name_message("pressure_sinkage form", soil.pressure_sinkage, PRESSURE_SINKAGE_FORMS)
+        )
+    for key in _RANGES:
+        problem = _range_problem(key, getattr(soil, key))
+        if problem:
+            problems.append(problem)
+    return problems
+
+
+def _allowed(key: str) -> str:
+    low, inclusive, high = _RANGES[key]
+    return f"must be a finite number in {'[' if inclusive else '('}{low:g}, {high:g})"
+
+
+def _in_range(key: str, number: float) -> bool:
+    low, inclusive, high = _RANGES[key]
+    # NaN fails every comparison, and high is exclusive, so this also rejects NaN and +-inf.
+    return (number >= low if inclusive else number > low) and number < high
+
+
+def _range_problem(key: str, value: Any) -> str | None:
+    """None if ``value`` (a number or an array of numbers) is in the range of field ``key``."""
+    if isinstance(value, int | float) and not isinstance(value, bool):  # the common scalar case
+        return None if _in_range(key, float(value)) else f"soil {key} = {value!r}: {_allowed(key)}"
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        return f"soil {key} = {value!r}: must be a number or an array of numbers"
+    if array.size == 0 or (_in_range(key, float(array.min())) and _in_range(key, float(array.max()))):
+        return None
+    low, inclusive, high = _RANGES[key]
+    with np.errstate(invalid="ignore"):
+        ok = ((array >= low) if inclusive else (array > low)) & (array < high)
+    bad = np.flatnonzero(~ok)
+    if array.ndim == 0:
+        return f"soil {key} = {array.item()!r}: {_allowed(key)}"
+    index = ", ".join(str(int(i)) for i in np.unravel_index(bad[0], array.shape))
+    return (
+        f"soil {key}[{index}] = {array.flat[bad[0]].item()!r}: {_allowed(key)} "
+        f"({bad.size} of {array.size} values)"
+    )
 
 
 @dataclass(frozen=True)
@@ -238,22 +330,9 @@ def _soil_from_table(table: Mapping[str, Any]) -> Soil:
     return Soil(**values)
 
 
-# (lower bound, lower inclusive, upper bound): what each number must satisfy to make physical sense.
-_RANGES: dict[str, tuple[float, bool, float]] = {
-    "cohesion": (0.0, True, math.inf),
-    "friction_angle": (0.0, True, 90.0),
-    "k_c": (0.0, True, math.inf),
-    "k_phi": (0.0, True, math.inf),
-    "density": (0.0, False, math.inf),
-    "sinkage_exponent": (0.0, False, math.inf),
-    "shear_modulus_x": (0.0, False, math.inf),
-    "shear_modulus_y": (0.0, False, math.inf),
-}
-
-
 def _value_problems(values: Mapping[str, Any]) -> list[str]:
     problems = []
-    for key, (low, inclusive, high) in _RANGES.items():
+    for key in _RANGES:
         if key not in values:
             continue
         value = values[key]
@@ -262,10 +341,8 @@ def _value_problems(values: Mapping[str, Any]) -> list[str]:
         except (TypeError, ValueError):
             problems.append(f"soil {key} = {value!r}: must be a number")
             continue
-        ok = math.isfinite(number) and (number >= low if inclusive else number > low) and number < high
-        if not ok:
-            bracket = "[" if inclusive else "("
-            problems.append(f"soil {key} = {value!r}: must be a finite number in {bracket}{low:g}, {high:g})")
+        if not _in_range(key, number):
+            problems.append(f"soil {key} = {value!r}: {_allowed(key)}")
     if "pressure_sinkage" in values:
         form = values["pressure_sinkage"]
         if form not in PRESSURE_SINKAGE_FORMS:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
+
+import numpy as np
 
 from uqmob.errors import UserInputError
 
@@ -32,11 +36,17 @@ class Wheel:
     width: float
 
     def __post_init__(self) -> None:
-        # A wheel is two numbers set once per study, so it is checked where it is made.
+        # A wheel is two numbers set once per study, so it is checked where it is made; any real
+        # number type (numpy's too) is stored as a float, a bool is not a size.
         for name in ("radius", "width"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and 0.0 < float(value) < float("inf")):
+            if not (
+                isinstance(value, numbers.Real)
+                and not isinstance(value, bool | np.bool_)
+                and 0.0 < float(value) < math.inf
+            ):
                 raise UserInputError(f"wheel {name} = {value!r} m: must be a positive finite number")
+            object.__setattr__(self, name, float(value))
 
 
 PAPER_WHEEL = Wheel(radius=0.055, width=0.06)

@@ -28,10 +28,24 @@ def accuracy_grid() -> WheelState:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("soil_name", SOILS)
-@pytest.mark.parametrize("options", [{}, {"k_slip_dependent": True, "bulldozing_ramp": 0.3}])
-def test_gauss_legendre_matches_quad_to_a_tenth_of_a_percent(soil_name, options):
+@pytest.mark.parametrize(
+    ("soil_name", "exponent", "options"),
+    [
+        *(
+            (soil, None, opts)
+            for soil in SOILS
+            for opts in ({}, {"k_slip_dependent": True, "bulldozing_ramp": 0.3})
+        ),
+        # Sinkage exponents below 1: sigma ~ (theta_f - theta)^n has an unbounded slope at the
+        # entry and exit angles, which plain Gauss-Legendre resolved only to 0.75 % at n = 0.3.
+        ("lunar-simulant", 0.5, {}),
+        ("toyoura-sand", 0.3, {}),
+    ],
+)
+def test_gauss_legendre_matches_quad_to_a_tenth_of_a_percent(soil_name, exponent, options):
     soil, model = get_soil(soil_name), IshigamiWheelModel(**options)
+    if exponent is not None:
+        soil = soil.replace(sinkage_exponent=exponent)
     state = accuracy_grid()
     ref = quad_forces(state, soil, PAPER_WHEEL, model, epsrel=1e-7)
     fast = model.forces(state, soil, PAPER_WHEEL)
@@ -42,6 +56,19 @@ def test_gauss_legendre_matches_quad_to_a_tenth_of_a_percent(soil_name, options)
         # pull crossing zero) are held to 1e-5 of it instead.
         scale = np.maximum(np.abs(exact), 1e-2 * floor)
         assert np.all(np.abs(approx - exact) <= 1e-3 * scale), (name, np.max(np.abs(approx - exact) / scale))
+
+
+@pytest.mark.parametrize("exponent", [0.3, 0.8, 1.7])
+def test_graded_rule_converges_for_non_integer_exponents(exponent):
+    # Plain 8-node Gauss-Legendre was 5e-4 (n = 0.3) to 3e-6 (n = 1.7) off in F_z here.
+    soil = get_soil("toyoura-sand").replace(sinkage_exponent=exponent)
+    state = WheelState(5e-3, 0.4, -0.2)
+    ref = float(quad_forces(state, soil, PAPER_WHEEL, epsrel=1e-12).fz)
+    errors = [
+        abs(float(IshigamiWheelModel(nodes=n).forces(state, soil, PAPER_WHEEL).fz) - ref) / ref
+        for n in (4, 8, 16)
+    ]
+    assert errors[1] < 1e-5 and errors[2] < errors[1] < errors[0]
 
 
 def test_gauss_legendre_converges_toward_quad():
