@@ -50,7 +50,7 @@ DEPENDENT_RTOL = 1e-10
 #: The LARS path stops when the corrected LOO error of its refit exceeds this many times its
 #: minimum so far. OpenTURNS stops at 2; on the Ishigami, g and lognormal benchmarks 2 lost
 #: accuracy (a later, better prefix was never reached) and 5 gave the same models as no stop,
-#: 20-40 % faster.
+#: 15-45 % faster.
 LARS_STOP_FACTOR = 5.0
 
 #: A path orders candidate terms: ``(psi, y, max_terms) -> term indices``, the constant (column 0)
