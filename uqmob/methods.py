@@ -34,7 +34,7 @@ from uqmob.contract import SAMPLE, STATUS, ok_mask
 from uqmob.designs import DESIGN_KINDS, make_design
 from uqmob.errors import SimulationError, UserInputError, unknown_name_message
 from uqmob.parameters import ParameterSpace
-from uqmob.pce.basis import Basis
+from uqmob.pce.basis import Basis, number_of_terms
 from uqmob.pce.fit import FITS, ColumnLayout
 from uqmob.pce.selection import candidate_columns, fit_expansion
 from uqmob.pce.statistics import deterministic
@@ -263,6 +263,14 @@ class PCEMethod(Method):
                 "polynomials, where higher terms vanish): set design = 'latin-hypercube', 'sobol' or "
                 "'monte-carlo'"
             )
+        top = max(order, max_order or order)
+        if number_of_terms(space.dimension, top) > MAX_CANDIDATE_TERMS:
+            setting = "order" if max_order is None else "max_order"
+            problems.append(
+                f"setting {setting} = {top}: a total-degree-{top} basis in {space.dimension} parameters has "
+                f"{number_of_terms(space.dimension, top)} terms, more than {MAX_CANDIDATE_TERMS} (the design "
+                "matrix would not fit in memory): lower it"
+            )
         if problems:
             raise UserInputError("\n".join(f"pce: {p}" for p in problems))
         #: Every term any degree may use; a result keeps the subset its fits chose.
@@ -346,6 +354,9 @@ class PCEMethod(Method):
             n_candidates=self.candidates.n_terms,
         )
 
+
+#: Largest candidate basis (total-degree terms) a PCE may build: degree 9 in 8 inputs is 24 310.
+MAX_CANDIDATE_TERMS = 30_000
 
 #: Fewest successful runs a sparse fit accepts (one term and the constant, with a run left over).
 MIN_SPARSE_RUNS = 3

@@ -185,6 +185,11 @@ def test_to_dataset_is_netcdf_safe_and_round_trips(tmp_path) -> None:
             "setting max_order = 2: must be >= order = 3",
         ),
         ("pce", {"max_order": 5}, "set design = 'latin-hypercube', 'sobol' or 'monte-carlo'"),
+        (
+            "pce",
+            {"max_order": 400, "design": "sobol"},
+            "setting max_order = 400: a total-degree-400 basis in 2 parameters has 80601 terms",
+        ),
         ("monte-carlo", {}, "setting 'samples' is required"),
         ("latin-hypercube", {"samples": 2.5}, "setting samples = 2.5: must be an integer >= 2"),
         ("kriging", {}, "unknown method 'kriging'"),
