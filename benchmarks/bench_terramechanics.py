@@ -1,11 +1,13 @@
 """Speed of the wheel-soil model (area "terramechanics").
 
-1. 10^5 wheel-state force evaluations with the default model (8 Gauss-Legendre nodes per side,
+1. 10^5 wheel-state force evaluations with the default model (8 graded Gauss-Legendre nodes per side,
    numba kernel): target <= 0.2 s; and the same with the numpy reference engine.
 2. The rover's per-step call: 500 samples x 4 wheels = 2000 states (performance.md measured
    2.7 ms for plain numpy and 0.8 ms for a numba prange probe).
 3. Per-evaluation speed against the scipy.integrate.quad reference: target >= 100x.
-4. For reference: the Gauss-Legendre error against quad on a grid, and a 10^4-wheel sinkage solve.
+4. For reference: the graded Gauss-Legendre error against quad on the paper soils and at a
+   sinkage exponent of 0.3, a 10^4-wheel sinkage solve, and the cost of the range check a soil
+   runs once when it is built (the forces themselves do not re-check the soil).
 
 The wheel states mix both paper soils, slip 0..0.9, slip angle +-30 deg, sinkage 0..12 mm, and
 per-sample uncertain cohesion and friction angle (Table I), as the rover's batches do.
@@ -57,11 +59,13 @@ def per_call(model: IshigamiWheelModel, n_samples: int, repeat: int) -> float:
     return float(np.mean(times))
 
 
-def quad_per_evaluation(n_states: int = 12) -> tuple[float, float]:
+def quad_per_evaluation(n_states: int = 12, exponent: float | None = None) -> tuple[float, float]:
     """Seconds per wheel state of the quad reference, and the GL max relative error there."""
     seconds, worst = [], 0.0
     for soil_name in SOIL_SPREAD:
         state, soil = batch(soil_name, n_states // 4, seed=1)
+        if exponent is not None:
+            soil = soil.replace(sinkage_exponent=exponent)
         seconds.append(
             best_time(lambda st=state, so=soil: quad_forces(st, so, PAPER_WHEEL, epsrel=1e-8), repeat=1)
             / n_states
@@ -96,8 +100,28 @@ def main() -> None:
     rows.append(row("quad reference, per wheel state", t_quad * 1e3, "ms"))
     rows.append(row("speed-up per evaluation, numba vs quad", speedup, "x", ">= 100", speedup >= 100))
     rows.append(
-        row("GL (8+8 nodes) max error vs quad, relative to |F|", gl_error, "1", "<= 1e-3", gl_error <= 1e-3)
+        row(
+            "graded GL (8+8 nodes) max error vs quad, relative to |F|",
+            gl_error,
+            "1",
+            "<= 1e-3",
+            gl_error <= 1e-3,
+        )
     )
+    _, gl_error_low_n = quad_per_evaluation(exponent=0.3)
+    rows.append(
+        row(
+            "graded GL (8+8 nodes) max error vs quad at sinkage exponent n = 0.3",
+            gl_error_low_n,
+            "1",
+            "<= 1e-3",
+            gl_error_low_n <= 1e-3,
+        )
+    )
+    _, big_soil = batch("lunar-simulant", 100_000)
+    per_sample = {f: np.full((100_000, 1), getattr(big_soil, f)) for f in ("k_c", "k_phi", "density")}
+    t_check = best_time(lambda: big_soil.replace(**per_sample), repeat=5)
+    rows.append(row("soil range check at build: 5 array fields of 10^5 samples", t_check * 1e3, "ms"))
     rng = np.random.default_rng(2)
     loads = rng.uniform(1.0, 60.0, 10_000)
     slips = rng.uniform(0.0, 0.9, 10_000)

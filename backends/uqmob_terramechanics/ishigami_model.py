@@ -4,7 +4,7 @@ The normal stress has a kink at the angle of maximum stress ``theta_m``, so each
 integrated separately with an ``nodes``-point Gauss-Legendre rule (``2*nodes`` evaluations per
 wheel). The stress vanishes like ``(theta_f - theta)^n`` at the entry angle and like
 ``(theta - theta_r)^n`` at the exit angle, which for a non-integer exponent n slows plain
-Gauss-Legendre to an algebraic rate (0.7 % error at n = 0.3 with 8 nodes). Each interval is
+Gauss-Legendre to an algebraic rate (0.8 % error at n = 0.3 with 8 nodes). Each interval is
 therefore graded toward its zero-stress end, ``theta = theta_f - (theta_f - theta_m) u^2`` in front
 and ``theta = theta_r + (theta_m - theta_r) u^2`` behind, with Gauss-Legendre in u
 (:func:`graded_gauss_legendre`).
@@ -71,7 +71,7 @@ class IshigamiWheelModel:
     Parameters
     ----------
     nodes : int
-        Gauss-Legendre nodes on each side of ``theta_m`` (default 8).
+        Graded Gauss-Legendre nodes on each side of ``theta_m`` (default 8), an integer in [1, 200].
     sinkage_ratio : float
         lam in the exit angle ``theta_r = -arccos(1 - lam h / r)`` (JFR: 0.9; Wong-Reece: 0).
     theta_m_a0, theta_m_a1 : float
