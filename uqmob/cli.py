@@ -1,4 +1,4 @@
-"""The ``uqmob`` command: run, validate and report studies; list backends.
+"""The ``uqmob`` command: run, validate, report and compare studies; list backends.
 
 Exit status: 0 on success, 2 for an invalid study or command line (the message alone, no
 traceback, on stderr), 1 for a failure while running. See ``docs/cli.md``.
@@ -54,6 +54,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser("report", help="regenerate DIR/summary.json and DIR/report.md from the store")
     report.add_argument("dir", type=Path, metavar="DIR")
+
+    compare = sub.add_parser(
+        "compare", help="compare finished studies side by side (e.g. one study on two backends)"
+    )
+    compare.add_argument("dirs", type=Path, nargs="+", metavar="DIR", help="result folders of `uqmob run`")
+    compare.add_argument("--out", type=Path, required=True, metavar="DIR", help="where compare.md goes")
     return parser
 
 
@@ -89,6 +95,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _run(args)
     if args.command == "report":
         return _report(args)
+    if args.command == "compare":
+        return _compare(args)
     build_parser().print_help(sys.stderr)
     return EXIT_USAGE
 
@@ -157,6 +165,13 @@ def _report(args: argparse.Namespace) -> int:
     study_run = load_study_run(args.dir)
     finish(study_run, report=True)
     print(f"report: {Path(args.dir) / 'report.md'}")
+    return EXIT_OK
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from uqmob.report.compare import write_comparison
+
+    print(f"comparison: {write_comparison(args.dirs, args.out)}")
     return EXIT_OK
 
 

@@ -1,0 +1,189 @@
+"""Compare finished studies side by side: the same study run on two backends, or two soils, ...
+
+``uqmob compare DIR_A DIR_B [...] --out DIR`` reads each result store (no backend needed), and for
+every method name the studies share writes
+
+- the mean paths with their confidence ellipses overlaid, one colour per study;
+- the final mean position, its distance from the first study's, and the final ellipses;
+- the final mean and std of every output the studies share.
+
+into ``DIR/compare.md`` with ``DIR/figures/compare_paths.png`` and ``DIR/tables/compare_*.csv``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from uqmob.contract import TIME, WHEEL
+from uqmob.ellipses import ellipse_patches
+from uqmob.errors import UserInputError
+from uqmob.report.figures import _save, _steps
+from uqmob.report.markdown import FIGURES_DIR, TABLES_DIR, markdown_table
+from uqmob.report.tables import final_ellipses, has_position
+from uqmob.store import atomic_write, atomic_write_text
+
+COMPARE = "compare.md"
+
+
+def label(study_run: Any) -> str:
+    """How a study is named in the comparison: its name and backend."""
+    return f"{study_run.study.name} ({study_run.study.backend})"
+
+
+def shared_methods(study_runs: Sequence[Any]) -> list[str]:
+    """Method names present in every study, in the first study's order."""
+    names = [set(r.methods) for r in study_runs]
+    return [m for m in study_runs[0].methods if all(m in n for n in names)]
+
+
+def _final_value(da: Any, wheel: str | None) -> float:
+    if WHEEL in da.dims:
+        da = da.sel({WHEEL: wheel}) if wheel is not None else da.isel({WHEEL: 0})
+    if TIME in da.dims:
+        da = da.isel({TIME: -1})
+    return float(da)
+
+
+def final_position_comparison(study_runs: Sequence[Any], methods: Sequence[str]) -> pd.DataFrame:
+    """Final mean position and ellipses of every study and shared method; distance to the first study."""
+    probabilities = sorted(study_runs[0].study.analysis.ellipse_probabilities)
+    rows = []
+    for method in methods:
+        first_xy = None
+        for run in study_runs:
+            result = run.methods[method].result
+            mean = result.mean()
+            x, y = _final_value(mean["x"], None), _final_value(mean["y"], None)
+            first_xy = first_xy or (x, y)
+            row: dict[str, Any] = {
+                "method": method,
+                "study": label(run),
+                "runs": run.methods[method].n_runs,
+                "mean x [m]": x,
+                "mean y [m]": y,
+                "distance to first [m]": math.hypot(x - first_xy[0], y - first_xy[1]),
+            }
+            ellipses = final_ellipses(run.methods[method], tuple(probabilities))
+            for p in probabilities:
+                e = ellipses.sel(probability=p)
+                row[f"semi-major {p:g} [m]"] = float(e["semi_major"])
+                row[f"semi-minor {p:g} [m]"] = float(e["semi_minor"])
+                row[f"angle {p:g} [deg]"] = float(e["angle_deg"])
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str]) -> pd.DataFrame:
+    """Final mean and std of every output all studies report, per shared method."""
+    rows = []
+    wheel = study_runs[0].study.analysis.wheel
+    for method in methods:
+        results = [r.methods[method].result for r in study_runs]
+        means = [r.mean() for r in results]
+        stds = [r.std() for r in results]
+        outputs = [o for o in means[0].data_vars if all(o in m for m in means)]
+        for output in outputs:
+            row: dict[str, Any] = {"method": method, "output": str(output)}
+            if WHEEL in means[0][output].dims:
+                row["output"] += f" ({wheel or str(means[0][WHEEL].values[0])})"
+            for run, mean, std in zip(study_runs, means, stds, strict=True):
+                row[f"{label(run)} mean"] = _final_value(mean[output], wheel)
+                row[f"{label(run)} std"] = _final_value(std[output], wheel)
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def paths_comparison_figure(study_runs: Sequence[Any], methods: Sequence[str], path: Path) -> Path:
+    """One panel per shared method: every study's mean path and ellipses, one colour each."""
+    probabilities = sorted(study_runs[0].study.analysis.ellipse_probabilities)
+    fig = Figure(figsize=(4.8 * len(methods), 4.6), layout="constrained")
+    axes = fig.subplots(1, len(methods), squeeze=False)[0]
+    styles = ["-", "--", ":", "-."]
+    for ax, method in zip(axes, methods, strict=True):
+        for i, run in enumerate(study_runs):
+            colour = f"C{i}"
+            result = run.methods[method].result
+            mean = result.mean()
+            ax.plot(
+                mean["x"].values.ravel(), mean["y"].values.ravel(), color=colour, lw=1.5, label=label(run)
+            )
+            ellipses = result.ellipses("x", "y", probabilities)
+            for j, p in enumerate(probabilities):
+                e = ellipses.sel(probability=p)
+                if TIME in e.dims:
+                    e = e.isel({TIME: _steps(e.sizes[TIME])})
+                for patch in ellipse_patches(e, fill=False, edgecolor=colour, lw=0.9, ls=styles[j % 4]):
+                    ax.add_patch(patch)
+        for j, p in enumerate(probabilities):
+            ax.plot([], [], color="0.3", lw=0.9, ls=styles[j % 4], label=f"P = {p:.0%} ellipse")
+        ax.set_title(method)
+        ax.set_xlabel("x [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [m]")
+    axes[0].legend(fontsize="small")
+    return _save(fig, path)
+
+
+def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
+    """Compare the studies stored in ``dirs``; write ``out_dir/compare.md`` and its figure and tables.
+
+    Raises
+    ------
+    UserInputError
+        When fewer than two folders are given, one is not a result store, or the studies share no
+        method.
+    """
+    from uqmob.runner import load_study_run
+
+    if len(dirs) < 2:
+        raise UserInputError(f"uqmob compare: give at least two result folders, got {len(dirs)}")
+    study_runs = [load_study_run(d) for d in dirs]
+    methods = shared_methods(study_runs)
+    if not methods:
+        listing = "; ".join(f"{d}: {', '.join(r.methods)}" for d, r in zip(dirs, study_runs, strict=True))
+        raise UserInputError(f"uqmob compare: the studies share no method name ({listing})")
+    out = Path(out_dir)
+    (out / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
+    (out / TABLES_DIR).mkdir(parents=True, exist_ok=True)
+    parts = ["# Comparison of studies", ""]
+    for d, run in zip(dirs, study_runs, strict=True):
+        parts.append(
+            f"- `{d}`: study `{run.study.name}` on backend `{run.study.backend}`, seed {run.study.seed}"
+        )
+    parts += ["", f"Methods in all of them: {', '.join(f'`{m}`' for m in methods)}.", ""]
+    if all(has_position(r) for r in study_runs):
+        figure = paths_comparison_figure(study_runs, methods, out / FIGURES_DIR / "compare_paths.png")
+        position = final_position_comparison(study_runs, methods)
+        atomic_write(
+            out / TABLES_DIR / "compare_final_position.csv", lambda p: position.to_csv(p, index=False)
+        )
+        parts += [
+            "## Mean paths with confidence ellipses",
+            "",
+            f"![paths]({figure.relative_to(out).as_posix()})",
+            "",
+            "## Final position",
+            "",
+            markdown_table(position),
+            "",
+            "Distances are to the first study's final mean position, method by method.",
+            "",
+        ]
+    else:
+        parts += ["_Paths omitted: not every study reports x and y._", ""]
+    stats = final_statistics_comparison(study_runs, methods)
+    atomic_write(out / TABLES_DIR / "compare_final_statistics.csv", lambda p: stats.to_csv(p, index=False))
+    parts += ["## Final statistics of the shared outputs", "", markdown_table(stats), ""]
+    if not np.isfinite(stats.select_dtypes("number").to_numpy()).all():
+        parts += ["NaN marks a statistic one of the methods could not compute.", ""]
+    path = out / COMPARE
+    atomic_write_text(path, "\n".join(parts))
+    return path
