@@ -64,6 +64,8 @@ from uqmob.pce.statistics import sobol_indices
 from uqmob_analytic.ishigami import Ishigami
 
 BUDGETS = (50, 100, 200, 400)
+#: Errors within this relative distance count as equal (the same model up to round-off).
+TIE_RTOL = 1e-3
 DESIGNS = 3
 
 
@@ -77,7 +79,7 @@ class Case:
     first: np.ndarray
     total: np.ndarray
     ot_degrees: tuple[int, ...]
-    max_degree: int
+    max_degree: int  # uqmob searches degrees 1..max_degree: the largest OpenTURNS is run at
 
 
 def ishigami() -> Case:
@@ -99,7 +101,7 @@ def ishigami() -> Case:
         first,
         total,
         (6, 8, 10, 12, 14),
-        16,
+        14,
     )
 
 
@@ -116,7 +118,7 @@ def g_function() -> Case:
     variance = np.prod(1 + partial) - 1
     first = partial / variance
     total = partial * np.prod(1 + partial) / (1 + partial) / variance
-    return Case("g-function-8", space, model, 1.0, np.sqrt(variance), first, total, (2, 3, 4, 5), 6)
+    return Case("g-function-8", space, model, 1.0, np.sqrt(variance), first, total, (2, 3, 4, 5), 5)
 
 
 def exp_normal() -> Case:
@@ -133,7 +135,7 @@ def exp_normal() -> Case:
     first = np.expm1(a**2) / np.expm1(s2)
     total = 1 - np.exp(s2) * np.expm1(s2 - a**2) / variance
     return Case(
-        "exp-normal-5", space, model, np.exp(s2 / 2), np.sqrt(variance), first, total, (2, 3, 4, 5, 6), 8
+        "exp-normal-5", space, model, np.exp(s2 / 2), np.sqrt(variance), first, total, (2, 3, 4, 5, 6), 6
     )
 
 
@@ -280,7 +282,7 @@ def compare(case: Case) -> list[dict]:
                     float(err[0]),
                     "abs",
                     "<= OpenTURNS oracle" if sparse else "",
-                    bool(err[0] <= ot_sobol) if sparse else None,
+                    bool(err[0] <= ot_sobol * (1 + TIE_RTOL)) if sparse else None,
                 )
             )
             rows.append(row(f"{label}: mean error / std", float(err[1]), "rel"))
@@ -372,8 +374,9 @@ def main() -> None:
             "OpenTURNS 1.27: LARS + CorrectedLeaveOneOut at a fixed degree, shown at the degree its own "
             "LOO prefers and at the oracle degree (best against the analytic answer); targets compare "
             "with the oracle. uqmob auto times include basis building and the whole degree search; "
-            "'uqmob lars at degree q' is the like-for-like time. Single-threaded BLAS for all; "
-            "shared, loaded 2-core machine."
+            "'uqmob lars at degree q' is the like-for-like time. uqmob searches the same degree range "
+            "OpenTURNS is run at. Errors within 0.1 % of OpenTURNS' count as equal. Single-threaded "
+            "BLAS for all; shared, loaded 2-core machine."
         ),
     )
 
