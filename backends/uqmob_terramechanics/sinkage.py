@@ -15,6 +15,7 @@ solve are flagged, never NaN:
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,7 +110,7 @@ def sinkage_for_load(
         for a in (load, slip_ratio, slip_angle)
     )
     flat = {f: np.broadcast_to(a, shape).ravel() for f, a in fields.items()}
-    flat_soil = soil.replace(**flat)
+    flat_soil = _reshaped(soil, flat)
 
     capacity = model.forces(WheelState(np.full(w.shape, h_max), s, beta), flat_soil, wheel).fz
     # A soil may carry nothing, or even pull (a slightly negative F_z from shear alone): zero
@@ -122,7 +123,7 @@ def sinkage_for_load(
         names = list(flat)
 
         def residual(x: Array, load: Array, s: Array, beta: Array, *soil_values: Array) -> Array:
-            one = soil.replace(**dict(zip(names, soil_values, strict=True)))
+            one = _reshaped(soil, dict(zip(names, soil_values, strict=True)))
             return model.forces(WheelState(x, s, beta), one, wheel).fz / load - 1.0
 
         args = (w[active], s[active], beta[active], *(flat[f][active] for f in names))
@@ -144,6 +145,18 @@ def sinkage_for_load(
         buried=buried.reshape(shape),
         iterations=iterations.reshape(shape),
     )
+
+
+def _reshaped(soil: Soil, values: dict[str, Array]) -> Soil:
+    """``soil`` with numeric fields replaced by broadcasts or subsets of its own values.
+
+    Those values were range-checked when ``soil`` was built, so this skips the check that
+    :meth:`Soil.replace` would repeat on every root-finder iteration.
+    """
+    new = copy.copy(soil)
+    for name, value in values.items():
+        object.__setattr__(new, name, value)
+    return new
 
 
 def _checked_load(load: npt.ArrayLike) -> Array:
