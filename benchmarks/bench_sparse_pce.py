@@ -10,8 +10,9 @@ Three functions with analytic moments and Sobol indices, on the same Latin hyper
 
 Contenders:
 
-- uqmob sparse: ``fit = "lars"`` and ``"omp"`` with a degree search (``max_order``: corrected
-  LOO picks the degree; nothing tuned per function), and, for a like-for-like fit time, uqmob
+- uqmob sparse: ``fit = "lars"`` and ``"omp"`` with a degree search over 1 to the largest degree
+  OpenTURNS is run at (``max_order``: corrected LOO picks the degree; nothing tuned per function),
+  and, for a like-for-like fit time, uqmob
   LARS at OpenTURNS' oracle degree;
 - uqmob OLS and chaospy OLS (``chaospy.fit_regression``): the paper's rule, the largest total
   degree whose term count is at most half the runs;
