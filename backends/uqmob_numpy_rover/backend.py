@@ -16,11 +16,11 @@ import xarray as xr
 
 from uqmob.backend import BaseBackend, ParameterInfo
 from uqmob.contract import SAMPLE
-from uqmob.errors import UserInputError
+from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import rover_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
-from uqmob_numpy_rover.simulation import Drive, RoverSystem, Trajectory, run
+from uqmob_numpy_rover.simulation import ENGINES, Drive, RoverSystem, Trajectory, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
@@ -72,6 +72,9 @@ class NumpyRover(BaseBackend):
         such stiff forces can bias the result (see the step-size study in docs/rover.md).
     gravity : float
         [m/s^2], default 9.81 (the paper's experiments ran on Earth).
+    engine : {"numba", "numpy"}
+        ``"numba"`` (default) steps with the compiled kernels of :mod:`uqmob_numpy_rover.kernels`;
+        ``"numpy"`` with the readable numpy reference. They agree at round-off.
 
     Examples
     --------
@@ -98,7 +101,10 @@ class NumpyRover(BaseBackend):
         creep_speed: float = DEFAULT_CREEP_SPEED,
         jacobian_interval: int = 1,
         gravity: float = 9.81,
+        engine: str = "numba",
     ) -> None:
+        if engine not in ENGINES:
+            raise UserInputError(unknown_name_message(f"{self.name} engine", str(engine), ENGINES))
         for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise UserInputError(f"{self.name} option {option} = {value!r}: must be a finite number >= 0")
@@ -117,6 +123,7 @@ class NumpyRover(BaseBackend):
         self.creep_speed = float(creep_speed)
         self.jacobian_interval = int(jacobian_interval)
         self.gravity = float(gravity)
+        self.engine = engine
         self.jacobian_options = {
             **DEFAULT_JACOBIAN_OPTIONS.get(self.terrain_model, {}),
             **dict(jacobian_options or {}),
@@ -171,7 +178,7 @@ class NumpyRover(BaseBackend):
             f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
             f"terrain_options={self.terrain_options!r}, jacobian_options={self.jacobian_options!r}, "
             f"damping_ratio={self.damping_ratio!r}, creep_speed={self.creep_speed!r}, "
-            f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r})"
+            f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r}, engine={self.engine!r})"
         )
 
     # -- running --------------------------------------------------------------------------------
@@ -216,6 +223,7 @@ class NumpyRover(BaseBackend):
             damping_ratio=self.damping_ratio,
             creep_speed=self.creep_speed,
             jacobian_model=self.jacobian_model,
+            engine=self.engine,
         )
 
 

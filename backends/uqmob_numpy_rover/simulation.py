@@ -5,6 +5,11 @@ slope, drive); :func:`run` starts the rovers at rest on the terrain, settled to 
 carries their weight, and integrates with :mod:`uqmob_numpy_rover.integrator`. Every sample of the
 batch advances in the same array operations; a sample that fails (diverges, tips over, sinks) is
 frozen and reported, and the others go on untouched.
+
+Two engines compute the same steps: ``"numba"`` (default) runs the per-wheel and per-sample work
+in the fused kernels of :mod:`uqmob_numpy_rover.kernels`; ``"numpy"`` is the readable reference
+built from :mod:`~uqmob_numpy_rover.dynamics`, :mod:`~uqmob_numpy_rover.wheel_contact` and
+:mod:`~uqmob_numpy_rover.integrator`. Both call the terrain model through its plug-in protocol.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from uqmob_numpy_rover import kernels
 from uqmob_numpy_rover.dynamics import RoverState, body_forces, mass_matrix, wheel_geometry, wrench_map
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
 from uqmob_numpy_rover.integrator import advance, velocity_increment
@@ -32,6 +38,9 @@ MAX_SPEED = 5.0  # m/s, |v| of the centre of mass (the rover drives at about 0.0
 MAX_ANGULAR_SPEED = 20.0  # rad/s
 MAX_TILT_DEG = 60.0  # angle between the body's up axis and the terrain normal
 STUCK_SPEED_FRACTION = 0.05  # of the rim speed, over the last quarter of the run
+
+#: The ways to compute a step: compiled kernels (default) or the readable numpy reference.
+ENGINES: tuple[str, ...] = ("numba", "numpy")
 
 
 @dataclass(frozen=True)
@@ -64,6 +73,8 @@ class RoverSystem:
         Low-speed fade of the horizontal wheel forces [m/s] (see :mod:`uqmob_numpy_rover.slip`).
     jacobian_model : TerrainModel, optional
         A cheaper instance of the terrain model for the wheel-force Jacobians (default: ``model``).
+    engine : {"numba", "numpy"}
+        How :func:`run` steps the rovers: the compiled kernels or the numpy reference.
     """
 
     def __init__(
@@ -78,7 +89,11 @@ class RoverSystem:
         damping_ratio: float = 0.5,
         creep_speed: float = DEFAULT_CREEP_SPEED,
         jacobian_model: TerrainModel | None = None,
+        engine: str = "numba",
     ) -> None:
+        if engine not in ENGINES:
+            raise ValueError(f"engine {engine!r}: must be one of {ENGINES}")
+        self.engine = engine
         self.n = n
         self.slope = slope
         self.drive = drive
@@ -230,6 +245,10 @@ def run(
     rec = _Recorder(n, n_out)
     alive = np.ones(n, dtype=bool)
     status = [OK] * n
+    if system.engine == "numba":
+        final = _run_compiled(system, n_steps, every, dt, jacobian_interval, state, rec, alive, status)
+        _flag_stuck(status, rec, system, dt * every)
+        return rec.trajectory(np.arange(n_out) * every * dt, status, final)
     linear: Linearisation | None = None
     wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
     for step in range(n_steps + 1):
@@ -256,6 +275,80 @@ def run(
         state = new if alive.all() else new.select(alive, state)
     _flag_stuck(status, rec, system, dt * every)
     return rec.trajectory(np.arange(n_out) * every * dt, status, state)
+
+
+def _run_compiled(
+    system: RoverSystem,
+    n_steps: int,
+    every: int,
+    dt: float,
+    jacobian_interval: int,
+    state: RoverState,
+    rec: _Recorder,
+    alive: Array,
+    status: list[str],
+) -> RoverState:
+    """:func:`run`'s loop on the kernels of :mod:`uqmob_numpy_rover.kernels` (state arrays in place)."""
+    n, contact, props = system.n, system.contact, system.props
+    position, rotation, velocity, omega, wheel_angle = (
+        np.array(a, dtype=np.float64, order="C")
+        for a in (state.position, state.rotation, state.velocity, state.angular_velocity, state.wheel_angle)
+    )
+    geometry = (
+        np.ascontiguousarray(props.wheel_offsets, dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(system.drive.steering, (4,)), dtype=np.float64),
+        np.ascontiguousarray(system.slope.normal, dtype=np.float64),
+        system.radius,
+        np.ascontiguousarray(np.broadcast_to(system.drive.wheel_speed, (4,)), dtype=np.float64),
+        contact.creep_speed,
+    )
+    damping = np.ascontiguousarray(np.broadcast_to(contact.damping, (n, 4))[:, 0], dtype=np.float64)
+    inertia = (
+        np.ascontiguousarray(props.mass, dtype=np.float64),
+        np.ascontiguousarray(props.inertia, dtype=np.float64),
+        np.ascontiguousarray(np.broadcast_to(props.wheel_spin_inertia, (n,)), dtype=np.float64),
+        system.gravity,
+    )
+    states_now, states_jacobian = np.empty((3, 1, n, 4)), np.empty((3, 4, n, 4))
+    no_jacobian = np.empty((0, n, 4, 4))
+    force, mass_matrix = np.empty((n, 6)), np.empty((n, 6, 6))
+    damping_jacobian, stiffness = np.zeros((n, 6, 6)), np.zeros((n, 6, 6))
+    wheel_forces = np.empty((n, 4, 4))
+    slip_ratio, slip_angle, sinkage = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
+    codes = np.zeros(n, dtype=np.int64)
+    limits = (MAX_SPEED, MAX_ANGULAR_SPEED, MAX_TILT_DEG)
+    wheel_speed = geometry[4]
+    for step in range(n_steps + 1):
+        refresh = step % jacobian_interval == 0
+        states = states_jacobian if refresh else states_now
+        kernels.model_states(position, rotation, velocity, omega, *geometry, states)
+        if refresh:
+            jacobian_raw = contact.soil_forces(states[0], states[1], states[2], contact.jacobian_model)
+            raw = jacobian_raw[0] if contact.jacobian_model is None else None
+        else:
+            jacobian_raw, raw = no_jacobian, None
+        if raw is None:
+            raw = contact.soil_forces(states[0, 0], states[1, 0], states[2, 0])
+        kernels.wheel_loads(
+            position, rotation, velocity, omega, *geometry, damping, raw, jacobian_raw, *inertia,
+            force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
+        )  # fmt: skip
+        sank = alive & (sinkage.max(axis=1) >= system.radius)
+        _fail(status, alive, sank, "stuck: a wheel sank deeper than its radius", step * dt)
+        if step % every == 0:
+            rec.record_arrays(
+                step // every, position, rotation, slip_ratio, slip_angle, sinkage, wheel_forces, alive
+            )
+        if step == n_steps:
+            break
+        kernels.implicit_euler_step(
+            position, rotation, velocity, omega, wheel_angle, force, mass_matrix, damping_jacobian,
+            stiffness, wheel_speed, dt, alive, geometry[2], *limits, codes,
+        )  # fmt: skip
+        if codes.any():
+            _fail(status, alive, alive & (codes == kernels.DIVERGED), "diverged", (step + 1) * dt)
+            _fail(status, alive, alive & (codes == kernels.TIPPED), "tipped over", (step + 1) * dt)
+    return RoverState(position, rotation, velocity, omega, wheel_angle)
 
 
 def _per_sample(soil: Soil, n: int) -> Soil:
@@ -318,13 +411,29 @@ class _Recorder:
         self.forces = np.full((n, n_out, 4, 4), np.nan)
 
     def record(self, k: int, state: RoverState, ev: Evaluation, alive: Array) -> None:
+        c = ev.contact
+        self.record_arrays(
+            k, state.position, state.rotation, c.slip_ratio, c.slip_angle, ev.sinkage, c.forces, alive
+        )
+
+    def record_arrays(
+        self,
+        k: int,
+        position: Array,
+        rotation: Array,
+        slip_ratio: Array,
+        slip_angle: Array,
+        sinkage: Array,
+        forces: Array,
+        alive: Array,
+    ) -> None:
         a = alive
-        self.position[a, k] = state.position[a]
-        self.angles[a, k] = roll_pitch_yaw(state.rotation[a])
-        self.slip[a, k, :, 0] = ev.contact.slip_ratio[a]
-        self.slip[a, k, :, 1] = ev.contact.slip_angle[a]
-        self.sinkage[a, k] = ev.sinkage[a]
-        self.forces[a, k] = ev.contact.forces[a]
+        self.position[a, k] = position[a]
+        self.angles[a, k] = roll_pitch_yaw(rotation[a])
+        self.slip[a, k, :, 0] = slip_ratio[a]
+        self.slip[a, k, :, 1] = slip_angle[a]
+        self.sinkage[a, k] = sinkage[a]
+        self.forces[a, k] = forces[a]
 
     def trajectory(self, time: Array, status: list[str], final: RoverState) -> Trajectory:
         return Trajectory(
