@@ -22,7 +22,7 @@ from typing import Any
 
 import xarray as xr
 
-from uqmob.contract import TIME
+from uqmob.contract import TERM, TIME
 from uqmob.results import PARAMETER, UnsupportedQuery
 from uqmob.store import atomic_write_text, finite_or_none
 
@@ -95,6 +95,12 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
         "total": {str(name): final_value(total[name].transpose(PARAMETER, ...)) for name in total.data_vars},
     }
     entry["loo_error"] = {str(name): final_value(loo[name]) for name in loo.data_vars}
+    # The structure the data supports: the degree each output was fitted with and how many of the
+    # candidate terms it kept (all of them for least squares at a fixed degree).
+    kept, degree = result.kept_terms(), result.degree()
+    entry["degree"] = {str(name): int(degree[name]) for name in degree.data_vars}
+    entry["kept_terms"] = {str(name): final_value(kept[name].sum(TERM)) for name in kept.data_vars}
+    entry["candidate_terms"] = int(kept.attrs.get("n_candidates", kept.sizes[TERM]))
     return entry
 
 
