@@ -4,6 +4,10 @@ Every layer of uqmob passes :class:`xarray.Dataset` objects with named dims (``s
 ``time``, ``wheel``, ...), snake_case variable names and units in ``attrs["units"]``. A
 backend's output may carry a per-sample ``status`` variable: ``"ok"`` or the reason a run
 failed.
+
+Statistics datasets stored by the UQ layer (``Result.to_dataset()``) name their variables
+``<output>__<statistic>`` (``x__mean``, ``slip_ratio__sobol_first``): a double underscore joins two
+snake_case names, so an output's statistics never collide with another output's name.
 """
 
 from __future__ import annotations
