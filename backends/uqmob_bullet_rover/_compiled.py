@@ -7,10 +7,12 @@ call each, and the tests hold them to those definitions at round-off:
 
 - :func:`wheel_kinematics`: :func:`uqmob_bullet_rover.frames.wheel_frames` and the projections of
   :mod:`uqmob_bullet_rover.coupling`;
-- :func:`model_inputs` and :func:`finish_forces`: ``numpy-rover``'s
-  :meth:`uqmob_numpy_rover.wheel_contact.WheelContact.evaluate` without derivatives (slip with the
-  reversing mirror and low-speed fade of :func:`uqmob_numpy_rover.slip.wheel_slip`, the vertical
-  damper and the no-pull clip), split around the terrain-model call, which stays the plug-in's.
+- :func:`world_loads`: :func:`uqmob_bullet_rover.frames.to_world` of the wheel forces and the
+  soil's moments ``-torque * axle`` of :func:`uqmob_bullet_rover.coupling.apply_wheel_loads`.
+
+The wheel-soil forces themselves (slip with the reversing mirror and low-speed fade, the terrain
+model, the vertical damper and the no-pull clip) are ``numpy-rover``'s compiled
+:func:`uqmob_numpy_rover.kernels.contact_inputs` and :func:`uqmob_numpy_rover.kernels.contact_forces`.
 """
 
 from __future__ import annotations
@@ -70,60 +72,16 @@ def wheel_kinematics(rotation, centres, velocities, spins, axles_body, normal, r
 
 
 @numba.njit(cache=True)
-def model_inputs(local, rim, creep_speed):  # type: ignore[no-untyped-def]
-    """Slip ratio, slip angle [rad], travel direction (+-1) and the two low-speed scales of each wheel.
+def world_loads(forces, frames, axles):  # type: ignore[no-untyped-def]
+    """World forces (k, 3) and the soil's moments (k, 3) from wheel-frame ``(fx, fy, fz, torque)`` (k, 4).
 
-    ``numpy-rover``'s :func:`~uqmob_numpy_rover.slip.wheel_slip` and the start of
-    ``WheelContact.evaluate``: a wheel whose dominant motion points backward is evaluated mirrored
-    (``direction = -1``); below ``creep_speed`` the longitudinal outputs fade with the longitudinal
-    speed (``scale_long``, which also fades the slip ratio to 0) and the side force with the total
-    speed (``scale``).
+    ``frames`` (k, 3, 3) has the wheel frames' axes as rows; the moment on a wheel is ``-torque``
+    about its (left-pointing) axle ``axles`` (k, 3).
     """
-    n = local.shape[0]
-    slip_ratio = np.empty(n)
-    slip_angle = np.empty(n)
-    direction = np.empty(n)
-    scale = np.empty(n)
-    scale_long = np.empty(n)
-    for k in range(n):
-        vx, vy, w = local[k, 0], local[k, 1], rim[k]
-        rim_dominates = abs(w) >= abs(vx)
-        d = -1.0 if (w if rim_dominates else vx) < 0.0 else 1.0
-        vx_m, w_m = d * vx, d * w
-        denominator = w_m if abs(w_m) >= abs(vx_m) else vx_m
-        s = 0.0 if denominator == 0.0 else (w_m - vx_m) / denominator
-        longitudinal = max(abs(vx), abs(w))
-        if creep_speed > 0.0:
-            scale_long[k] = min(1.0, longitudinal / creep_speed)
-            scale[k] = min(1.0, math.hypot(longitudinal, vy) / creep_speed)
-        else:
-            scale_long[k] = 1.0
-            scale[k] = 1.0
-        slip_ratio[k] = scale_long[k] * min(1.0, max(-1.0, s))
-        slip_angle[k] = math.atan2(vy, abs(vx))
-        direction[k] = d
-    return slip_ratio, slip_angle, direction, scale, scale_long
-
-
-@numba.njit(cache=True)
-def finish_forces(raw, direction, scale, scale_long, sinkage, vz, damping, frames, axles):  # type: ignore[no-untyped-def]
-    """Final wheel-frame forces (4, 4), their world forces (4, 3) and the soil's moments (4, 3).
-
-    ``raw`` is the terrain model's ``(fx, fy, fz, torque)``; ``fx`` and the torque get the mirror
-    and the longitudinal fade, ``fy`` the total fade, ``fz`` the damper ``-damping vz`` while in
-    contact, clipped so the soil never pulls. The moment on a wheel is ``-torque`` about its
-    (left-pointing) axle.
-    """
-    n = raw.shape[0]
-    forces = np.empty((n, 4))
+    n = forces.shape[0]
     world = np.empty((n, 3))
     moments = np.empty((n, 3))
     for k in range(n):
-        forces[k, 0] = direction[k] * scale_long[k] * raw[k, 0]
-        forces[k, 1] = scale[k] * raw[k, 1]
-        fz = raw[k, 2] - damping * vz[k] if sinkage[k] > 0.0 else raw[k, 2]
-        forces[k, 2] = 0.0 if fz < 0.0 else fz
-        forces[k, 3] = direction[k] * scale_long[k] * raw[k, 3]
         for i in range(3):
             world[k, i] = (
                 forces[k, 0] * frames[k, 0, i]
@@ -131,7 +89,7 @@ def finish_forces(raw, direction, scale, scale_long, sinkage, vz, damping, frame
                 + forces[k, 2] * frames[k, 2, i]
             )
             moments[k, i] = -forces[k, 3] * axles[k, i]
-    return forces, world, moments
+    return world, moments
 
 
 @numba.njit(cache=True)

@@ -26,9 +26,10 @@ from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse
-from uqmob_numpy_rover.backend import DEFAULT_TERRAIN_OPTIONS, _dataset, _invalid_samples
+from uqmob_numpy_rover.backend import DEFAULT_TERRAIN_OPTIONS, invalid_samples
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.frames import Slope
+from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import Drive, Trajectory
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
@@ -139,7 +140,7 @@ class BulletRover(BaseBackend):
         params = self.parameters(resolved)
         values = self.parameter_values(inputs, resolved)
         n = inputs.sizes[SAMPLE]
-        invalid = _invalid_samples(values, params)
+        invalid = invalid_samples(values, params)
         runs = []
         with _one_kernel_thread():
             for i in range(n):
@@ -151,8 +152,8 @@ class BulletRover(BaseBackend):
                 runs.append(self._run_sample(sc, {name: float(v[i]) for name, v in values.items()}))
         trajectory = _concatenate(runs)
         sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
-        out = _dataset(trajectory, sample, trajectory.status, sc)
-        out.attrs.update(backend=self.name, max_step_s=self.max_step_s)
+        out = trajectory_dataset(trajectory, sample, trajectory.status, sc, backend=self.name)
+        out.attrs.update(max_step_s=self.max_step_s)
         return out
 
     def _run_sample(self, sc: RoverScenario, values: Mapping[str, float]) -> Trajectory:

@@ -25,7 +25,7 @@ from types import ModuleType
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_numpy_rover.vehicle import WHEEL_NAMES, Vehicle, mass_properties
+from uqmob_numpy_rover.vehicle import WHEEL_NAMES, Vehicle, mass_properties, wheel_inertia
 
 Array = npt.NDArray[np.float64]
 
@@ -80,13 +80,14 @@ def box_from_inertia(mass: float, inertia: tuple[float, float, float]) -> tuple[
 def cylinder_inertia(mass: float, radius: float, width: float) -> tuple[float, float, float]:
     """Principal inertia (forward, axle, up) [kg m^2] of a solid cylinder whose axis is the axle.
 
+    ``numpy-rover``'s :func:`~uqmob_numpy_rover.vehicle.wheel_inertia` on the link's axes.
+
     Examples
     --------
     >>> [round(v, 7) for v in cylinder_inertia(0.3, 0.05, 0.06)]
     [0.0002775, 0.000375, 0.0002775]
     """
-    spin = 0.5 * mass * radius**2
-    transverse = mass * (3.0 * radius**2 + width**2) / 12.0
+    transverse, spin = (float(v) for v in wheel_inertia(mass, radius, width))
     return (transverse, spin, transverse)
 
 

@@ -11,8 +11,9 @@ Each Bullet step:
 1. read the body and the four wheel links from Bullet (:mod:`uqmob_bullet_rover.coupling`);
 2. wheel-frame velocities, rim speeds and sinkages; slip ratio and slip angle; the four wheels
    through the terrain model in one vectorised call (``WheelContact.soil_forces``); the reversing
-   mirror, low-speed fade and vertical damper of ``WheelContact.evaluate`` (compiled, see
-   :mod:`uqmob_bullet_rover._compiled`);
+   mirror, low-speed fade and vertical damper of ``WheelContact.evaluate`` (``numpy-rover``'s
+   compiled :func:`~uqmob_numpy_rover.kernels.contact_inputs` and
+   :func:`~uqmob_numpy_rover.kernels.contact_forces`);
 3. apply the forces at the wheel centres and the resistive torques on the wheel links;
 4. ``stepSimulation``: Bullet's semi-implicit Euler for the multibody, with the wheel joints'
    velocity motors solved as constraints.
@@ -34,12 +35,13 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_bullet_rover._compiled import FAILURES, failure_code, finish_forces, model_inputs
+from uqmob_bullet_rover._compiled import FAILURES, failure_code, world_loads
 from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels
 from uqmob_bullet_rover.multibody import build_rover, set_wheel_speeds
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
+from uqmob_numpy_rover.kernels import contact_forces, contact_inputs
 from uqmob_numpy_rover.simulation import (
     MAX_ANGULAR_SPEED,
     MAX_SPEED,
@@ -118,21 +120,14 @@ def run_traverse(
         if wheels.sinkage.max() >= radius:
             status = f"stuck: a wheel sank deeper than its radius at t = {k * step:.3f} s"
             break
-        slip_ratio, slip_angle, direction, scale, scale_long = model_inputs(
+        slip_ratio, slip_angle, direction, scale, scale_long = contact_inputs(
             wheels.local_velocity, wheels.rim_speed, creep_speed
         )
         raw = contact.soil_forces(wheels.sinkage, slip_ratio, slip_angle)
-        forces, world, moments = finish_forces(
-            raw,
-            direction,
-            scale,
-            scale_long,
-            wheels.sinkage,
-            wheels.local_velocity[:, 2],
-            damping,
-            wheels.frames,
-            wheels.axles,
+        forces = contact_forces(
+            raw, direction, scale, scale_long, wheels.sinkage, wheels.local_velocity[:, 2], damping
         )
+        world, moments = world_loads(forces, wheels.frames, wheels.axles)
         if k % every == 0:
             record.add(k // every, body, wheels.sinkage, slip_ratio, slip_angle, forces)
         if k == n_steps:

@@ -18,9 +18,9 @@ from uqmob.backend import BaseBackend, ParameterInfo
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_numpy_rover.frames import Slope
-from uqmob_numpy_rover.outputs import rover_dataset
+from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
-from uqmob_numpy_rover.simulation import ENGINES, Drive, RoverSystem, Trajectory, run
+from uqmob_numpy_rover.simulation import ENGINES, Drive, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
@@ -41,8 +41,9 @@ DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
 #: moves by under 0.01 mm against full-model Jacobians on both paper soils (docs/rover.md).
 DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
 
-# (lower, lower inclusive, upper, upper inclusive) of each parameter a sample may take.
-_VALID: dict[str, tuple[float, bool, float, bool]] = {
+#: (lower, lower inclusive, upper, upper inclusive) of the values a sample may take, per parameter;
+#: every other parameter must be positive (see :func:`invalid_samples`).
+VALID_RANGES: dict[str, tuple[float, bool, float, bool]] = {
     "cohesion": (0.0, True, math.inf, False),
     "friction_angle": (0.0, True, 90.0, False),
     "k_c": (0.0, True, math.inf, False),
@@ -190,7 +191,7 @@ class NumpyRover(BaseBackend):
         values = self.parameter_values(inputs, resolved)
         values_in = dict(values)
         n = inputs.sizes[SAMPLE]
-        invalid = _invalid_samples(values, self.parameters(resolved))
+        invalid = invalid_samples(values, self.parameters(resolved))
         for name, bad in invalid.items():  # run a harmless stand-in; reported as failed below
             values[name] = np.where(bad, self.parameters(resolved)[name].nominal, values[name])
         system = self.build_system(sc, values, n)
@@ -201,7 +202,7 @@ class NumpyRover(BaseBackend):
             if bad_names:
                 status[i] = "invalid input: " + ", ".join(f"{k} = {values_in[k][i]:g}" for k in bad_names)
         sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
-        out = _dataset(trajectory, sample, status, sc)
+        out = trajectory_dataset(trajectory, sample, status, sc, backend=self.name)
         failed = np.array([s.startswith("invalid input") for s in status])
         if failed.any():
             out = out.where(~xr.DataArray(failed, dims=SAMPLE))
@@ -227,14 +228,37 @@ class NumpyRover(BaseBackend):
         )
 
 
-def _invalid_samples(
+def invalid_samples(
     values: Mapping[str, np.ndarray], params: Mapping[str, ParameterInfo]
 ) -> dict[str, np.ndarray]:
-    """Per parameter, which samples hold a value the model cannot run (non-finite, out of range)."""
+    """Per parameter, which samples hold a value the rover cannot run (non-finite or out of range).
+
+    Parameters
+    ----------
+    values : mapping
+        Every name of ``params`` to its per-sample values, shape (n,).
+    params : mapping
+        The backend's parameters (:meth:`NumpyRover.parameters`).
+
+    Returns
+    -------
+    dict
+        Only the parameters with at least one bad sample, each to a boolean mask (n,).
+        :data:`VALID_RANGES` gives the allowed ranges; any other parameter must be positive.
+
+    Examples
+    --------
+    >>> params = NumpyRover().parameters()
+    >>> values = {k: np.array([p.nominal, p.nominal]) for k, p in params.items()}
+    >>> values["cohesion"] = np.array([0.0, -5.0])
+    >>> values["body_mass"] = np.array([np.nan, 12.0])
+    >>> {k: v.tolist() for k, v in invalid_samples(values, params).items()}
+    {'cohesion': [False, True], 'body_mass': [True, False]}
+    """
     out = {}
     for name in params:
         v = values[name]
-        low, low_inc, high, high_inc = _VALID.get(name, (0.0, False, math.inf, False))
+        low, low_inc, high, high_inc = VALID_RANGES.get(name, (0.0, False, math.inf, False))
         with np.errstate(invalid="ignore"):
             ok = (
                 np.isfinite(v)
@@ -244,34 +268,3 @@ def _invalid_samples(
         if not ok.all():
             out[name] = ~ok
     return out
-
-
-def _dataset(traj: Trajectory, sample: np.ndarray, status: list[str], sc: RoverScenario) -> xr.Dataset:
-    angles = np.rad2deg(traj.roll_pitch_yaw)
-    yaw = np.rad2deg(np.unwrap(traj.roll_pitch_yaw[..., 2], axis=1))
-    body = {
-        "x": traj.position[..., 0],
-        "y": traj.position[..., 1],
-        "z": traj.position[..., 2],
-        "roll": angles[..., 0],
-        "pitch": angles[..., 1],
-        "yaw": yaw,
-    }
-    f = traj.wheel_forces
-    wheels = {
-        "slip_ratio": traj.slip_ratio,
-        "slip_angle": np.rad2deg(traj.slip_angle),
-        "sinkage": traj.sinkage,
-        "fx": f[..., 0],
-        "fy": f[..., 1],
-        "fz": f[..., 2],
-        "torque": f[..., 3],
-    }
-    attrs = {
-        "backend": NumpyRover.name,
-        "soil": sc.soil.name,
-        "slope_deg": sc.slope_deg,
-        "heading_deg": sc.heading_deg,
-        "dt_s": sc.dt_s,
-    }
-    return rover_dataset(sample, traj.time, body, wheels, status, attrs)

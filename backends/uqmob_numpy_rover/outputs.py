@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +21,10 @@ import xarray as xr
 
 from uqmob.contract import SAMPLE, STATUS, TIME, WHEEL
 from uqmob_numpy_rover.vehicle import WHEEL_NAMES
+
+if TYPE_CHECKING:
+    from uqmob_numpy_rover.scenario import RoverScenario
+    from uqmob_numpy_rover.simulation import Trajectory
 
 Array = npt.NDArray[np.float64]
 
@@ -110,3 +114,72 @@ def rover_dataset(
         WHEEL: (WHEEL, np.asarray(WHEEL_NAMES, dtype=object), {"long_name": "wheel"}),
     }
     return xr.Dataset(data, coords=coords, attrs=dict(attrs or {}))
+
+
+def trajectory_dataset(
+    trajectory: Trajectory,
+    sample: Sequence[Any] | Array,
+    status: Sequence[str],
+    scenario: RoverScenario,
+    backend: str,
+) -> xr.Dataset:
+    """The output Dataset of a run: a :class:`~uqmob_numpy_rover.simulation.Trajectory` in contract units.
+
+    Angles go from radians to degrees (yaw unwrapped over time); the attributes record the
+    backend's name and the scenario's soil, slope, heading and step.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        What the run recorded (arrays over sample, time, ...).
+    sample : sequence
+        The ``sample`` coordinate.
+    status : sequence of str
+        ``"ok"`` or why each sample failed (may differ from ``trajectory.status``).
+    scenario : RoverScenario
+        The parsed scenario of the run.
+    backend : str
+        Name of the backend that ran it (``attrs["backend"]``).
+
+    Examples
+    --------
+    >>> from uqmob_numpy_rover.backend import NumpyRover
+    >>> from uqmob_numpy_rover.scenario import parse_scenario
+    >>> from uqmob_numpy_rover.simulation import run
+    >>> rover = NumpyRover()
+    >>> sc = parse_scenario(rover.resolve_scenario({"duration_s": 0.1, "output_interval_s": 0.1}))
+    >>> values = {k: np.array([p.nominal]) for k, p in rover.parameters().items()}
+    >>> traj = run(rover.build_system(sc, values, 1), sc.duration_s, sc.dt_s, sc.output_interval_s)
+    >>> ds = trajectory_dataset(traj, [0], traj.status, sc, backend="numpy-rover")
+    >>> ds.attrs["backend"], round(float(ds["roll"][0, 0]), 3), ds["roll"].attrs["units"]
+    ('numpy-rover', 10.0, 'deg')
+    """
+    angles = np.rad2deg(trajectory.roll_pitch_yaw)
+    yaw = np.rad2deg(np.unwrap(trajectory.roll_pitch_yaw[..., 2], axis=1))
+    position = trajectory.position
+    body = {
+        "x": position[..., 0],
+        "y": position[..., 1],
+        "z": position[..., 2],
+        "roll": angles[..., 0],
+        "pitch": angles[..., 1],
+        "yaw": yaw,
+    }
+    f = trajectory.wheel_forces
+    wheels = {
+        "slip_ratio": trajectory.slip_ratio,
+        "slip_angle": np.rad2deg(trajectory.slip_angle),
+        "sinkage": trajectory.sinkage,
+        "fx": f[..., 0],
+        "fy": f[..., 1],
+        "fz": f[..., 2],
+        "torque": f[..., 3],
+    }
+    attrs = {
+        "backend": backend,
+        "soil": scenario.soil.name,
+        "slope_deg": scenario.slope_deg,
+        "heading_deg": scenario.heading_deg,
+        "dt_s": scenario.dt_s,
+    }
+    return rover_dataset(sample, trajectory.time, body, wheels, status, attrs)

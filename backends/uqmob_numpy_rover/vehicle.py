@@ -87,6 +87,19 @@ def box_inertia(mass: float, length: float, width: float, height: float) -> tupl
     )
 
 
+def wheel_inertia(mass: FloatOrArray, radius: float, width: float) -> tuple[FloatOrArray, FloatOrArray]:
+    """Transverse and axial moments of inertia of a solid-cylinder wheel about its centre [kg m^2].
+
+    ``(m (3 r^2 + b^2) / 12, m r^2 / 2)``: about any diameter, and about the axle.
+
+    Examples
+    --------
+    >>> [round(i, 7) for i in wheel_inertia(0.3, 0.05, 0.06)]
+    [0.0002775, 0.000375]
+    """
+    return mass * (3.0 * radius**2 + width**2) / 12.0, 0.5 * mass * radius**2
+
+
 _DEFAULT_BODY_MASS = 12.2
 _DEFAULT_INERTIA = box_inertia(_DEFAULT_BODY_MASS, *_BODY_ENVELOPE)
 
@@ -260,8 +273,7 @@ def mass_properties(vehicle: Vehicle, n: int) -> MassProperties:
     body_offset = np.zeros((n, 3))
     body_offset[:, 2] = body_z
     inertia += m_b[:, None, None] * _parallel_axis(body_offset)
-    spin = 0.5 * m_w * r**2
-    transverse = m_w * (3.0 * r**2 + b**2) / 12.0
+    transverse, spin = wheel_inertia(m_w, r, b)
     own = transverse[:, None, None] * eye + (spin - transverse)[:, None, None] * np.diag([0.0, 1.0, 0.0])
     for k in range(4):
         inertia += own + m_w[:, None, None] * _parallel_axis(offsets[:, k])

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from uqmob_bullet_rover._compiled import body_state, finish_forces, model_inputs, wheel_kinematics
+from uqmob_bullet_rover._compiled import body_state, wheel_kinematics, world_loads
 from uqmob_bullet_rover.client import import_pybullet
 from uqmob_bullet_rover.frames import to_frame, wheel_frames
 from uqmob_bullet_rover.multibody import steered_axles
 from uqmob_numpy_rover.frames import Slope
+from uqmob_numpy_rover.kernels import contact_forces, contact_inputs
 from uqmob_numpy_rover.wheel_contact import WheelContact
 from uqmob_terramechanics.registry import load_terrain_model
 from uqmob_terramechanics.soil import get_soil
@@ -55,8 +56,10 @@ def test_wheel_kinematics_matches_the_numpy_definitions() -> None:
 
 
 @pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
-def test_wheel_forces_are_numpy_rovers_wheel_contact(soil: str) -> None:
-    """Forward, reversing, braking, creeping and airborne wheels, with the damper: same forces."""
+def test_world_loads_of_numpy_rovers_wheel_contact(soil: str) -> None:
+    """The traverse's per-step chain (numpy-rover's compiled contact, then world_loads) equals
+    ``WheelContact.evaluate`` followed by the readable frame change, for forward, reversing, braking,
+    creeping and airborne wheels with the damper."""
     contact = WheelContact(load_terrain_model("ishigami-wheel"), get_soil(soil), Wheel(RADIUS, 0.06), 250.0)
     n = 64
     local = np.column_stack([RNG.normal(0.0, 0.01, n), RNG.normal(0.0, 0.005, n), RNG.normal(0.0, 0.01, n)])
@@ -65,16 +68,12 @@ def test_wheel_forces_are_numpy_rovers_wheel_contact(soil: str) -> None:
     rim[8:12] = 0.0  # locked wheels
     sinkage = RNG.uniform(-0.002, 0.01, n)
     reference = contact.evaluate(local[:, 0], local[:, 1], local[:, 2], rim, sinkage, jacobian=False)
-    slip_ratio, slip_angle, direction, scale, scale_long = model_inputs(local, rim, contact.creep_speed)
-    np.testing.assert_allclose(slip_ratio, reference.slip_ratio, rtol=1e-13, atol=1e-15)
-    np.testing.assert_allclose(slip_angle, reference.slip_angle, rtol=1e-13, atol=1e-15)
+    slip_ratio, slip_angle, direction, scale, scale_long = contact_inputs(local, rim, contact.creep_speed)
     raw = contact.soil_forces(sinkage, slip_ratio, slip_angle)
+    forces = contact_forces(raw, direction, scale, scale_long, sinkage, local[:, 2], float(contact.damping))
+    np.testing.assert_allclose(forces, reference.forces, rtol=1e-13, atol=1e-12)
     frames = wheel_frames(RNG.normal(size=(n, 3)), Slope(10.0).normal)
     axles = RNG.normal(size=(n, 3))
-    forces, world, moments = finish_forces(
-        raw, direction, scale, scale_long, sinkage, local[:, 2], float(contact.damping), frames, axles
-    )
-    np.testing.assert_allclose(forces, reference.forces, rtol=1e-13, atol=1e-12)
-    assert (forces[:, 2] >= 0.0).all() and (forces[sinkage <= 0.0] == 0.0).all()
-    np.testing.assert_allclose(world, np.einsum("kij,ki->kj", frames, forces[:, :3]), atol=1e-12)
-    np.testing.assert_allclose(moments, -forces[:, 3:] * axles, atol=1e-15)
+    world, moments = world_loads(forces, frames, axles)
+    np.testing.assert_allclose(world, np.einsum("kij,ki->kj", frames, reference.forces[:, :3]), atol=1e-12)
+    np.testing.assert_allclose(moments, -reference.forces[:, 3:] * axles, atol=1e-15)
