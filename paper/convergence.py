@@ -8,7 +8,8 @@ module builds one study with
 - Monte Carlo and Latin hypercube at each budget, ``replicates`` times with independent seeds;
 - PCE of orders 1 to 4 on the SRSM collocation design (2 x terms runs each);
 
-runs it through :func:`uqmob.runner.run_study` (so runs are cached and a rerun is cheap), and measures
+runs all their designs pooled in large batches through the runner's batch function and run cache (so
+a vectorised backend stays busy and a rerun is cheap), and measures
 for every method the error of the final mean position, of the final std of x and y, and of the semi-axes
 of the final 95% ellipse.
 """
@@ -26,12 +27,13 @@ import numpy as np
 import tomli_w
 import xarray as xr
 
-from uqmob.contract import TIME
+from uqmob.contract import SAMPLE, STATUS, TIME, failure_reasons
 from uqmob.executors import Executor
 from uqmob.pce.basis import number_of_terms
 from uqmob.results import Result
-from uqmob.runner import run_study
-from uqmob.study import parse_study
+from uqmob.runner import BOOKKEEPING, BatchTask, analysis_outputs, simulate_batch
+from uqmob.store import RunCache, canonical_json, run_context, run_keys
+from uqmob.study import Study, parse_study
 
 QUANTITIES = ("mean_position_m", "std_x_rel", "std_y_rel", "semi_major_rel", "semi_minor_rel")
 
@@ -127,12 +129,59 @@ def method_family(name: str) -> tuple[str, int]:
     return f"pce order {name.rsplit('-', 1)[1]}", 0
 
 
+def simulate_pooled(
+    study: Study, designs: dict[str, xr.Dataset], out_dir: Path, executor: Executor, batch_size: int
+) -> dict[str, xr.Dataset]:
+    """Run every method's design in large shared batches; return each method's runs.
+
+    The convergence study has dozens of small methods; run one by one, each would be its own short
+    batch and a vectorised backend would idle. Here the designs are pooled, the runs not yet in the
+    run cache are simulated in batches of ``batch_size`` on ``executor``, and each method's runs are
+    gathered back from the cache (so a rerun of ``make paper`` reuses them).
+    """
+    cache = RunCache(out_dir / "runs")
+    context = run_context(study.backend, study.backend_options, study.scenario)
+    keys = {name: run_keys(context, design) for name, design in designs.items()}
+    done = cache.available(k for ks in keys.values() for k in ks)
+    todo: dict[str, xr.Dataset] = {}
+    for name, design in designs.items():
+        for i, key in enumerate(keys[name]):
+            if key not in done and key not in todo:
+                todo[key] = design.isel({SAMPLE: [i]})
+    if todo:
+        pooled = xr.concat(list(todo.values()), dim=SAMPLE).assign_coords({SAMPLE: np.arange(len(todo))})
+        todo_keys = list(todo)
+        options = canonical_json(dict(study.backend_options))
+        tasks = [
+            BatchTask(
+                study.backend,
+                options,
+                dict(study.scenario),
+                pooled.isel({SAMPLE: slice(i, i + batch_size)}),
+                tuple(todo_keys[i : i + batch_size]),
+            )
+            for i in range(0, len(todo_keys), batch_size)
+        ]
+        for _, outcome in executor.map(simulate_batch, tasks):
+            cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)
+    runs = {}
+    for name in designs:
+        gathered = cache.gather(keys[name])
+        gathered[STATUS] = (
+            SAMPLE,
+            np.array(failure_reasons(gathered.drop_vars(list(BOOKKEEPING))), dtype=object),
+        )
+        runs[name] = analysis_outputs(study, gathered)
+    return runs
+
+
 def run_convergence(
     study_path: Path,
     out_dir: Path,
     executor: Executor,
     plan: ConvergencePlan,
     scenario: dict[str, Any] | None = None,
+    batch_size: int = 250,
 ) -> xr.Dataset:
     """Run the convergence study of one case; RMS errors by family and number of runs.
 
@@ -143,17 +192,17 @@ def run_convergence(
     """
     text = convergence_study_text(study_path, plan, scenario)
     study = parse_study(text, source=f"{study_path.name} (convergence)", base_dir=study_path.parent)
-    study_run = run_study(study, out_dir, executor, report=False)
-    ref_run = study_run.methods["reference"]
-    ref = final_position_statistics(ref_run.result)
+    methods = study.make_methods()
+    designs = {spec.name: methods[spec.name].design(spec.design_seed(study.seed)) for spec in study.methods}
+    runs = simulate_pooled(study, designs, out_dir, executor, batch_size)
+    results = {name: methods[name].analyze(designs[name], runs[name]) for name in designs}
+    ref_result = results.pop("reference")
+    ref = final_position_statistics(ref_result)
     rows: dict[tuple[str, int], list[dict[str, float]]] = {}
-    for name, method_run in study_run.methods.items():
-        if name == "reference":
-            continue
+    for name, result in results.items():
         family, _ = method_family(name)
-        n_runs = method_run.n_runs
-        rows.setdefault((family, n_runs), []).append(
-            errors_against(final_position_statistics(method_run.result), ref)
+        rows.setdefault((family, result.n_runs), []).append(
+            errors_against(final_position_statistics(result), ref)
         )
     families = sorted({f for f, _ in rows}, key=lambda f: (f.startswith("pce"), f))
     budgets = sorted({n for _, n in rows})
@@ -162,7 +211,7 @@ def run_convergence(
         i, j = families.index(family), budgets.index(n)
         for q in QUANTITIES:
             data[q][i, j] = math.sqrt(np.mean([e[q] ** 2 for e in errs]))
-    n_ref = ref_run.n_runs - ref_run.failed_runs
+    n_ref = ref_result.n_runs - ref_result.n_failed
     ds = xr.Dataset(
         {q: (("family", "runs"), v) for q, v in data.items()},
         coords={"family": families, "runs": budgets},
@@ -170,7 +219,8 @@ def run_convergence(
     ds.attrs["reference_standard_error_m"] = math.hypot(ref["std_x"], ref["std_y"]) / math.sqrt(n_ref)
     ds.attrs["reference_runs"] = n_ref
     ds.attrs["replicates"] = plan.replicates
-    ds.attrs["total_runs"] = int(sum(m.n_runs for m in study_run.methods.values()))
+    ds.attrs["total_runs"] = int(sum(d.sizes[SAMPLE] for d in designs.values()))
+    ds.attrs["failed_runs"] = int(sum(r.n_failed for r in results.values()) + ref_result.n_failed)
     return ds
 
 
