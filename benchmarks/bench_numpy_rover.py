@@ -3,8 +3,11 @@
 1. The paper's Monte Carlo of Case A: 500 samples of cohesion ~ N(8000 Pa, 1000) and friction
    angle ~ N(37.2 deg, 4.65) (Table I), 10 deg side slope, wheels at 0.3 rad/s, a 60 s traverse at
    the default step: one batched ``simulate`` call. Targets: <= 30 s wall, peak memory <= 2 GB.
-   The same run with the Jacobians refreshed every second step (``jacobian_interval=2``), for
-   comparison: about a third faster, at a cost of about 0.8 mm in the final position (docs/rover.md).
+   Its CPU time (``time.process_time``) is reported too: on this shared machine the wall time
+   depends on what else runs, the CPU time much less. For comparison, the same run with the
+   readable numpy engine (``engine="numpy"``, the reference the compiled kernels are tested
+   against) and with the Jacobians refreshed every second step (``jacobian_interval=2``, which
+   moves the final position by about 0.8 mm, docs/rover.md).
 2. Steps per second (integration steps x samples per second of wall time), batched and one sample
    at a time, and their ratio (target >= 30x). The one-sample rate is measured on a 10 s traverse
    of a few samples run one by one, which is how a non-batched backend would run them.
@@ -18,6 +21,7 @@ Usage: ``python benchmarks/bench_numpy_rover.py``.
 from __future__ import annotations
 
 import json
+import math
 import os
 import resource
 import subprocess
@@ -50,22 +54,24 @@ def lunar_inputs(n: int, seed: int = 2026) -> xr.Dataset:
     )
 
 
-def monte_carlo(jacobian_interval: int = 1) -> dict[str, float]:
-    """Run the 500-sample Monte Carlo once; wall time, peak RSS and a summary of the result."""
-    rover = NumpyRover(jacobian_interval=jacobian_interval)
+def monte_carlo(jacobian_interval: int = 1, engine: str = "numba") -> dict[str, float]:
+    """Run the 500-sample Monte Carlo once; wall and CPU time, peak RSS and a summary of the result."""
+    rover = NumpyRover(jacobian_interval=jacobian_interval, engine=engine)
     inputs = lunar_inputs(N_SAMPLES)
     warm_up = {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1}  # compile the kernels first
     rover.simulate(inputs.isel(sample=[0, 1]), warm_up)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     out = rover.simulate(inputs, SCENARIO)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     ok = out["status"].values == "ok"
     final = out.isel(time=-1)
     return {
         "wall_s": wall,
+        "cpu_s": cpu,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "steps": SCENARIO["duration_s"] / rover.resolve_scenario(SCENARIO)["dt_s"],
         "ok": float(ok.sum()),
+        "x_mean": float(final["x"].values[ok].mean()),
         "y_mean": float(final["y"].values[ok].mean()),
         "y_std": float(final["y"].values[ok].std()),
         "slip_ratio_fl": float(final["slip_ratio"].sel(wheel="front_left").values[ok].mean()),
@@ -87,18 +93,19 @@ def one_by_one_rate(n: int = 3) -> float:
     return n * steps / (time.perf_counter() - start)
 
 
-def _fresh_monte_carlo(jacobian_interval: int) -> dict[str, float]:
+def _fresh_monte_carlo(jacobian_interval: int, engine: str = "numba") -> dict[str, float]:
     """The Monte Carlo in a fresh process, so that the peak memory is its alone."""
-    command = [sys.executable, __file__, "--monte-carlo-only", str(jacobian_interval)]
+    command = [sys.executable, __file__, "--monte-carlo-only", str(jacobian_interval), engine]
     done = subprocess.run(command, capture_output=True, text=True, check=True)
     return dict(json.loads(done.stdout.strip().splitlines()[-1]))
 
 
 def main() -> None:
     if "--monte-carlo-only" in sys.argv:
-        print(json.dumps(monte_carlo(int(sys.argv[-1]))))
+        print(json.dumps(monte_carlo(int(sys.argv[-2]), sys.argv[-1])))
         return
-    mc, mc_reuse = (_fresh_monte_carlo(interval) for interval in (1, 2))
+    load_start = os.getloadavg()[0]
+    mc, mc_reuse, mc_numpy = _fresh_monte_carlo(1), _fresh_monte_carlo(2), _fresh_monte_carlo(1, "numpy")
     load = os.getloadavg()[0]
     batched = N_SAMPLES * mc["steps"] / mc["wall_s"]
     single = one_by_one_rate()
@@ -106,18 +113,24 @@ def main() -> None:
     wall, rss = mc["wall_s"], mc["peak_rss_mb"]
     rows = [
         row("500-sample Monte Carlo, 60 s traverse (paper Case A)", wall, "s", "<= 30", wall <= 30),
+        row("CPU time of that run (process_time)", mc["cpu_s"], "s", "", None),
         row("peak memory of that run (process RSS)", rss, "MB", "<= 2048", rss <= 2048),
         row("batched throughput (sample-steps per second)", batched, "1/s", "", None),
         row("one sample at a time (sample-steps per second)", single, "1/s", "", None),
         row("batched / one-by-one throughput", ratio, "x", ">= 30", ratio >= 30),
         row("same Monte Carlo, jacobian_interval=2 (not the default)", mc_reuse["wall_s"], "s", "", None),
+        row("same Monte Carlo, engine='numpy' (the reference)", mc_numpy["wall_s"], "s", "", None),
+        row("CPU time of the engine='numpy' run", mc_numpy["cpu_s"], "s", "", None),
     ]
+    moved = math.hypot(mc["x_mean"] - mc_numpy["x_mean"], mc["y_mean"] - mc_numpy["y_mean"])
     notes = (
         f"{int(mc['ok'])}/{N_SAMPLES} samples ok; at 60 s (mean over samples): y = {mc['y_mean']:.3f} m "
         f"(sd {mc['y_std']:.3f}), front-left slip ratio {mc['slip_ratio_fl']:.3f}, slip angle "
         f"{mc['slip_angle_fl']:.1f} deg, roll {mc['roll']:.2f} deg, yaw {mc['yaw']:.2f} deg. "
-        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s. Load average at the end "
-        f"{load:.1f} on {os.cpu_count()} cores (other jobs share the machine; times scale with it)."
+        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s. The numpy engine's mean "
+        f"final position differs by {moved:.1e} m. Load average (1 min) {load_start:.1f} at the start and "
+        f"{load:.1f} at the end on {os.cpu_count()} cores (other jobs share the machine; wall times "
+        "scale with it, CPU times much less)."
     )
     write_results("numpy_rover", rows, notes)
 

@@ -20,7 +20,7 @@ from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
-from uqmob_numpy_rover.simulation import ENGINES, Drive, RoverSystem, run
+from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, Drive, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
@@ -76,6 +76,10 @@ class NumpyRover(BaseBackend):
     engine : {"numba", "numpy"}
         ``"numba"`` (default) steps with the compiled kernels of :mod:`uqmob_numpy_rover.kernels`;
         ``"numpy"`` with the readable numpy reference. They agree at round-off.
+    jacobian : {"analytic", "finite-difference"}
+        How the integrator gets the terrain forces' derivatives: exact ones for the
+        ``ishigami-wheel`` model (:mod:`uqmob_numpy_rover.ishigami_derivatives`; default, with
+        forward differences for any other model) or forward differences always.
 
     Examples
     --------
@@ -103,9 +107,14 @@ class NumpyRover(BaseBackend):
         jacobian_interval: int = 1,
         gravity: float = 9.81,
         engine: str = "numba",
+        jacobian: str = "analytic",
     ) -> None:
         if engine not in ENGINES:
             raise UserInputError(unknown_name_message(f"{self.name} engine", str(engine), ENGINES))
+        if jacobian not in JACOBIAN_METHODS:
+            raise UserInputError(
+                unknown_name_message(f"{self.name} jacobian method", str(jacobian), JACOBIAN_METHODS)
+            )
         for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
                 raise UserInputError(f"{self.name} option {option} = {value!r}: must be a finite number >= 0")
@@ -125,6 +134,7 @@ class NumpyRover(BaseBackend):
         self.jacobian_interval = int(jacobian_interval)
         self.gravity = float(gravity)
         self.engine = engine
+        self.jacobian = jacobian
         self.jacobian_options = {
             **DEFAULT_JACOBIAN_OPTIONS.get(self.terrain_model, {}),
             **dict(jacobian_options or {}),
@@ -179,7 +189,8 @@ class NumpyRover(BaseBackend):
             f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
             f"terrain_options={self.terrain_options!r}, jacobian_options={self.jacobian_options!r}, "
             f"damping_ratio={self.damping_ratio!r}, creep_speed={self.creep_speed!r}, "
-            f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r}, engine={self.engine!r})"
+            f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r}, "
+            f"engine={self.engine!r}, jacobian={self.jacobian!r})"
         )
 
     # -- running --------------------------------------------------------------------------------
@@ -225,6 +236,7 @@ class NumpyRover(BaseBackend):
             creep_speed=self.creep_speed,
             jacobian_model=self.jacobian_model,
             engine=self.engine,
+            jacobian=self.jacobian,
         )
 
 

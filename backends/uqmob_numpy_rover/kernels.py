@@ -6,7 +6,7 @@ The same mathematics as the readable numpy path, which stays the reference (``en
   velocities, :func:`~uqmob_numpy_rover.slip.wheel_slip` and the start of
   :meth:`~uqmob_numpy_rover.wheel_contact.WheelContact.evaluate`: the terrain model's inputs
   ``(sinkage, slip ratio, slip angle)`` of every wheel, followed by the three finite-difference
-  perturbations when the Jacobians are due;
+  perturbations when the Jacobians are due by finite differences (:func:`finite_differences`);
 - :func:`wheel_loads` is the rest of ``WheelContact.evaluate`` (mirror, low-speed fade, vertical
   damper, the finite-difference Jacobian chained to the wheel velocities) and of
   :meth:`~uqmob_numpy_rover.simulation.RoverSystem.evaluate` (wrench, linearisation, mass matrix,
@@ -214,6 +214,25 @@ def model_states(
 
 
 @numba.njit(cache=True)
+def finite_differences(jacobian_raw, states, out):  # type: ignore[no-untyped-def]
+    """``d raw / d (h, s, beta)`` (n, 4, 4, 3) from the model at the four states of :func:`model_states`.
+
+    ``jacobian_raw`` (4, n, 4, 4) holds the forces at the base state and its three perturbations,
+    ``states`` (3, 4, n, 4) the states themselves.
+    """
+    n = jacobian_raw.shape[1]
+    for i in range(n):
+        for k in range(4):
+            ds = -STEP_SLIP if states[1, 0, i, k] > 0.0 else STEP_SLIP
+            db = -STEP_ANGLE if states[2, 0, i, k] > 0.0 else STEP_ANGLE
+            for a in range(4):
+                base = jacobian_raw[0, i, k, a]
+                out[i, k, a, 0] = (jacobian_raw[3, i, k, a] - base) / STEP_SINKAGE
+                out[i, k, a, 1] = (jacobian_raw[1, i, k, a] - base) / ds
+                out[i, k, a, 2] = (jacobian_raw[2, i, k, a] - base) / db
+
+
+@numba.njit(cache=True)
 def _contact(raw, slip, h, vz, damping, forces):  # type: ignore[no-untyped-def]
     """``WheelContact.evaluate``'s forces of one wheel from the model's raw ones.
 
@@ -234,17 +253,17 @@ def _contact(raw, slip, h, vz, damping, forces):  # type: ignore[no-untyped-def]
 @numba.njit(cache=True)
 def wheel_loads(
     position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed, creep_speed,
-    damping, raw, jacobian_raw, mass, inertia_body, spin_inertia, gravity,
+    damping, raw, derivatives, mass, inertia_body, spin_inertia, gravity,
     force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
-    """Forces (n, 6), mass matrices (n, 6, 6) and, if ``jacobian_raw`` has 4 rows, the linearisation.
+    """Forces (n, 6), mass matrices (n, 6, 6) and, if ``derivatives`` has rows, the linearisation.
 
     Parameters
     ----------
     raw : (n, 4, 4)
         The terrain model's ``(fx, fy, fz, torque)`` at the current state (the force model's).
-    jacobian_raw : (4, n, 4, 4) or (0, n, 4, 4)
-        The Jacobian model at the four states of :func:`model_states`; no rows: keep
+    derivatives : (n, 4, 4, 3) or (0, 4, 4, 3)
+        ``d raw / d (h, s, beta)`` (:func:`finite_differences` or the analytic ones); no rows: keep
         ``damping_jacobian`` and ``stiffness`` as they are (reused from an earlier step).
     damping : (n,)
         Vertical damping coefficient of each sample's wheels [N s/m].
@@ -252,7 +271,7 @@ def wheel_loads(
     The other outputs are the per-wheel results (n, 4, 4) and (n, 4) of ``ContactResult``.
     """
     n = position.shape[0]
-    refresh = jacobian_raw.shape[0] == 4
+    refresh = derivatives.shape[0] > 0
     rows = np.empty((4, 6))
     axle = np.empty(3)
     local = np.empty(4)
@@ -314,14 +333,10 @@ def wheel_loads(
             factor[1] = slip[3]
             factor[2] = 1.0
             factor[3] = direction * scale_long
-            s, beta = slip[0], slip[1]
-            ds = -STEP_SLIP if s > 0.0 else STEP_SLIP
-            db = -STEP_ANGLE if beta > 0.0 else STEP_ANGLE
             for a in range(4):
-                base = jacobian_raw[0, i, k, a]
-                d_s[a] = (jacobian_raw[1, i, k, a] - base) / ds
-                d_beta[a] = (jacobian_raw[2, i, k, a] - base) / db
-                d_h[a] = (jacobian_raw[3, i, k, a] - base) / STEP_SINKAGE
+                d_h[a] = derivatives[i, k, a, 0]
+                d_s[a] = derivatives[i, k, a, 1]
+                d_beta[a] = derivatives[i, k, a, 2]
             ds_dvx, ds_drim, dbeta_dvx, dbeta_dvy = slip[5], slip[6], slip[7], slip[8]
             dscale_dvx, dscale_dvy, dscale_drim = slip[9], slip[10], slip[11]
             dsl_dvx, dsl_drim = slip[12], slip[13]

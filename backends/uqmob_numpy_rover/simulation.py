@@ -23,6 +23,7 @@ from uqmob_numpy_rover import kernels
 from uqmob_numpy_rover.dynamics import RoverState, body_forces, mass_matrix, wheel_geometry, wrench_map
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
 from uqmob_numpy_rover.integrator import advance, velocity_increment
+from uqmob_numpy_rover.ishigami_derivatives import analytic_derivatives
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle, mass_properties
 from uqmob_numpy_rover.wheel_contact import ContactResult, WheelContact
@@ -41,6 +42,8 @@ STUCK_SPEED_FRACTION = 0.05  # of the rim speed, over the last quarter of the ru
 
 #: The ways to compute a step: compiled kernels (default) or the readable numpy reference.
 ENGINES: tuple[str, ...] = ("numba", "numpy")
+#: How the terrain forces' derivatives are obtained: exact where the model allows, else forward differences.
+JACOBIAN_METHODS: tuple[str, ...] = ("analytic", "finite-difference")
 
 
 @dataclass(frozen=True)
@@ -75,6 +78,10 @@ class RoverSystem:
         A cheaper instance of the terrain model for the wheel-force Jacobians (default: ``model``).
     engine : {"numba", "numpy"}
         How :func:`run` steps the rovers: the compiled kernels or the numpy reference.
+    jacobian : {"analytic", "finite-difference"}
+        ``"analytic"``: exact derivatives of the Jacobian model where
+        :func:`~uqmob_numpy_rover.ishigami_derivatives.analytic_derivatives` provides them (the
+        ``ishigami-wheel`` model), forward differences otherwise. :attr:`jacobian_method` says which.
     """
 
     def __init__(
@@ -90,9 +97,12 @@ class RoverSystem:
         creep_speed: float = DEFAULT_CREEP_SPEED,
         jacobian_model: TerrainModel | None = None,
         engine: str = "numba",
+        jacobian: str = "analytic",
     ) -> None:
         if engine not in ENGINES:
             raise ValueError(f"engine {engine!r}: must be one of {ENGINES}")
+        if jacobian not in JACOBIAN_METHODS:
+            raise ValueError(f"jacobian {jacobian!r}: must be one of {JACOBIAN_METHODS}")
         self.engine = engine
         self.n = n
         self.slope = slope
@@ -102,7 +112,14 @@ class RoverSystem:
         self.props = mass_properties(vehicle, n)
         self.wheel = Wheel(self.radius, float(vehicle.wheel_width))
         self.soil = _per_sample(soil, n)
-        self.contact = WheelContact(model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model)
+        derivatives = None
+        if jacobian == "analytic":
+            derivatives = analytic_derivatives(jacobian_model or model, self.soil, self.wheel, n)
+        #: The method in use: "analytic" or "finite-difference".
+        self.jacobian_method = "finite-difference" if derivatives is None else "analytic"
+        self.contact = WheelContact(
+            model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model, derivatives
+        )
         self.static_sinkage = self._static_sinkage()
         stiffness = self._normal_stiffness(self.static_sinkage)
         quarter_mass = self.props.mass[:, None] / 4.0
@@ -310,7 +327,9 @@ def _run_compiled(
         system.gravity,
     )
     states_now, states_jacobian = np.empty((3, 1, n, 4)), np.empty((3, 4, n, 4))
-    no_jacobian = np.empty((0, n, 4, 4))
+    derivatives, no_derivatives = np.empty((n, 4, 4, 3)), np.empty((0, 4, 4, 3))
+    jacobian_forces = np.empty((n, 4, 4))
+    exact = contact.derivatives
     force, mass_matrix = np.empty((n, 6)), np.empty((n, 6, 6))
     damping_jacobian, stiffness = np.zeros((n, 6, 6)), np.zeros((n, 6, 6))
     wheel_forces = np.empty((n, 4, 4))
@@ -320,17 +339,20 @@ def _run_compiled(
     wheel_speed = geometry[4]
     for step in range(n_steps + 1):
         refresh = step % jacobian_interval == 0
-        states = states_jacobian if refresh else states_now
+        states = states_jacobian if refresh and exact is None else states_now
         kernels.model_states(position, rotation, velocity, omega, *geometry, states)
-        if refresh:
+        raw = None
+        if refresh and exact is not None:
+            exact(states[0, 0], states[1, 0], states[2, 0], jacobian_forces, derivatives)
+        elif refresh:
             jacobian_raw = contact.soil_forces(states[0], states[1], states[2], contact.jacobian_model)
+            kernels.finite_differences(jacobian_raw, states, derivatives)
             raw = jacobian_raw[0] if contact.jacobian_model is None else None
-        else:
-            jacobian_raw, raw = no_jacobian, None
         if raw is None:
             raw = contact.soil_forces(states[0, 0], states[1, 0], states[2, 0])
         kernels.wheel_loads(
-            position, rotation, velocity, omega, *geometry, damping, raw, jacobian_raw, *inertia,
+            position, rotation, velocity, omega, *geometry, damping, raw,
+            derivatives if refresh else no_derivatives, *inertia,
             force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
         )  # fmt: skip
         sank = alive & (sinkage.max(axis=1) >= system.radius)

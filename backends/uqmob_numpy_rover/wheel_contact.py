@@ -18,11 +18,13 @@ damper ``-c vz`` acts while the wheel touches the soil, with ``c = 2 zeta sqrt(k
 normal stiffness ``k`` at the static sinkage and a quarter of the rover's mass ``m``; ``zeta``
 (default 0.5) is the damping ratio. The total normal force never pulls (it is clipped at zero).
 
-Derivatives: those of the terrain model with respect to slip ratio, slip angle and sinkage are
+Derivatives: those of the terrain model with respect to slip ratio, slip angle and sinkage come
+either from ``derivatives`` (exact ones, :mod:`uqmob_numpy_rover.ishigami_derivatives`) or by
 forward differences, computed in one call of the model on a stacked batch (base state and three
-perturbed copies), then chained analytically to ``q``. They may come from a cheaper instance of
-the model (``jacobian_model``, e.g. fewer quadrature nodes): the linearisation only has to be close
-for the step to be stable, while the forces themselves always come from ``model``.
+perturbed copies); either way they are chained analytically to ``q``. They may come from a
+cheaper instance of the model (``jacobian_model``, e.g. fewer quadrature nodes): the linearisation
+only has to be close for the step to be stable, while the forces themselves always come from
+``model``.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from uqmob_numpy_rover.ishigami_derivatives import Derivatives
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED, wheel_slip
 from uqmob_terramechanics.protocol import TerrainModel, WheelState
 from uqmob_terramechanics.soil import Soil
@@ -78,6 +81,12 @@ class WheelContact:
         Vertical damping coefficient ``c`` of each wheel [N s/m], broadcastable to ``(n, 4)``.
     creep_speed : float
         Low-speed fade of the horizontal forces [m/s], see :mod:`uqmob_numpy_rover.slip`.
+    jacobian_model : TerrainModel, optional
+        The instance that linearises the forces (default: ``model``).
+    derivatives : callable, optional
+        Exact forces and derivatives of the Jacobian model for wheel states of shape (n, 4) (see
+        :func:`uqmob_numpy_rover.ishigami_derivatives.analytic_derivatives`); default: forward
+        differences.
     """
 
     def __init__(
@@ -88,9 +97,11 @@ class WheelContact:
         damping: Array | float = 0.0,
         creep_speed: float = DEFAULT_CREEP_SPEED,
         jacobian_model: TerrainModel | None = None,
+        derivatives: Derivatives | None = None,
     ) -> None:
         self.model = model
         self.jacobian_model = jacobian_model
+        self.derivatives = derivatives
         self.soil = soil
         self.wheel = wheel
         self.damping = np.asarray(damping, dtype=np.float64)
@@ -114,7 +125,12 @@ class WheelContact:
         ds_dvx = slip.scale_long * slip.ds_dvx + slip.slip_ratio * slip.dscale_long_dvx
         ds_drim = slip.scale_long * slip.ds_drim + slip.slip_ratio * slip.dscale_long_drim
         beta = slip.slip_angle
-        if jacobian:
+        if jacobian and self.derivatives is not None:
+            d = np.empty((*s.shape, 4, 3))
+            self.derivatives(h, s, beta, np.empty((*s.shape, 4)), d)
+            d_h, d_s, d_beta = d[..., 0], d[..., 1], d[..., 2]
+            raw = self.soil_forces(h, s, beta)
+        elif jacobian:
             # Perturb away from the clip at |s| = 1 and |beta| = 90 deg so the difference sees the slope.
             ds = np.where(s > 0.0, -_STEP_SLIP, _STEP_SLIP)
             db = np.where(beta > 0.0, -_STEP_ANGLE, _STEP_ANGLE)

@@ -47,14 +47,16 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
         contact.creep_speed,
     )
     body = (state.position, state.rotation, state.velocity, state.angular_velocity)
-    states = np.empty((3, 4 if jacobian else 1, n, 4))
+    by_differences = jacobian and contact.derivatives is None
+    states = np.empty((3, 4 if by_differences else 1, n, 4))
     kernels.model_states(*body, *geometry, states)
     raw = contact.soil_forces(states[0, 0], states[1, 0], states[2, 0])
-    jacobian_raw = (
-        contact.soil_forces(states[0], states[1], states[2], contact.jacobian_model)
-        if jacobian
-        else np.empty((0, n, 4, 4))
-    )
+    derivatives = np.empty((n if jacobian else 0, 4, 4, 3))
+    if by_differences:
+        jacobian_raw = contact.soil_forces(states[0], states[1], states[2], contact.jacobian_model)
+        kernels.finite_differences(jacobian_raw, states, derivatives)
+    elif jacobian:
+        contact.derivatives(states[0, 0], states[1, 0], states[2, 0], np.empty((n, 4, 4)), derivatives)
     out = {
         "force": np.empty((n, 6)),
         "mass_matrix": np.empty((n, 6, 6)),
@@ -70,7 +72,7 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
         *geometry,
         np.broadcast_to(contact.damping, (n, 4))[:, 0].copy(),
         raw,
-        jacobian_raw,
+        derivatives,
         props.mass,
         props.inertia,
         np.broadcast_to(props.wheel_spin_inertia, (n,)).copy(),
@@ -87,10 +89,16 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
         ({"soil": "toyoura-sand", "slope_deg": 20.0, "heading_deg": 30.0}, {}),  # full-model Jacobians
     ],
 )
-def test_one_evaluation_equals_the_numpy_reference(make_system, scenario, jacobian_options) -> None:
+@pytest.mark.parametrize(("method", "jacobian_rtol"), [("analytic", 1e-12), ("finite-difference", 1e-9)])
+def test_one_evaluation_equals_the_numpy_reference(
+    make_system, scenario, jacobian_options, method, jacobian_rtol
+) -> None:
     system, _ = make_system(scenario, n=6, cohesion=np.linspace(6000.0, 9000.0, 6))
     if jacobian_options == {}:
         system.contact.jacobian_model = None
+    if method == "finite-difference":
+        system.contact.derivatives = None
+    assert (system.contact.derivatives is None) == (method == "finite-difference")
     state = _shaken_state(system, seed=3)
     reference = system.evaluate(state)
     compiled = _compiled_evaluation(system, state, jacobian=True)
@@ -104,10 +112,8 @@ def test_one_evaluation_equals_the_numpy_reference(make_system, scenario, jacobi
     np.testing.assert_allclose(compiled["mass_matrix"], reference.mass_matrix, rtol=1e-13, atol=1e-16)
     # Forward differences amplify the round-off of their base states by 1 / step.
     damping, stiffness = reference.linearisation.damping, reference.linearisation.stiffness
-    np.testing.assert_allclose(compiled["damping"], damping, rtol=1e-9, atol=1e-9 * np.abs(damping).max())
-    np.testing.assert_allclose(
-        compiled["stiffness"], stiffness, rtol=1e-9, atol=1e-9 * np.abs(stiffness).max()
-    )
+    for got, want in ((compiled["damping"], damping), (compiled["stiffness"], stiffness)):
+        np.testing.assert_allclose(got, want, rtol=jacobian_rtol, atol=jacobian_rtol * np.abs(want).max())
 
 
 def test_a_step_without_jacobians_keeps_the_old_linearisation(make_system) -> None:
