@@ -52,25 +52,22 @@ SOIL_ROWS = (
 Derivatives = Callable[[Array, Array, Array, Array, Array], None]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _sign(x):  # type: ignore[no-untyped-def]
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
-@numba.njit(cache=True)
-def _shear(strength, d_strength, j, d_j, k, d_k, d_out):  # type: ignore[no-untyped-def]
-    """``tau = -strength expm1(-|j|/k) sign(j)`` and its derivatives (into ``d_out``)."""
+@numba.njit(cache=True, inline="always")
+def _shear(strength, strength_h, strength_s, j, j_h, j_s, j_b, k, k_b):  # type: ignore[no-untyped-def]
+    """``tau = -strength expm1(-|j|/k) sign(j)`` and its derivatives in (h, s, beta)."""
     sign = _sign(j)
     e = math.expm1(-abs(j) / k)
-    decay = e + 1.0
-    for d in range(3):
-        # sign(j)^2 = 1 folded in, so that the slope strength/k survives at j = 0.
-        d_out[d] = (
-            -d_strength[d] * e * sign
-            + strength * decay * d_j[d] / k
-            - strength * sign * decay * abs(j) * d_k[d] / (k * k)
-        )
-    return -strength * e * sign
+    # sign(j)^2 = 1 folded in, so that the slope strength/k survives at j = 0.
+    slope = strength * (e + 1.0) / k
+    tau_h = -strength_h * e * sign + slope * j_h
+    tau_s = -strength_s * e * sign + slope * j_s
+    tau_b = slope * j_b - sign * slope * abs(j) * k_b / k
+    return -strength * e * sign, tau_h, tau_s, tau_b
 
 
 @numba.njit(cache=True)
@@ -81,7 +78,9 @@ def forces_and_derivatives(
 
     ``soil`` is (8, n_soils) in :data:`SOIL_ROWS` order and ``sample_of`` (m,) the soil column of
     each state; ``params``, ``nodes``, ``weights`` those of the terrain kernel
-    (:func:`model_parameters`).
+    (:func:`model_parameters`). Tangents are carried as scalars, suffixed ``_h``, ``_s``, ``_b``
+    for sinkage, slip ratio and slip angle, and only where they can be non-zero (the contact
+    angles, say, do not depend on the slip angle).
     """
     r = params[0]
     b = params[1]
@@ -95,27 +94,6 @@ def forces_and_derivatives(
     ramp = params[13]
     max_abs = params[14]
     n_nodes = nodes.shape[0]
-    d_tf = np.empty(3)
-    d_tr = np.empty(3)
-    d_tm = np.empty(3)
-    d_sin_f = np.empty(3)
-    d_span_f = np.empty(3)
-    d_span_r = np.empty(3)
-    d_oms = np.empty(3)
-    d_lat = np.empty(3)
-    d_kx = np.empty(3)
-    d_ky = np.empty(3)
-    d_dir = np.empty(3)
-    d_theta = np.empty(3)
-    d_depth = np.empty(3)
-    d_sigma = np.empty(3)
-    d_strength = np.empty(3)
-    d_jx = np.empty(3)
-    d_jy = np.empty(3)
-    d_tx = np.empty(3)
-    d_ty = np.empty(3)
-    sums = np.empty(5)
-    d_sums = np.empty((5, 3))
     for q in range(sinkage.shape[0]):
         h_in = sinkage[q]
         h = min(h_in, 2.0 * r)
@@ -136,60 +114,50 @@ def forces_and_derivatives(
 
         theta_f = 2.0 * math.asin(math.sqrt(0.5 * h / r))
         sin_f = math.sin(theta_f)
-        # h = r (1 - cos theta_f): d theta_f / d h = 1 / (r sin theta_f).
-        d_tf[0] = dh / (r * sin_f) if dh != 0.0 else 0.0
-        d_tf[1] = d_tf[2] = 0.0
+        cos_f = math.cos(theta_f)
+        # h = r (1 - cos theta_f): d theta_f / d h = 1 / (r sin theta_f); likewise lam h at theta_r.
+        tf_h = dh / (r * sin_f) if dh != 0.0 else 0.0
         rear = 0.5 * sinkage_ratio * h / r
         theta_r = -2.0 * math.asin(math.sqrt(min(rear, 1.0)))
-        d_tr[1] = d_tr[2] = 0.0
-        d_tr[0] = sinkage_ratio * dh / (r * math.sin(theta_r)) if (rear < 1.0 and theta_r != 0.0) else 0.0
+        tr_h = sinkage_ratio * dh / (r * math.sin(theta_r)) if (rear < 1.0 and theta_r != 0.0) else 0.0
         half_sin_f = math.sin(0.5 * theta_f)
         depth_f = 2.0 * r * half_sin_f * half_sin_f
         raw_m = (a0 + a1 * s) * theta_f
         theta_m = min(max(raw_m, theta_r), theta_f)
         if raw_m < theta_r:
-            for d in range(3):
-                d_tm[d] = d_tr[d]
+            tm_h, tm_s = tr_h, 0.0
         elif raw_m > theta_f:
-            for d in range(3):
-                d_tm[d] = d_tf[d]
+            tm_h, tm_s = tf_h, 0.0
         else:
-            d_tm[0] = (a0 + a1 * s) * d_tf[0]
-            d_tm[1] = a1 * theta_f
-            d_tm[2] = 0.0
-        cos_f = math.cos(theta_f)
+            tm_h, tm_s = (a0 + a1 * s) * tf_h, a1 * theta_f
+        sin_f_h = cos_f * tf_h
         span_f = theta_f - theta_m
         span_r = theta_m - theta_r
-        for d in range(3):
-            d_sin_f[d] = cos_f * d_tf[d]
-            d_span_f[d] = d_tf[d] - d_tm[d]
-            d_span_r[d] = d_tm[d] - d_tr[d]
+        span_f_h, span_f_s = tf_h - tm_h, -tm_s
+        span_r_h, span_r_s = tm_h - tr_h, tm_s
 
         if bekker_form:
             modulus = soil[2, col] / b + soil[3, col]
         else:
             modulus = (c * soil[2, col] + soil[4, col] * gravity * b * soil[3, col]) / b**n
         tan_phi = math.tan(phi)
-        d_kx[0] = d_kx[1] = d_kx[2] = 0.0
-        d_ky[0] = d_ky[1] = d_ky[2] = 0.0
         if k_slip_dependent:
             abs_beta = abs(beta)
             kx = params[8] * abs_beta + params[9]
             ky = params[10] * abs_beta + params[11]
-            d_kx[2] = params[8] * _sign(beta) * d_beta
-            d_ky[2] = params[10] * _sign(beta) * d_beta
+            kx_b = params[8] * _sign(beta) * d_beta
+            ky_b = params[10] * _sign(beta) * d_beta
         else:
             kx = soil[6, col]
             ky = soil[7, col]
+            kx_b = ky_b = 0.0
         one_minus_s = 1.0 - s
-        d_oms[0], d_oms[1], d_oms[2] = 0.0, -1.0, 0.0
         tan_beta = math.tan(beta)
         lateral = r * one_minus_s * tan_beta
-        d_lat[0] = 0.0
-        d_lat[1] = -r * tan_beta
-        d_lat[2] = r * one_minus_s * (1.0 + tan_beta * tan_beta) * d_beta
+        lateral_s = -r * tan_beta
+        lateral_b = r * one_minus_s * (1.0 + tan_beta * tan_beta) * d_beta
 
-        d_dir[0] = d_dir[1] = d_dir[2] = 0.0
+        direction_b = 0.0
         if bulldozing:
             x_c = 0.25 * math.pi - 0.5 * phi
             cot_xc = 1.0 / math.tan(x_c)
@@ -199,7 +167,7 @@ def forces_and_derivatives(
             if ramp > 0.0:
                 direction = min(max(beta / ramp, -1.0), 1.0)
                 if abs(beta) < ramp:
-                    d_dir[2] = d_beta / ramp
+                    direction_b = d_beta / ramp
             else:
                 direction = _sign(beta)
         else:
@@ -208,89 +176,113 @@ def forces_and_derivatives(
             rho_g = 0.0
             direction = 0.0
 
-        for a in range(5):
-            sums[a] = 0.0
-            for d in range(3):
-                d_sums[a, d] = 0.0
+        # Sums of fx, fz, torque, fy (shear) and bulldozing, with their tangents.
+        fx = fx_h = fx_s = fx_b = 0.0
+        fz = fz_h = fz_s = fz_b = 0.0
+        tx = tx_h = tx_s = tx_b = 0.0
+        ty = ty_h = ty_s = ty_b = 0.0
+        rb_sum = rb_sum_h = rb_sum_s = 0.0
+        sigma = sigma_h = sigma_s = 0.0
+        strength = strength_h = strength_s = 0.0
         for i in range(n_nodes):
             for side in range(2):
                 if side == 0:  # front node i; its normal stress is also rear node i's
                     theta = theta_f - span_f * nodes[i]
-                    for d in range(3):
-                        d_theta[d] = d_tf[d] - d_span_f[d] * nodes[i]
+                    theta_h = tf_h - span_f_h * nodes[i]
+                    theta_s = -span_f_s * nodes[i]
+                    wgt = span_f * weights[i]
+                    wgt_h, wgt_s = span_f_h * weights[i], span_f_s * weights[i]
                 else:
                     theta = theta_r + span_r * nodes[i]
-                    for d in range(3):
-                        d_theta[d] = d_tr[d] + d_span_r[d] * nodes[i]
+                    theta_h = tr_h + span_r_h * nodes[i]
+                    theta_s = span_r_s * nodes[i]
+                    wgt = span_r * weights[i]
+                    wgt_h, wgt_s = span_r_h * weights[i], span_r_s * weights[i]
                 cos_t = math.cos(theta)
                 sin_t = math.sin(theta)
-                depth = 0.0
+                depth = depth_h = depth_s = 0.0
                 if side == 0 or bulldozing:
                     depth = max(depth_f - r * sin_t * sin_t / max(1.0 + cos_t, 1e-300), 0.0)
-                    # depth = r (cos theta - cos theta_f)
-                    for d in range(3):
-                        d_depth[d] = r * (sin_f * d_tf[d] - sin_t * d_theta[d]) if depth > 0.0 else 0.0
+                    if depth > 0.0:  # depth = r (cos theta - cos theta_f)
+                        depth_h = r * (sin_f * tf_h - sin_t * theta_h)
+                        depth_s = -r * sin_t * theta_s
                 if side == 0:
                     if n == 1.0:
                         sigma = modulus * depth
-                        for d in range(3):
-                            d_sigma[d] = modulus * d_depth[d]
+                        sigma_h, sigma_s = modulus * depth_h, modulus * depth_s
                     else:
                         sigma = modulus * depth**n
-                        for d in range(3):
-                            d_sigma[d] = n * sigma / depth * d_depth[d] if depth > 0.0 else 0.0
+                        ratio = n * sigma / depth if depth > 0.0 else 0.0
+                        sigma_h, sigma_s = ratio * depth_h, ratio * depth_s
                     strength = c + sigma * tan_phi
-                    for d in range(3):
-                        d_strength[d] = d_sigma[d] * tan_phi
-                    span = span_f
-                else:
-                    span = span_r
-                wgt = span * weights[i]
-                jx = r * (theta_f - theta - one_minus_s * (sin_f - sin_t))
-                jy = lateral * (theta_f - theta)
-                for d in range(3):
-                    d_jx[d] = r * (
-                        d_tf[d]
-                        - d_theta[d]
-                        - d_oms[d] * (sin_f - sin_t)
-                        - one_minus_s * (d_sin_f[d] - cos_t * d_theta[d])
-                    )
-                    d_jy[d] = d_lat[d] * (theta_f - theta) + lateral * (d_tf[d] - d_theta[d])
-                tau_x = _shear(strength, d_strength, jx, d_jx, kx, d_kx, d_tx)
-                tau_y = _shear(strength, d_strength, jy, d_jy, ky, d_ky, d_ty)
+                    strength_h, strength_s = sigma_h * tan_phi, sigma_s * tan_phi
+                arc = theta_f - theta
+                chord = sin_f - sin_t
+                jx = r * (arc - one_minus_s * chord)
+                jx_h = r * (tf_h - theta_h - one_minus_s * (sin_f_h - cos_t * theta_h))
+                jx_s = r * (-theta_s + chord + one_minus_s * cos_t * theta_s)
+                jy = lateral * arc
+                jy_h = lateral * (tf_h - theta_h)
+                jy_s = lateral_s * arc - lateral * theta_s
+                jy_b = lateral_b * arc
+                tau_x, tau_x_h, tau_x_s, tau_x_b = _shear(
+                    strength, strength_h, strength_s, jx, jx_h, jx_s, 0.0, kx, kx_b
+                )
+                tau_y, tau_y_h, tau_y_s, tau_y_b = _shear(
+                    strength, strength_h, strength_s, jy, jy_h, jy_s, jy_b, ky, ky_b
+                )
                 term_x = tau_x * cos_t - sigma * sin_t
                 term_z = tau_x * sin_t + sigma * cos_t
-                sums[0] += wgt * term_x
-                sums[1] += wgt * term_z
-                sums[2] += wgt * tau_x
-                sums[3] += wgt * tau_y
+                # d cos = -sin d theta, d sin = cos d theta
+                term_x_h = (
+                    tau_x_h * cos_t - tau_x * sin_t * theta_h - sigma_h * sin_t - sigma * cos_t * theta_h
+                )
+                term_x_s = (
+                    tau_x_s * cos_t - tau_x * sin_t * theta_s - sigma_s * sin_t - sigma * cos_t * theta_s
+                )
+                term_z_h = (
+                    tau_x_h * sin_t + tau_x * cos_t * theta_h + sigma_h * cos_t - sigma * sin_t * theta_h
+                )
+                term_z_s = (
+                    tau_x_s * sin_t + tau_x * cos_t * theta_s + sigma_s * cos_t - sigma * sin_t * theta_s
+                )
+                fx += wgt * term_x
+                fx_h += wgt_h * term_x + wgt * term_x_h
+                fx_s += wgt_s * term_x + wgt * term_x_s
+                fx_b += wgt * tau_x_b * cos_t
+                fz += wgt * term_z
+                fz_h += wgt_h * term_z + wgt * term_z_h
+                fz_s += wgt_s * term_z + wgt * term_z_s
+                fz_b += wgt * tau_x_b * sin_t
+                tx += wgt * tau_x
+                tx_h += wgt_h * tau_x + wgt * tau_x_h
+                tx_s += wgt_s * tau_x + wgt * tau_x_s
+                tx_b += wgt * tau_x_b
+                ty += wgt * tau_y
+                ty_h += wgt_h * tau_y + wgt * tau_y_h
+                ty_s += wgt_s * tau_y + wgt * tau_y_s
+                ty_b += wgt * tau_y_b
                 if bulldozing:
                     rb = d1 * (c * depth + 0.5 * d2 * rho_g * depth * depth)
+                    rb_d = d1 * (c + d2 * rho_g * depth)
                     lever = r - depth * cos_t
-                    sums[4] += wgt * rb * lever
-                for d in range(3):
-                    d_wgt = (d_span_f[d] if side == 0 else d_span_r[d]) * weights[i]
-                    dt = d_theta[d]
-                    d_term_x = d_tx[d] * cos_t - tau_x * sin_t * dt - d_sigma[d] * sin_t - sigma * cos_t * dt
-                    d_term_z = d_tx[d] * sin_t + tau_x * cos_t * dt + d_sigma[d] * cos_t - sigma * sin_t * dt
-                    d_sums[0, d] += d_wgt * term_x + wgt * d_term_x
-                    d_sums[1, d] += d_wgt * term_z + wgt * d_term_z
-                    d_sums[2, d] += d_wgt * tau_x + wgt * d_tx[d]
-                    d_sums[3, d] += d_wgt * tau_y + wgt * d_ty[d]
-                    if bulldozing:
-                        d_rb = d1 * (c + d2 * rho_g * depth) * d_depth[d]
-                        d_lever = -d_depth[d] * cos_t + depth * sin_t * dt
-                        d_sums[4, d] += d_wgt * rb * lever + wgt * (d_rb * lever + rb * d_lever)
+                    rb_sum += wgt * rb * lever
+                    lever_h = -depth_h * cos_t + depth * sin_t * theta_h
+                    lever_s = -depth_s * cos_t + depth * sin_t * theta_s
+                    rb_sum_h += wgt_h * rb * lever + wgt * (rb_d * depth_h * lever + rb * lever_h)
+                    rb_sum_s += wgt_s * rb * lever + wgt * (rb_d * depth_s * lever + rb * lever_s)
 
-        out[q, 0] = r * b * sums[0]
-        out[q, 2] = r * b * sums[1]
-        out[q, 3] = r * r * b * sums[2]
-        out[q, 1] = 0.0 - (r * b * sums[3] + direction * sums[4])
-        for d in range(3):
-            d_out[q, 0, d] = r * b * d_sums[0, d]
-            d_out[q, 2, d] = r * b * d_sums[1, d]
-            d_out[q, 3, d] = r * r * b * d_sums[2, d]
-            d_out[q, 1, d] = -(r * b * d_sums[3, d] + d_dir[d] * sums[4] + direction * d_sums[4, d])
+        rb_scale = r * b
+        out[q, 0] = rb_scale * fx
+        out[q, 2] = rb_scale * fz
+        out[q, 3] = r * r * b * tx
+        out[q, 1] = 0.0 - (rb_scale * ty + direction * rb_sum)
+        d_out[q, 0, 0], d_out[q, 0, 1], d_out[q, 0, 2] = rb_scale * fx_h, rb_scale * fx_s, rb_scale * fx_b
+        d_out[q, 2, 0], d_out[q, 2, 1], d_out[q, 2, 2] = rb_scale * fz_h, rb_scale * fz_s, rb_scale * fz_b
+        d_out[q, 3, 0], d_out[q, 3, 1], d_out[q, 3, 2] = r * r * b * tx_h, r * r * b * tx_s, r * r * b * tx_b
+        d_out[q, 1, 0] = -(rb_scale * ty_h + direction * rb_sum_h)
+        d_out[q, 1, 1] = -(rb_scale * ty_s + direction * rb_sum_s)
+        d_out[q, 1, 2] = -(rb_scale * ty_b + direction_b * rb_sum)
 
 
 def model_parameters(model: IshigamiWheelModel, wheel: Wheel, soil: Soil) -> Array:

@@ -43,12 +43,12 @@ STEP_SLIP, STEP_ANGLE, STEP_SINKAGE = 1e-6, 1e-6, 1e-8
 FINE, DIVERGED, TIPPED = 0, 1, 2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _sign(x):  # type: ignore[no-untyped-def]
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _slip(vx, vy, rim, creep_speed):  # type: ignore[no-untyped-def]
     """:func:`~uqmob_numpy_rover.slip.wheel_slip` of one wheel, then the longitudinal fade of the slip.
 
@@ -124,7 +124,7 @@ def _slip(vx, vy, rim, creep_speed):  # type: ignore[no-untyped-def]
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _geometry(rotation, position, velocity, omega, offset_body, cos_d, sin_d, normal, radius, rows, axle):  # type: ignore[no-untyped-def]
     """One wheel's velocity rows ``(4, 6)`` and world axle ``(3,)`` (filled in place); returns its sinkage.
 
@@ -162,7 +162,7 @@ def _geometry(rotation, position, velocity, omega, offset_body, cos_d, sin_d, no
     return radius - centre
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _local(rows, velocity, omega, joint_rim, local):  # type: ignore[no-untyped-def]
     """``local = rows @ u`` with ``u = (v, W)``, plus the joint's rim speed on the rim row."""
     for a in range(4):
@@ -232,7 +232,7 @@ def finite_differences(jacobian_raw, states, out):  # type: ignore[no-untyped-de
                 out[i, k, a, 2] = (jacobian_raw[2, i, k, a] - base) / db
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _contact(raw, slip, h, vz, damping, forces):  # type: ignore[no-untyped-def]
     """``WheelContact.evaluate``'s forces of one wheel from the model's raw ones.
 
@@ -370,14 +370,15 @@ def wheel_loads(
                         jac[a, 0] * rows[0, l] + jac[a, 1] * rows[1, l] + jac[a, 2] * rows[2, l]
                         + jac[a, 3] * rows[3, l]
                     )  # fmt: skip
+            # D += sum_a cols[:, a] (x) chained[a]; K += (sum_a cols[:, a] jac[a, 4]) (x) normal row.
             for j in range(6):
-                for a in range(4):
-                    c = cols[j, a]
-                    if c == 0.0:
-                        continue
-                    for l in range(6):
-                        d_acc[j, l] += c * chained[a, l]
-                        k_acc[j, l] += c * (jac[a, 4] * rows[2, l])
+                c0, c1, c2, c3 = cols[j, 0], cols[j, 1], cols[j, 2], cols[j, 3]
+                k_col = c0 * jac[0, 4] + c1 * jac[1, 4] + c2 * jac[2, 4] + c3 * jac[3, 4]
+                for l in range(6):
+                    d_acc[j, l] += (
+                        c0 * chained[0, l] + c1 * chained[1, l] + c2 * chained[2, l] + (c3 * chained[3, l])
+                    )
+                    k_acc[j, l] += k_col * rows[2, l]
         if refresh:
             for j in range(6):
                 for l in range(6):
