@@ -149,15 +149,26 @@ _KINDS: dict[str, Callable[[ParameterSpace, int, int, int | None], np.ndarray]] 
 DESIGN_KINDS = tuple(_KINDS)
 
 
+def _is_int_at_least(value: object, low: int) -> bool:
+    return bool(isinstance(value, int | np.integer) and not isinstance(value, bool) and value >= low)
+
+
 def standard_design(
     kind: str, space: ParameterSpace, n: int, seed: int, order: int | None = None
 ) -> np.ndarray:
     """The design's points in standard space, shape ``(dimension, n)`` (see :func:`make_design`)."""
     if kind not in _KINDS:
         raise UserInputError(unknown_name_message("design", kind, _KINDS))
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise UserInputError(f"design size n = {n!r}: must be an integer >= 1")
-    return _KINDS[kind](space, int(n), int(seed), order)
+    problems = []
+    if not _is_int_at_least(n, 1):
+        problems.append(f"design size n = {n!r}: must be an integer >= 1")
+    if not _is_int_at_least(seed, 0):
+        problems.append(f"seed = {seed!r}: must be an integer >= 0")
+    if order is not None and not _is_int_at_least(order, 1):
+        problems.append(f"order = {order!r}: must be an integer >= 1 (the expansion's total degree)")
+    if problems:
+        raise UserInputError(f"{kind} design: " + "; ".join(problems))
+    return _KINDS[kind](space, int(n), int(seed), None if order is None else int(order))
 
 
 def make_design(kind: str, space: ParameterSpace, n: int, seed: int, order: int | None = None) -> xr.Dataset:

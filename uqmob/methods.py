@@ -14,7 +14,10 @@
     by corrected leave-one-out; needs a space-filling design, not ``"srsm"``), ``q_norm`` (float
     in (0, 1], default 1.0 = total degree: hyperbolic truncation of the candidates), and for
     surrogate-sampled quantiles ``quantile_samples`` (default 100000) and ``quantile_seed``
-    (default 0). See :mod:`uqmob.pce.selection`.
+    (default 0). The quantiles :meth:`~uqmob.results.Result.to_dataset` stores are cheaper:
+    ``stored_quantile_samples`` (default 10000) surrogate samples at ``stored_quantile_steps``
+    (default 101; ``None`` = every step) evenly spaced steps of the ``time`` dim. See
+    :mod:`uqmob.pce.selection`.
 
 ``method.design(seed)`` gives the points to run; ``method.analyze(design, outputs)`` drops the
 failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
@@ -38,7 +41,7 @@ from uqmob.pce.basis import Basis, number_of_terms
 from uqmob.pce.fit import FITS, ColumnLayout
 from uqmob.pce.selection import candidate_columns, fit_expansion
 from uqmob.pce.statistics import deterministic
-from uqmob.results import PCEResult, Result, SampleResult
+from uqmob.results import STORED_QUANTILE_SAMPLES, STORED_QUANTILE_STEPS, PCEResult, Result, SampleResult
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,10 @@ _PCE_SETTINGS = {
     "q_norm": Setting(1.0, _is_q_norm, "a number in (0, 1] (1 = total degree)"),
     "quantile_samples": Setting(100_000, lambda v: _is_int(v, 10), "an integer >= 10"),
     "quantile_seed": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),
+    "stored_quantile_samples": Setting(STORED_QUANTILE_SAMPLES, lambda v: _is_int(v, 10), "an integer >= 10"),
+    "stored_quantile_steps": Setting(
+        STORED_QUANTILE_STEPS, lambda v: v is None or _is_int(v, 2), "an integer >= 2, or None (every step)"
+    ),
 }
 SETTINGS: dict[str, dict[str, Setting]] = {
     "monte-carlo": {"samples": _SAMPLES},
@@ -338,14 +345,14 @@ class PCEMethod(Method):
         # (quantiles, probabilities) evaluate mostly zero columns.
         used = np.flatnonzero(fit.kept.any(axis=1))
         coefficients = fit.coefficients[used]
-        scale = np.abs(y).max(axis=0)
+        is_deterministic = deterministic(y, layout.slices)
         return PCEResult(
             self.space,
             self.candidates.subset(used),
             layout,
             coefficients,
-            fit.loo_error,
-            deterministic(coefficients, scale),
+            np.where(is_deterministic, np.nan, fit.loo_error),
+            is_deterministic,
             design.sizes[SAMPLE],
             n_failed,
             self.settings,

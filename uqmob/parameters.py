@@ -33,7 +33,7 @@ import numpy as np
 import xarray as xr
 
 from uqmob.contract import SAMPLE, is_snake_case
-from uqmob.errors import ParameterError, did_you_mean
+from uqmob.errors import ParameterError, UserInputError, did_you_mean
 
 #: Required numbers of each distribution, in the order they are printed.
 DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
@@ -196,6 +196,29 @@ class UncertainParameter:
         offset, scale = self._affine()
         return (x - offset) / scale
 
+    @property
+    def support(self) -> tuple[float, float]:
+        """``(lower, upper)`` bounds of ``x``: closed for bounded inputs, open (0) for the lognormal."""
+        n = self.numbers
+        if self.distribution == "normal":
+            return -math.inf, math.inf
+        if self.distribution == "lognormal":
+            return 0.0, math.inf
+        return n["lower"], n["upper"]
+
+    def outside_support(self, x: np.ndarray) -> np.ndarray:
+        """True where ``x`` is not a possible value (NaN, out of bounds, <= 0 for a lognormal).
+
+        Bounded inputs allow a relative 1e-12 of their width past each bound, the round-off of
+        the map from the standard variable.
+        """
+        x = np.asarray(x, dtype=float)
+        lower, upper = self.support
+        if self.distribution == "lognormal":
+            return ~(x > 0) | ~np.isfinite(x)
+        slack = 1e-12 * (upper - lower) if math.isfinite(upper - lower) else 0.0
+        return ~((x >= lower - slack) & (x <= upper + slack)) | np.isnan(x)
+
     def physical(self) -> Any:
         """The chaospy distribution of the physical variable (for checks and plots)."""
         n = self.numbers
@@ -331,6 +354,39 @@ class ParameterSpace:
         if isinstance(x, xr.Dataset):
             x = np.stack([np.asarray(x[name].values, dtype=float) for name in self.names])
         return self._map(x, lambda p, row: p.to_standard(row))
+
+    def check_support(self, points: xr.Dataset, what: str = "points") -> None:
+        """Raise a :class:`~uqmob.errors.UserInputError` if a point lies outside an input's support.
+
+        A PCE is fitted on the inputs' distributions: beyond a uniform's bounds it extrapolates
+        a polynomial, and a lognormal has no standard value at ``x <= 0``.
+
+        Examples
+        --------
+        >>> space = ParameterSpace.from_mapping({"k": {"distribution": "lognormal", "mean": 1, "std": 0.2}})
+        >>> space.check_support(xr.Dataset({"k": ("sample", [0.5, -1.0])}))  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        uqmob.errors.UserInputError: points: parameter 'k' = -1.0 (sample 1) is outside its support: x > 0 ...
+        """
+        problems = []
+        for p in self.parameters:
+            values = np.asarray(points[p.name].values, dtype=float).ravel()
+            bad = np.flatnonzero(p.outside_support(values))
+            labels = np.arange(values.size)
+            if points[p.name].dims == (SAMPLE,) and SAMPLE in points.coords:
+                labels = points[SAMPLE].values
+            if bad.size:
+                lower, upper = p.support
+                allowed = "x > 0" if p.distribution == "lognormal" else f"{lower:g} <= x <= {upper:g}"
+                more = f" and {bad.size - 1} more" if bad.size > 1 else ""
+                where = f"sample {labels[bad[0]]}{more}"
+                problems.append(
+                    f"{what}: parameter {p.name!r} = {float(values[bad[0]])!r} ({where}) is outside its "
+                    f"support: {allowed} ({p.distribution})"
+                )
+        if problems:
+            raise UserInputError("\n".join(problems))
 
     def from_unit_cube(self, u: np.ndarray) -> np.ndarray:
         """Map points of the unit cube, ``(dimension, n)``, to standard points by the inverse CDF."""

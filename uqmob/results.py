@@ -35,7 +35,7 @@ import numpy as np
 import xarray as xr
 
 from uqmob import sample_statistics as ss
-from uqmob.contract import SAMPLE, TERM
+from uqmob.contract import SAMPLE, TERM, TIME
 from uqmob.ellipses import confidence_ellipses
 from uqmob.errors import UqmobError, UserInputError, unknown_name_message
 from uqmob.parameters import ParameterSpace
@@ -54,6 +54,30 @@ class UnsupportedQuery(UqmobError):
 
 def _squared(units: str) -> str:
     return units if units in ("", "1") else f"({units})^2"
+
+
+def quantile_levels(q: float | Sequence[float]) -> np.ndarray:
+    """``q`` as a 1-D array of levels in [0, 1]; a :class:`UserInputError` otherwise.
+
+    Examples
+    --------
+    >>> quantile_levels(0.5).tolist()
+    [0.5]
+    >>> quantile_levels([0.05, 1.5])
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: quantile level 1.5: must be a number in [0, 1]
+    """
+    try:
+        levels = np.atleast_1d(np.asarray(q, dtype=float))
+    except (TypeError, ValueError):
+        raise UserInputError(f"quantile levels {q!r}: must be numbers in [0, 1]") from None
+    if levels.ndim != 1 or levels.size == 0:
+        raise UserInputError(f"quantile levels {q!r}: must be one number or a list of numbers in [0, 1]")
+    bad = levels[~((levels >= 0) & (levels <= 1))]
+    if bad.size:
+        raise UserInputError(f"quantile level {float(bad[0])!r}: must be a number in [0, 1]")
+    return levels
 
 
 class Result:
@@ -90,8 +114,19 @@ class Result:
             f"outputs {', '.join(map(str, self.output_names))}>"
         )
 
+    #: The method kinds whose results are instances of this class.
+    KINDS: tuple[str, ...] = ()
+
     def _unsupported(self, query: str) -> UnsupportedQuery:
-        return UnsupportedQuery(f"the {self.kind} method cannot answer {query}() (pce can)")
+        """The error for a query this result's method cannot answer, naming the methods that can."""
+        able = [
+            kind
+            for cls in Result.__subclasses__()
+            if getattr(cls, query) is not getattr(Result, query)
+            for kind in cls.KINDS
+        ]
+        who = " and ".join(able) if able else "no method"
+        return UnsupportedQuery(f"the {self.kind} method cannot answer {query}(); {who} can")
 
     def _check_output(self, name: str) -> None:
         if name not in self.output_names:
@@ -128,6 +163,13 @@ class Result:
         self._check_output(y)
         mean, var = self.mean(), self.var()
         return confidence_ellipses(mean[x], mean[y], var[x], var[y], self.cov(x, y), probabilities)
+
+    def _stored_quantiles(self, q: Sequence[float]) -> xr.Dataset:
+        """The quantiles :meth:`to_dataset` stores (by default those of :meth:`quantile`)."""
+        ds = self.quantile(q)
+        for name in ds.data_vars:
+            ds[name].attrs["quantiles_from"] = "the successful runs, every step"
+        return ds
 
     # -- queries only some methods answer ---------------------------------------------------------
     def standard_error(self) -> xr.Dataset:
@@ -182,11 +224,13 @@ class Result:
             exist.
 
         Booleans (``__deterministic``, ``__kept_terms``) are stored as int8; the ``term`` dim has
-        a string coordinate ``term_label``.
+        a string coordinate ``term_label``. Sampling methods store the quantiles of their runs at
+        every step; a PCE stores cheaper ones than :meth:`PCEResult.quantile` (see
+        :meth:`PCEResult._stored_quantiles`), and says how in the variables' attrs.
         """
         parts: dict[str, xr.Dataset] = {"mean": self.mean(), "std": self.std()}
         if len(quantiles):
-            parts["quantile"] = self.quantile(quantiles)
+            parts["quantile"] = self._stored_quantiles(quantiles)
         queries = ("standard_error", "sobol_first", "sobol_total", "loo_error", "deterministic")
         for query in (*queries, "kept_terms", "degree"):
             try:
@@ -209,6 +253,9 @@ class Result:
         for coord in (PARAMETER, "term_label"):
             if coord in out.coords:
                 out = out.assign_coords({coord: out[coord].astype(str)})
+        if "quantile" in parts and parts["quantile"].data_vars:
+            first = next(iter(parts["quantile"].data_vars.values()))
+            out.attrs["quantiles_from"] = first.attrs["quantiles_from"]
         out.attrs.update(
             {
                 "method": self.kind,
@@ -232,8 +279,10 @@ class SampleResult(Result):
     >>> r.sobol_first()
     Traceback (most recent call last):
     ...
-    uqmob.results.UnsupportedQuery: the monte-carlo method cannot answer sobol_first() (pce can)
+    uqmob.results.UnsupportedQuery: the monte-carlo method cannot answer sobol_first(); pce can
     """
+
+    KINDS = ("monte-carlo", "latin-hypercube")
 
     def __init__(self, kind: str, samples: xr.Dataset, n_runs: int, n_failed: int, settings: dict) -> None:
         super().__init__(kind, n_runs, n_failed, list(samples.data_vars), settings)
@@ -261,11 +310,31 @@ class SampleResult(Result):
         return ss.standard_error(self.samples)
 
     def quantile(self, q: float | Sequence[float]) -> xr.Dataset:
-        return ss.sample_quantile(self.samples, q)
+        return ss.sample_quantile(self.samples, quantile_levels(q).tolist())
 
     def probability_above(self, name: str, threshold: float) -> xr.DataArray:
         self._check_output(name)
         return (self.samples[name] > threshold).mean(SAMPLE).assign_attrs(units="1")
+
+
+#: Surrogate samples behind the quantiles :meth:`Result.to_dataset` stores for a PCE (setting
+#: ``stored_quantile_samples``): the 5 % quantile of a normal output to about 0.02 std.
+STORED_QUANTILE_SAMPLES = 10_000
+#: Time steps at which a PCE's stored quantiles are computed (setting ``stored_quantile_steps``).
+STORED_QUANTILE_STEPS = 101
+
+
+def thinned_steps(n_steps: int, max_steps: int | None) -> np.ndarray:
+    """At most ``max_steps`` evenly spaced step indices of ``0..n_steps-1``, first and last included.
+
+    Examples
+    --------
+    >>> thinned_steps(11, 3).tolist(), thinned_steps(4, 10).tolist(), thinned_steps(3, None).tolist()
+    ([0, 5, 10], [0, 1, 2, 3], [0, 1, 2])
+    """
+    if max_steps is None or n_steps <= max_steps:
+        return np.arange(n_steps)
+    return np.unique(np.round(np.linspace(0, n_steps - 1, max_steps)).astype(int))
 
 
 class PCEResult(Result):
@@ -277,6 +346,8 @@ class PCEResult(Result):
     degree per output variable (default: the ``order`` setting) and ``n_candidates`` how many
     candidate terms the fit chose from (default: the basis size).
     """
+
+    KINDS = ("pce",)
 
     def __init__(
         self,
@@ -306,6 +377,9 @@ class PCEResult(Result):
         self.n_candidates = basis.n_terms if n_candidates is None else int(n_candidates)
         self.quantile_samples = int(settings.get("quantile_samples", 100_000))
         self.quantile_seed = int(settings.get("quantile_seed", 0))
+        self.stored_quantile_samples = int(settings.get("stored_quantile_samples", STORED_QUANTILE_SAMPLES))
+        steps = settings.get("stored_quantile_steps", STORED_QUANTILE_STEPS)
+        self.stored_quantile_steps = None if steps is None else int(steps)
 
     @cached_property
     def _variance(self) -> np.ndarray:
@@ -395,11 +469,47 @@ class PCEResult(Result):
         self, q: float | Sequence[float], n_samples: int | None = None, seed: int | None = None
     ) -> xr.Dataset:
         """Quantiles from ``n_samples`` Monte Carlo samples of the surrogate (default: the method's
-        ``quantile_samples`` and ``quantile_seed`` settings)."""
-        levels = np.atleast_1d(np.asarray(q, dtype=float))
+        ``quantile_samples`` and ``quantile_seed`` settings): the empirical quantiles of those
+        samples (numpy's ``"linear"`` rule) at every step."""
+        levels = quantile_levels(q)
         xi = self._surrogate_points(n_samples, seed)
         values = psur.quantiles(self.basis, self._c, xi, levels)
         return self.layout.unstack(values, lead=(QUANTILE, levels))
+
+    def _stored_quantiles(self, q: Sequence[float]) -> xr.Dataset:
+        """Quantiles for storage: from ``stored_quantile_samples`` surrogate samples (seed
+        ``quantile_seed``), at ``stored_quantile_steps`` evenly spaced steps of the ``time`` dim
+        (first and last included; all when ``None`` or when there are fewer), NaN at the others.
+
+        :meth:`quantile` at 10^5 samples and every step took 64 s for 5 outputs x 2000 steps and
+        would take a quarter of an hour at 20 x 10,000: too much for a by-product of every study.
+        """
+        levels = quantile_levels(q)
+        selected = np.zeros(self.layout.n_columns, dtype=bool)
+        for sl, template in zip(self.layout.slices, self.layout.templates, strict=True):
+            block = np.zeros(template.shape, dtype=bool)
+            if TIME in template.dims:
+                axis = template.dims.index(TIME)
+                steps = thinned_steps(template.shape[axis], self.stored_quantile_steps)
+                block[(slice(None),) * axis + (steps,)] = True
+            else:
+                block[...] = True
+            selected[sl] = block.ravel()
+        columns = np.flatnonzero(selected)
+        xi = self._surrogate_points(self.stored_quantile_samples, self.quantile_seed)
+        values = np.full((len(levels), self.layout.n_columns), np.nan)
+        values[:, columns] = psur.quantiles(self.basis, self._c[:, columns], xi, levels)
+        ds = self.layout.unstack(values, lead=(QUANTILE, levels))
+        where = "every step"
+        if self.stored_quantile_steps is not None:
+            where = (
+                f"at most {self.stored_quantile_steps} evenly spaced steps of '{TIME}' (first and last "
+                "included), NaN at the others"
+            )
+        how = f"{self.stored_quantile_samples} surrogate samples (seed {self.quantile_seed}), {where}"
+        for name in ds.data_vars:
+            ds[name].attrs["quantiles_from"] = how
+        return ds
 
     def probability_above(
         self, name: str, threshold: float, n_samples: int | None = None, seed: int | None = None
@@ -418,6 +528,7 @@ class PCEResult(Result):
         missing = [name for name in self.space.names if name not in points]
         if missing:
             raise UserInputError(f"surrogate points lack parameters {missing}; need {list(self.space.names)}")
+        self.space.check_support(points, "surrogate points")
         xi = self.space.to_standard(points)
         values = psur.evaluate(self.basis, self._c, xi)
         coord = points[SAMPLE].values if SAMPLE in points.coords else np.arange(xi.shape[1])

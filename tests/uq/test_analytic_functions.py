@@ -125,6 +125,89 @@ def test_pce_of_linear_and_product_models_with_normal_inputs(design: str) -> Non
     assert float(result.cov("linear", "product")) == pytest.approx(3 * (-2.0) * 0.25 + 1.0 * 2.25, rel=1e-12)
 
 
+#: y = exp(a . xi) of standardised normal inputs: lognormal, with every moment and index in closed form.
+EXP_A = np.array([0.6, 0.4, 0.2])
+EXP_SPACE = ParameterSpace.from_mapping(
+    {
+        "p0": {"distribution": "normal", "mean": 2.0, "std": 0.5},
+        "p1": {"distribution": "normal", "mean": -1.0, "std": 3.0},
+        "p2": {"distribution": "normal", "mean": 0.0, "std": 1.0},
+    }
+)
+
+
+def _exponential(design: xr.Dataset) -> xr.Dataset:
+    xi = np.stack(
+        [(design[p.name].values - p.numbers["mean"]) / p.numbers["std"] for p in EXP_SPACE.parameters]
+    )
+    return xr.Dataset({"y": ("sample", np.exp(EXP_A @ xi), {"units": "1"})})
+
+
+def _exponential_exact() -> dict:
+    s2 = float(EXP_A @ EXP_A)
+    variance = np.exp(s2) * (np.exp(s2) - 1)
+    first = (np.exp(EXP_A**2) - 1) / (np.exp(s2) - 1)
+    total = (np.exp(s2) - np.exp(s2 - EXP_A**2)) / (np.exp(s2) - 1)
+    raw = [np.exp(k**2 * s2 / 2) for k in range(5)]  # E[y^k] of the lognormal
+    m = raw[1]
+    fourth = raw[4] - 4 * m * raw[3] + 6 * m**2 * raw[2] - 3 * m**4
+    return {"mean": np.exp(s2 / 2), "variance": variance, "first": first, "total": total, "mu4": fourth}
+
+
+def test_pce_of_an_exponential_of_normal_inputs_lands_within_its_loo_error() -> None:
+    """Hermite truncation error is real here (no polynomial is exact), and the LOO error bounds it.
+
+    With ``e = y_pce - y`` of relative mean square ``eps = E[e^2] / Var y`` (which the LOO error
+    estimates), the mean is off by at most ``sqrt(eps Var)``, and so is the standard deviation and the
+    square root of every partial variance (each is the norm of a projection of ``y``, and
+    projections shrink ``e``); the tolerance is 3 of those, for the LOO estimate's own scatter
+    (measured over seeds and degrees 4-6, the mean was off by 0.01-0.15 of ``sqrt(loo Var)``).
+    """
+    exact = _exponential_exact()
+    method = make_method("pce", EXP_SPACE, order=6, design="latin-hypercube")  # 84 terms, 168 runs
+    design = method.design(seed=2)
+    result = method.analyze(design, _exponential(design))
+    loo = float(result.loo_error()["y"])
+    # The degree-6 truncation leaves a relative variance sum_{k>4} |a|^(2k)/k! / (e^|a|^2 - 1).
+    s2 = float(EXP_A @ EXP_A)
+    truncation = sum(s2**k / np.prod(np.arange(1.0, k + 1)) for k in range(7, 40)) / (np.exp(s2) - 1)
+    fresh = make_method("monte-carlo", EXP_SPACE, samples=20_000).design(seed=7)
+    error = result.surrogate(fresh)["y"].values - _exponential(fresh)["y"].values
+    actual = float(np.mean(error**2)) / exact["variance"]
+    # No degree-6 polynomial beats the projection; the LOO error, from 168 runs that rarely reach
+    # the tails where a lognormal's error lives, estimates the actual error to within ~20x.
+    assert truncation <= actual and actual / 30 < loo < 30 * actual, (truncation, actual, loo)
+    bound = 3 * np.sqrt(loo * exact["variance"])
+    assert abs(float(result.mean()["y"]) - exact["mean"]) < bound
+    assert abs(float(result.std()["y"]) - np.sqrt(exact["variance"])) < bound
+    for query, key in ((result.sobol_first, "first"), (result.sobol_total, "total")):
+        partial = np.sqrt(query()["y"].values * float(result.var()["y"]))
+        np.testing.assert_array_less(np.abs(partial - np.sqrt(exact[key] * exact["variance"])), bound)
+    # Not vacuous: the bound is a small fraction of what it bounds.
+    assert bound < 0.02 * np.sqrt(exact["variance"]), (bound, loo)
+
+
+@pytest.mark.parametrize("kind", ["monte-carlo", "latin-hypercube"])
+def test_sampling_of_an_exponential_of_normal_inputs_lands_within_its_standard_error(kind: str) -> None:
+    exact = _exponential_exact()
+    n = 20_000
+    method = make_method(kind, EXP_SPACE, samples=n)
+    design = method.design(seed=3)
+    result = method.analyze(design, _exponential(design))
+    # 4 standard errors: a false alarm probability of 6e-5 each (LHS only does better).
+    assert abs(float(result.mean()["y"]) - exact["mean"]) < 4 * float(result.standard_error()["y"])
+    variance_error = np.sqrt((exact["mu4"] - exact["variance"] ** 2) / n)
+    assert abs(float(result.var()["y"]) - exact["variance"]) < 4 * variance_error
+    q = result.quantile([0.05, 0.95])["y"].values
+    # y is lognormal with log-std |a|: its quantiles are exp(|a| z_q); the quantile's standard
+    # error is sqrt(q (1 - q) / n) / density.
+    log_std = np.sqrt(float(EXP_A @ EXP_A))
+    z = np.array([-1.6448536269514722, 1.6448536269514722])
+    truth = np.exp(log_std * z)
+    density = np.exp(-(z**2) / 2) / np.sqrt(2 * np.pi) / (log_std * truth)
+    np.testing.assert_array_less(np.abs(q - truth), 4 * np.sqrt(0.05 * 0.95 / n) / density)
+
+
 @pytest.mark.parametrize("kind", ["monte-carlo", "latin-hypercube"])
 def test_sampling_error_of_the_mean_shrinks_like_one_over_sqrt_n(kind: str) -> None:
     space = _linear_product_space()

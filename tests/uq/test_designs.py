@@ -103,3 +103,17 @@ def test_design_errors_are_user_errors() -> None:
         make_design("srsm", MIXED, 10, seed=0, order=2)
     with pytest.raises(UserInputError, match="n = 0"):
         make_design("monte-carlo", MIXED, 0, seed=0)
+    for kind in DESIGN_KINDS:
+        with pytest.raises(UserInputError) as info:
+            make_design(kind, MIXED, 20, seed=-1, order=2)
+        assert str(info.value) == f"{kind} design: seed = -1: must be an integer >= 0"
+    with pytest.raises(UserInputError) as info:
+        make_design("srsm", MIXED, 20, seed=0, order=-1)
+    assert (
+        str(info.value) == "srsm design: order = -1: must be an integer >= 1 (the expansion's total degree)"
+    )
+    with pytest.raises(UserInputError) as info:
+        make_design("sobol", MIXED, 2.5, seed=1.5)
+    assert str(info.value) == (
+        "sobol design: design size n = 2.5: must be an integer >= 1; seed = 1.5: must be an integer >= 0"
+    )

@@ -98,15 +98,22 @@ def test_monte_carlo_lhs_and_pce_agree_and_share_one_api() -> None:
         assert float(result.probability_above("x", 5.0).isel(time=-1)) == pytest.approx(0.5, abs=0.03)
     pce = results["pce"]
     assert float(pce.mean()["stuck"]) == pytest.approx(float(results["monte-carlo"].mean()["stuck"]), abs=0.1)
-    with pytest.raises(UnsupportedQuery, match="monte-carlo method cannot answer sobol_total"):
+    with pytest.raises(UnsupportedQuery) as info:
         results["monte-carlo"].sobol_total()
-    for query in ("loo_error", "sobol_first", "deterministic"):
-        with pytest.raises(UnsupportedQuery, match=f"latin-hypercube method cannot answer {query}"):
+    assert str(info.value) == "the monte-carlo method cannot answer sobol_total(); pce can"
+    for query in ("loo_error", "sobol_first", "deterministic", "kept_terms", "degree", "coefficients"):
+        with pytest.raises(UnsupportedQuery) as info:
+            getattr(results["latin-hypercube"], query)
             getattr(results["latin-hypercube"], query)()
-    with pytest.raises(UnsupportedQuery):
+        assert str(info.value) == f"the latin-hypercube method cannot answer {query}(); pce can"
+    with pytest.raises(UnsupportedQuery) as info:
         results["latin-hypercube"].surrogate(SPACE.to_dataset(np.zeros((2, 1))))
-    with pytest.raises(UnsupportedQuery, match="pce method cannot answer standard_error"):
+    assert str(info.value) == "the latin-hypercube method cannot answer surrogate(); pce can"
+    with pytest.raises(UnsupportedQuery) as info:
         pce.standard_error()
+    assert str(info.value) == (
+        "the pce method cannot answer standard_error(); monte-carlo and latin-hypercube can"
+    )
     with pytest.raises(UserInputError, match="unknown output 'z'"):
         pce.cov("x", "z")
 
@@ -128,14 +135,27 @@ def test_deterministic_outputs_report_nan_sobol_indices() -> None:
     method = make_method("pce", SPACE, order=2)
     design = method.design(0)
     outputs = _rover_like(design)
-    outputs["constant"] = ("sample", np.full(design.sizes["sample"], 3.0), {"units": "m"})
-    result = method.analyze(design, outputs)
-    assert bool(result.deterministic()["constant"])
-    assert bool(result.deterministic()["x"].isel(time=0)) and not result.deterministic()["x"].isel(time=1)
-    assert (
-        np.isnan(result.sobol_first()["constant"]).all() and np.isnan(result.sobol_total()["x"][:, 0]).all()
+    n = design.sizes["sample"]
+    noise = 1e-17 * np.random.default_rng(4).normal(size=n)
+    outputs["constant"] = ("sample", np.full(n, 3.0), {"units": "m"})
+    # 0.1 is not a binary fraction: its mean over the runs is not 0.1, its "spread" not 0.
+    outputs["tenth"] = ("sample", np.full(n, 0.1), {"units": "m"})
+    # x at t = 0 plus float noise: zero next to the path's metres.
+    outputs["x_noisy"] = outputs["x"] + xr.DataArray(noise, dims="sample") * xr.DataArray(
+        [1, 0, 0, 0, 0, 0], dims="time"
     )
-    assert np.isfinite(result.sobol_total()["x"][:, 1:]).all()
+    result = method.analyze(design, outputs)
+    deterministic, loo = result.deterministic(), result.loo_error()
+    for name in ("constant", "tenth"):
+        assert bool(deterministic[name]) and np.isnan(loo[name])
+        assert np.isnan(result.sobol_first()[name]).all() and np.isnan(result.sobol_total()[name]).all()
+    for name in ("x", "x_noisy"):
+        assert (
+            bool(deterministic[name].isel(time=0)) and not deterministic[name].isel(time=slice(1, None)).any()
+        )
+        assert np.isnan(result.sobol_total()[name][:, 0]).all() and np.isnan(loo[name].isel(time=0))
+        assert np.isfinite(result.sobol_total()[name][:, 1:]).all()
+        assert (loo[name].isel(time=slice(1, None)) < 1e-20).all()
     first_x = result.sobol_first()["x"].isel(time=-1)
     np.testing.assert_allclose(first_x.values, [0.8, 0.2], atol=1e-12)  # shares 0.1^2 : 0.05^2
 
@@ -163,6 +183,79 @@ def test_to_dataset_is_netcdf_safe_and_round_trips(tmp_path) -> None:
         assert back["x__mean"].attrs["units"] == "m"
 
 
+def test_stored_quantiles_are_thinned_in_time_and_say_how() -> None:
+    settings = {"stored_quantile_samples": 500, "stored_quantile_steps": 5, "quantile_seed": 3}
+    method = make_method("pce", SPACE, **settings)
+    design = method.design(0)
+    result = method.analyze(design, _rover_like(design, n_time=41))
+    stored = result.to_dataset(quantiles=(0.05, 0.95))["x__quantile"]
+    steps = [0, 10, 20, 30, 40]
+    assert stored.dims == ("quantile", "time") and stored.sizes["time"] == 41
+    computed = ~np.isnan(stored).any("quantile")
+    assert np.flatnonzero(computed.values).tolist() == steps
+    # Exactly the surrogate quantiles of the stored sample size and seed, at those steps.
+    exact = result.quantile([0.05, 0.95], n_samples=500, seed=3)["x"].isel(time=steps)
+    np.testing.assert_allclose(stored.isel(time=steps).values, exact.values, rtol=1e-13)
+    expected = "500 surrogate samples (seed 3), at most 5 evenly spaced steps of 'time'"
+    assert stored.attrs["quantiles_from"].startswith(expected)
+    everywhere = make_method("pce", SPACE, stored_quantile_steps=None, stored_quantile_samples=500)
+    ds = everywhere.analyze(design, _rover_like(design, n_time=41)).to_dataset()
+    assert not np.isnan(ds["x__quantile"]).any() and ds.attrs["quantiles_from"].endswith("every step")
+    sampled = make_method("latin-hypercube", SPACE, samples=30)
+    points = sampled.design(0)
+    ds = sampled.analyze(points, _rover_like(points, n_time=41)).to_dataset()
+    assert not np.isnan(ds["x__quantile"]).any() and "successful runs" in ds.attrs["quantiles_from"]
+
+
+def test_bad_queries_and_points_are_user_errors_naming_the_value() -> None:
+    pce = make_method("pce", SPACE)
+    design = pce.design(0)
+    results = [pce.analyze(design, _rover_like(design))]
+    mc = make_method("monte-carlo", SPACE, samples=20)
+    points = mc.design(0)
+    results.append(mc.analyze(points, _rover_like(points)))
+    for result in results:
+        for q, shown in (
+            (1.5, "quantile level 1.5"),
+            ([0.5, -0.1], "quantile level -0.1"),
+            ("median", "'median'"),
+        ):
+            with pytest.raises(UserInputError) as info:
+                result.quantile(q)
+            assert shown in str(info.value) and "[0, 1]" in str(info.value)
+    space = ParameterSpace.from_mapping(
+        {
+            "k": {"distribution": "lognormal", "mean": 1.0, "std": 0.2},
+            "u": {"distribution": "uniform", "lower": 0.0, "upper": 2.0},
+        }
+    )
+    method = make_method("pce", space)
+    design = method.design(0)
+    y = (3 * design["u"] + 0 * design["k"]).assign_attrs(units="1")
+    result = method.analyze(design, xr.Dataset({"y": y}))
+    # The support's bounds themselves are fine.
+    inside = xr.Dataset({"k": ("sample", [0.5, 1.5]), "u": ("sample", [0.0, 2.0])})
+    np.testing.assert_allclose(result.surrogate(inside)["y"].values, [0.0, 6.0], atol=1e-10)
+    for points, message in (
+        (
+            {"k": [0.5, -1.0], "u": [1.0, 1.0]},
+            "surrogate points: parameter 'k' = -1.0 (sample 1) is outside its support: x > 0 (lognormal)",
+        ),
+        (
+            {"k": [0.0, 1.0], "u": [1.0, 1.0]},
+            "surrogate points: parameter 'k' = 0.0 (sample 0) is outside its support: x > 0 (lognormal)",
+        ),
+        (
+            {"k": [1.0, 1.0, 1.0], "u": [2.5, 1.0, -1.0]},
+            "surrogate points: parameter 'u' = 2.5 (sample 0 and 1 more) is outside its support: "
+            "0 <= x <= 2 (uniform)",
+        ),
+    ):
+        with pytest.raises(UserInputError) as info:
+            result.surrogate(xr.Dataset({name: ("sample", v) for name, v in points.items()}))
+        assert str(info.value) == message
+
+
 @pytest.mark.parametrize(
     ("kind", "settings", "message"),
     [
@@ -177,6 +270,16 @@ def test_to_dataset_is_netcdf_safe_and_round_trips(tmp_path) -> None:
         ("pce", {"samples": 3}, "samples = 3: must be >= the 6 terms"),
         ("pce", {"fit": "omp", "samples": 2}, "samples = 2: must be >= 3 (a sparse fit"),
         ("pce", {"q_norm": 0}, "setting q_norm = 0: must be a number in (0, 1]"),
+        (
+            "pce",
+            {"stored_quantile_steps": 1},
+            "setting stored_quantile_steps = 1: must be an integer >= 2, or None",
+        ),
+        (
+            "pce",
+            {"stored_quantile_samples": 5},
+            "setting stored_quantile_samples = 5: must be an integer >= 10",
+        ),
         ("pce", {"q_norm": True}, "setting q_norm = True: must be a number in (0, 1]"),
         ("pce", {"max_order": 0}, "setting max_order = 0: must be an integer >= 1"),
         (
@@ -214,6 +317,8 @@ def test_method_plans_runs_and_designs() -> None:
         "q_norm": 1.0,
         "quantile_samples": 100_000,
         "quantile_seed": 0,
+        "stored_quantile_samples": 10_000,
+        "stored_quantile_steps": 101,
     }
     assert pce.n_runs == 12 and pce.design(0).sizes["sample"] == 12
     assert make_method("pce", SPACE, order=3, samples=25).n_runs == 25

@@ -133,10 +133,34 @@ def _fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
     with np.errstate(divide="ignore", invalid="ignore"):
         # With as many runs as terms the fit interpolates (h_ii = 1): LOO is undefined, NaN.
         loo_residual = np.where((1 - leverage)[:, None] > 1e-10, residual / (1 - leverage)[:, None], np.nan)
-        spread = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
-        loo = (loo_residual**2).sum(axis=0) / spread
-    loo = np.where(spread > 0, loo, np.nan)
-    return Fit(coefficients, loo)
+        loo = (loo_residual**2).sum(axis=0) / spread_about_mean(y)
+    return Fit(coefficients, np.where(constant_columns(y), np.nan, loo))
+
+
+#: Values within this many units in the last place of a column's magnitude count as equal.
+ROUNDOFF_ULPS = 8
+
+
+def constant_columns(y: np.ndarray) -> np.ndarray:
+    """Columns of ``y`` (runs x columns) whose values are equal up to round-off.
+
+    Their "spread" ``sum_i (y_i - mean y)^2`` is round-off of the mean (twelve copies of 0.1
+    do not average to 0.1), so a relative LOO error divided by it is garbage: it is NaN instead.
+    The range is compared with a few ulps of the column's magnitude; whether a column that does
+    vary is negligible next to its output variable is :func:`uqmob.pce.statistics.deterministic`.
+
+    Examples
+    --------
+    >>> constant_columns(np.array([[0.1, 1.0], [0.1, 2.0], [0.1, 3.0]])).tolist()
+    [True, False]
+    """
+    magnitude = np.abs(y).max(axis=0, initial=0.0)
+    return np.ptp(y, axis=0) <= ROUNDOFF_ULPS * np.finfo(float).eps * magnitude
+
+
+def spread_about_mean(y: np.ndarray) -> np.ndarray:
+    """``sum_i (y_i - mean y)^2`` per column: the denominator of the relative LOO error."""
+    return ((y - y.mean(axis=0)) ** 2).sum(axis=0)
 
 
 def _fit_lars(psi: np.ndarray, y: np.ndarray) -> Fit:

@@ -41,7 +41,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from sklearn.linear_model import orthogonal_mp
 
-from uqmob.pce.fit import Fit, single_blas_thread
+from uqmob.pce.fit import Fit, constant_columns, single_blas_thread, spread_about_mean
 from uqmob.pce.lar import lar_order
 
 #: A path step whose new column is this close to the span of the earlier ones adds no information.
@@ -143,7 +143,7 @@ def nested_loo(psi: np.ndarray, y: np.ndarray, corrected: bool = True) -> np.nda
     projections = q.T @ y  # (K, m)
     residual = y[None, :, :] - np.cumsum(q.T[:, :, None] * projections[:, None, :], axis=0)
     leverage = np.cumsum(q.T**2, axis=0)  # (K, n)
-    spread = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
+    spread = spread_about_mean(y)
     with np.errstate(divide="ignore", invalid="ignore"):
         loo = ((residual / (1 - leverage)[:, :, None]) ** 2).sum(axis=1) / spread
         interpolates = ~np.asarray((leverage < 1 - 1e-10).all(axis=1), dtype=bool)
@@ -154,7 +154,7 @@ def nested_loo(psi: np.ndarray, y: np.ndarray, corrected: bool = True) -> np.nda
             trace = np.cumsum((r_inverse**2).sum(axis=0))
             loo = loo * correction_factor(n, np.arange(1, k_max + 1), trace)[:, None]
     loo[singular] = np.inf
-    return np.where(spread > 0, loo, np.nan)
+    return np.where(constant_columns(y), np.nan, loo)
 
 
 def _centred_unit(psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -242,7 +242,7 @@ def best_prefix(psi_ordered: np.ndarray, y: np.ndarray) -> tuple[int, np.ndarray
     their variance (a single column is just its own LOO error).
     """
     loo = nested_loo(psi_ordered, y)
-    spread = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
+    spread = np.where(constant_columns(y), 0.0, spread_about_mean(y))
     if not (spread > 0).any():
         return 1, loo[0]
     total = (np.nan_to_num(loo, nan=0.0, posinf=np.inf) * spread).sum(axis=1)
@@ -288,9 +288,10 @@ def _fit_path(psi: np.ndarray, y: np.ndarray, terms_of: PathFunction) -> SparseF
     kept = np.zeros((p, m), dtype=bool)
     loo = np.full(m, np.nan)
     max_terms = max_path_terms(n, p)
+    constant = constant_columns(y)
     for j in range(m):
         terms = np.zeros(1, dtype=int)
-        if max_terms > 0 and np.ptp(y[:, j]) > 0:
+        if max_terms > 0 and not constant[j]:
             terms = terms_of(psi, y[:, j], max_terms)[: max_terms + 1]
         k, column_loo = best_prefix(psi[:, terms], y[:, j : j + 1])
         chosen = terms[:k]

@@ -16,13 +16,17 @@ the number of time steps, unlike chaospy's symbolic ``Cov`` which is O(T^2).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 import xarray as xr
 
 from uqmob.contract import TERM
 
-#: An output whose PCE standard deviation is below this fraction of its magnitude is deterministic.
-DETERMINISTIC_RTOL = 1e-9
+#: A column whose values over the runs span at most this fraction of its output variable's
+#: largest magnitude is deterministic: 1e-12 is ~4500 ulps, above round-off, and far below any
+#: spread worth a Sobol index (a 1 um spread on a 1 km coordinate is 1e-9).
+DETERMINISTIC_RTOL = 1e-12
 
 
 def mean(coefficients: np.ndarray) -> np.ndarray:
@@ -47,13 +51,32 @@ def variance(coefficients: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->j", coefficients[1:], coefficients[1:])
 
 
-def deterministic(coefficients: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """Columns whose PCE std is negligible next to ``scale`` (the outputs' largest magnitude).
+def deterministic(y: np.ndarray, slices: Sequence[slice]) -> np.ndarray:
+    """Columns that do not vary over the runs, next to the scale of their whole output variable.
 
-    Such outputs (e.g. the fixed initial state at ``t = 0``) carry only round-off variance, whose
-    Sobol indices would be noise.
+    ``y`` is ``(n_runs, n_columns)``, ``slices`` the columns of each output variable
+    (:class:`uqmob.pce.fit.ColumnLayout`). A column is deterministic when its range over the runs
+    is at most :data:`DETERMINISTIC_RTOL` times its variable's scale, the largest magnitude over
+    all the variable's columns (time steps, wheels). Measuring a column against its own size
+    would call float noise on a zero (the fixed state at ``t = 0``) a spread, and a tiny real
+    spread on a large value negligible; the variable's scale does neither. (The scale is at least
+    the column's own magnitude, so the threshold is never below round-off of the column.)
+
+    Such outputs get NaN Sobol indices and a NaN LOO error instead of ratios of round-off.
+
+    Examples
+    --------
+    >>> t = np.array([0.0, 1.0, 2.0])
+    >>> y = np.outer([1.0, 2.0, 3.0], t) + np.array([[1e-17], [0.0], [-1e-17]])
+    >>> deterministic(y, [slice(0, 3)]).tolist()
+    [True, False, False]
     """
-    return np.sqrt(variance(coefficients)) <= DETERMINISTIC_RTOL * scale
+    spread = np.ptp(y, axis=0)
+    magnitude = np.abs(y).max(axis=0, initial=0.0)
+    scale = np.empty_like(magnitude)
+    for sl in slices:
+        scale[sl] = magnitude[sl].max(initial=0.0)
+    return spread <= DETERMINISTIC_RTOL * scale
 
 
 def sobol_indices(coefficients: np.ndarray, mask: np.ndarray, is_deterministic: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from uqmob.pce.fit import single_blas_thread
+from uqmob.pce.fit import constant_columns, single_blas_thread, spread_about_mean
 from uqmob.pce.sparse import (
     DEPENDENT_RTOL,
     SparseFit,
@@ -156,11 +156,11 @@ def _fit_shared(psi: np.ndarray, y: np.ndarray, energy: float) -> SparseFit:
     coefficients[chosen] = solve_triangular(r, projections)
     residual = y - q @ projections
     leverage = (q**2).sum(axis=1)
-    spread = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
+    spread = spread_about_mean(y)
     trace = float((solve_triangular(r, np.eye(k)) ** 2).sum())
     with np.errstate(divide="ignore", invalid="ignore"):
         loo = ((residual / (1 - leverage)[:, None]) ** 2).sum(axis=0) / spread
     loo = loo * correction_factor(n, np.array(k), np.array(trace))
     kept = np.zeros((p, m), dtype=bool)
     kept[chosen] = True
-    return SparseFit(coefficients, np.where(spread > 0, loo, np.nan), kept)
+    return SparseFit(coefficients, np.where(constant_columns(y), np.nan, loo), kept)
