@@ -3,14 +3,18 @@
 1. Fit an order-2 PCE to 12 runs x 20 output variables x 10,000 time steps, then mean, std, the x-y
    covariance and the 68 %/95 % ellipses at every step (target: <= 0.5 s together).
 2. 10^6 surrogate evaluations of (x, y) at 600 time steps, reduced on the fly to exceedance
-   probabilities in blocks of bounded memory (target: <= 5 s), with the peak memory traced.
-3. For reference: quantiles of (x, y) at 600 steps from 10^5 surrogate samples.
+   probabilities in blocks of bounded memory (target: <= 5 s), with the peak memory traced and the
+   CPU time of all threads (``time.process_time``), which a loaded machine does not inflate.
+3. For reference: quantiles of (x, y) at 600 steps from 10^5 surrogate samples (``quantile()``).
+4. ``Result.to_dataset()`` as the study runner calls it after every method: 5 variables x 2000
+   steps (64 s before stored quantiles were thinned) and the fit benchmark's 20 x 10,000.
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import time
 import tracemalloc
 from pathlib import Path
 
@@ -64,7 +68,7 @@ def fit_and_statistics() -> float:
     return best_time(run)
 
 
-def surrogate_million() -> tuple[float, float]:
+def surrogate_million() -> tuple[float, float, float]:
     method = make_method("pce", SPACE, order=2)
     design = method.design(seed=0)
     result = method.analyze(design, synthetic_outputs(design, 600, 2))
@@ -73,12 +77,16 @@ def surrogate_million() -> tuple[float, float]:
         result.probability_above("x", 5.0, n_samples=1_000_000, seed=1)
         result.probability_above("y", 0.0, n_samples=1_000_000, seed=1)
 
+    run()  # compile the numba kernel (cached on disk afterwards)
     seconds = best_time(run, repeat=2)
+    cpu = time.process_time()
+    run()
+    cpu = time.process_time() - cpu
     tracemalloc.start()
     run()
     peak = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
-    return seconds, peak
+    return seconds, cpu, peak
 
 
 def quantiles_reference() -> float:
@@ -88,22 +96,37 @@ def quantiles_reference() -> float:
     return best_time(lambda: result.quantile([0.05, 0.5, 0.95], n_samples=100_000), repeat=2)
 
 
+def to_dataset_time(n_vars: int, n_time: int) -> float:
+    method = make_method("pce", SPACE, order=2)
+    design = method.design(seed=0)
+    result = method.analyze(design, synthetic_outputs(design, n_time, n_vars))
+    return best_time(result.to_dataset, repeat=2)
+
+
 def main() -> None:
     fit = fit_and_statistics()
-    million, peak = surrogate_million()
+    million, cpu, peak = surrogate_million()
     quant = quantiles_reference()
+    store_small = to_dataset_time(5, 2000)
+    store_large = to_dataset_time(20, 10_000)
     rows = [
         row(
             "PCE fit 12 runs x 20 vars x 10k steps + mean/std/cov/ellipses", fit, "s", "<= 0.5 s", fit <= 0.5
         ),
         row("10^6 surrogate evaluations of (x, y) at 600 steps", million, "s", "<= 5 s", million <= 5.0),
+        row("  CPU time of those evaluations (all threads)", cpu, "s", "", None),
         row("  peak traced memory of those evaluations", peak, "MiB", "bounded", None),
         row("quantiles of (x, y) at 600 steps from 10^5 surrogate samples", quant, "s", "", None),
+        row("to_dataset() of 12 runs x 5 vars x 2000 steps (stored statistics)", store_small, "s", "", None),
+        row("to_dataset() of 12 runs x 20 vars x 10k steps", store_large, "s", "", None),
     ]
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     notes = (
         "2 normal inputs, order-2 PCE (6 terms), synthetic smooth time series; the 10^6 evaluations are "
-        "reduced on the fly to P(x > 5 m) and P(y > 0) by a fused numba kernel (2 threads). "
+        "reduced on the fly to P(x > 5 m) and P(y > 0) by a fused numba kernel (2 threads; before this "
+        "kernel's rewrite: 12.2 s). to_dataset() stores PCE quantiles from 10^4 surrogate samples at 101 "
+        "steps (settings stored_quantile_samples, stored_quantile_steps); before: 10^5 samples at every "
+        "step, 64 s for 5 vars x 2000 steps. "
         f"Load average while measuring (1, 5, 15 min) on this 2-core machine: {load}; "
         "other helpers' jobs were running, so wall times are pessimistic."
     )

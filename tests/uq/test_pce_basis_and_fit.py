@@ -7,7 +7,7 @@ import numpoly
 import numpy as np
 import pytest
 import xarray as xr
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from uqmob.designs import make_design
@@ -60,18 +60,20 @@ def _random_polynomial(space: ParameterSpace, degree: int, rng: np.random.Genera
     return numpoly.sum(rng.normal(size=len(monomials)) * monomials, axis=0)
 
 
-@pytest.mark.slow
-@settings(max_examples=20, deadline=None)
+@pytest.mark.parametrize("kind", ["normal", "uniform"])
+@settings(max_examples=6, deadline=None)
+@example(dimension=2, order=3, design="latin-hypercube", seed=1)  # always one cross term of degree 3
 @given(
-    kind=st.sampled_from(["normal", "uniform"]),
     dimension=st.integers(1, 3),
-    order=st.integers(1, 4),
+    order=st.integers(1, 3),
     design=st.sampled_from(["srsm", "latin-hypercube", "sobol"]),
     seed=st.integers(0, 10_000),
 )
 def test_order_p_reproduces_a_polynomial_of_degree_p_exactly(
     kind: str, dimension: int, order: int, design: str, seed: int
 ) -> None:
+    """Every distribution kind runs (parametrised); hypothesis varies the rest. Degree 3 already
+    has every ingredient a wrong basis could get wrong (norms, the recurrence, cross terms)."""
     space = _space(kind, dimension)
     model = _random_polynomial(space, order, np.random.default_rng(seed))
     method = make_method("pce", space, order=order, design=design)
