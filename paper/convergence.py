@@ -4,7 +4,8 @@ The paper's Table III compares methods at fixed, different budgets (500, 100 and
 comparison is the error each method makes for a given number of model runs. For one paper case this
 module builds one study with
 
-- a reference Monte Carlo of ``reference_samples`` runs;
+- a reference Monte Carlo of ``reference_samples`` runs, summarised by an order-6 PCE regression on
+  those same runs (far less noisy than their sample mean and std; its LOO error is reported);
 - Monte Carlo and Latin hypercube at each budget, ``replicates`` times with independent seeds;
 - PCE of orders 1 to 4 on the SRSM collocation design (2 x terms runs each);
 
@@ -29,11 +30,15 @@ import xarray as xr
 
 from uqmob.contract import SAMPLE, STATUS, TIME, failure_reasons
 from uqmob.executors import Executor
+from uqmob.methods import make_method
 from uqmob.pce.basis import number_of_terms
 from uqmob.results import Result
 from uqmob.runner import BOOKKEEPING, BatchTask, analysis_outputs, simulate_batch
 from uqmob.store import RunCache, canonical_json, run_context, run_keys
 from uqmob.study import Study, parse_study
+
+#: Degree of the PCE regression that summarises the reference runs.
+REFERENCE_ORDER = 6
 
 QUANTITIES = ("mean_position_m", "std_x_rel", "std_y_rel", "semi_major_rel", "semi_minor_rel")
 
@@ -197,7 +202,20 @@ def run_convergence(
     runs = simulate_pooled(study, designs, out_dir, executor, batch_size)
     results = {name: methods[name].analyze(designs[name], runs[name]) for name in designs}
     ref_result = results.pop("reference")
-    ref = final_position_statistics(ref_result)
+    # The plain sample statistics of the reference carry its own Monte Carlo noise (a standard
+    # error of a few mm on the mean position), which would hide the errors we want to compare.
+    # The same reference runs summarised by a high-order PCE regression are far more precise for
+    # these smooth outputs; its leave-one-out error says how faithful it is.
+    surrogate_ref = make_method(
+        "pce",
+        study.parameter_space(),
+        order=REFERENCE_ORDER,
+        design="monte-carlo",
+        samples=plan.reference_samples,
+    ).analyze(designs["reference"], runs["reference"])
+    ref = final_position_statistics(surrogate_ref)
+    sample_ref = final_position_statistics(ref_result)
+    loo = surrogate_ref.loo_error().isel({TIME: -1})
     rows: dict[tuple[str, int], list[dict[str, float]]] = {}
     for name, result in results.items():
         family, _ = method_family(name)
@@ -217,6 +235,9 @@ def run_convergence(
         coords={"family": families, "runs": budgets},
     )
     ds.attrs["reference_standard_error_m"] = math.hypot(ref["std_x"], ref["std_y"]) / math.sqrt(n_ref)
+    ds.attrs["reference_order"] = REFERENCE_ORDER
+    ds.attrs["reference_loo_error"] = max(float(loo["x"]), float(loo["y"]))
+    ds.attrs["reference_sample_vs_pce_m"] = math.hypot(sample_ref["x"] - ref["x"], sample_ref["y"] - ref["y"])
     ds.attrs["reference_runs"] = n_ref
     ds.attrs["replicates"] = plan.replicates
     ds.attrs["total_runs"] = int(sum(d.sizes[SAMPLE] for d in designs.values()))

@@ -213,7 +213,12 @@ def convergence_figure(cases: list[CaseResult], path: Path) -> None:
                 style = "o" if str(family).startswith("pce") else "o-"
                 ax.loglog(ds["runs"].values[ok], np.maximum(err.values[ok], 1e-12), style, label=str(family))
             if q == "mean_position_m":
-                ax.axhline(ds.attrs["reference_standard_error_m"], color="0.6", ls=":", label="reference SE")
+                ax.axhline(
+                    ds.attrs["reference_standard_error_m"],
+                    color="0.6",
+                    ls=":",
+                    label="sample-mean SE of the reference",
+                )
             ax.set_xlabel("model runs")
             ax.set_ylabel(label)
             ax.set_title(CASES[case.key]["title"], fontsize=10)
@@ -316,10 +321,13 @@ def write_document(cases: list[CaseResult], docs: Path, elapsed_s: float, quick:
     lines += [
         "## Convergence: error against a large Monte Carlo reference, by number of runs",
         "",
-        "Each case: a reference Monte Carlo, Monte Carlo and Latin hypercube at each budget with independent",
-        "seeds (RMS error over the replicates), and PCE of orders 1–4 on the SRSM design (2 × terms runs).",
-        "The dotted line is the reference's own standard error of the mean position: errors of the mean",
-        "below it are not resolved.",
+        "Each case: a reference of 2000 Monte Carlo runs; Monte Carlo and Latin hypercube at each budget",
+        "with independent seeds (RMS error over the replicates); PCE of orders 1–4 on the SRSM design",
+        "(2 × terms runs). The plain sample mean of the reference has a standard error of a few mm (the",
+        "dotted line), larger than the errors being compared, so the reference values are those of an",
+        "order-6 PCE regression on the same 2000 runs: for these smooth outputs its error is far smaller",
+        "(its leave-one-out error is given per case, and its mean agrees with the plain sample mean",
+        "within the sample's standard error).",
         "",
         "![convergence](figures/paper/convergence.png)",
         "",
@@ -329,10 +337,13 @@ def write_document(cases: list[CaseResult], docs: Path, elapsed_s: float, quick:
         lines += [
             f"### {CASES[case.key]['title']}",
             "",
-            f"Reference: {ds.attrs['reference_runs']} Monte Carlo runs (standard error of the mean position "
-            f"{ds.attrs['reference_standard_error_m'] * 1000:.2f} mm); "
-            f"{ds.attrs['replicates']} replicates per "
-            f"budget; {ds.attrs['total_runs']} runs in all.",
+            f"Reference: {ds.attrs['reference_runs']} Monte Carlo runs (standard error of their sample mean "
+            f"position {ds.attrs['reference_standard_error_m'] * 1000:.2f} mm), summarised by an order-"
+            f"{ds.attrs['reference_order']} PCE with leave-one-out error "
+            f"{ds.attrs['reference_loo_error']:.1e}; "
+            f"its final mean position is {ds.attrs['reference_sample_vs_pce_m'] * 1000:.2f} mm from the "
+            f"sample mean. {ds.attrs['replicates']} replicates per budget; {ds.attrs['total_runs']} runs "
+            f"in all ({ds.attrs['failed_runs']} failed).",
             "",
             "| method | runs | mean position error [mm] | std(x) rel. error | std(y) rel. error |"
             " 95% semi-major rel. error | 95% semi-minor rel. error |",
@@ -380,7 +391,11 @@ def convergence_verdict(case: CaseResult) -> list[str]:
     for q, label in (("mean_position_m", "mean position"), ("std_x_rel", "std(x)"), ("std_y_rel", "std(y)")):
         p, l_ = float(pce[q]), float(lhs[q])
         word = "beats" if p <= l_ else "does **not** beat"
-        out.append(f"- {label}: PCE order 2 at 12 runs ({fmt(p)}) {word} LHS at 100 runs ({fmt(l_)}).")
+        scale, unit = (1000.0, " mm") if q == "mean_position_m" else (1.0, " relative")
+        out.append(
+            f"- {label}: PCE order 2 at 12 runs ({fmt(p * scale)}{unit}) {word} LHS at 100 runs "
+            f"({fmt(l_ * scale)}{unit})."
+        )
     need = runs_needed(ds, "std_y_rel", 0.02, ["monte-carlo", "latin-hypercube"])
     most = int(ds["runs"].max())
     out.append(
