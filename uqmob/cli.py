@@ -7,7 +7,10 @@ traceback, on stderr), 1 for a failure while running. See ``docs/cli.md``.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -64,7 +67,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``uqmob`` console script; returns the exit status."""
+    """Entry point of the ``uqmob`` console script; returns the exit status.
+
+    Set ``UQMOB_DEBUG=1`` to see the traceback of an internal error.
+    """
+    warnings.formatwarning = _one_line_warning
     try:
         return _dispatch(build_parser().parse_args(argv))
     except UserInputError as exc:
@@ -79,6 +86,33 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
+    except OSError as exc:  # a path the user gave (or the disk) said no: say which, no traceback
+        if os.environ.get("UQMOB_DEBUG") == "1":
+            traceback.print_exc()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"uqmob: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception as exc:  # a bug: a short message, the traceback on request
+        if os.environ.get("UQMOB_DEBUG") == "1":
+            traceback.print_exc()
+        print(
+            f"uqmob: internal error (please report; UQMOB_DEBUG=1 shows the traceback): "
+            f"{type(exc).__name__}: {exc}",
+            file=sys.stderr,
+        )
+        return EXIT_FAILURE
+
+
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    line: str | None = None,
+) -> str:
+    """Warnings as one line with no source line: they are messages for the user, not code."""
+    text = str(message)
+    return (text if text.startswith("uqmob") else f"uqmob: warning: {text}") + "\n"
 
 
 def _dispatch(args: argparse.Namespace) -> int:
@@ -130,7 +164,9 @@ def _run(args: argparse.Namespace) -> int:
     from uqmob.study import load_study
 
     study = load_study(args.study)
-    progress = None if args.quiet else _ProgressBar()
+    if args.out.exists() and not args.out.is_dir():
+        raise UserInputError(f"--out {args.out}: exists and is not a folder; give a folder (it is created)")
+    progress: Any = _Notes() if args.quiet else _ProgressBar()
     with make_executor(args.executor, args.workers, args.scheduler) as executor:
         print(
             f"uqmob: running {study.name!r} on {study.backend!r} with {executor.describe()}", file=sys.stderr
@@ -145,8 +181,7 @@ def _run(args: argparse.Namespace) -> int:
                 report=not args.no_report,
             )
         finally:
-            if progress is not None:
-                progress.stop()
+            progress.stop()
     for name, run in result.methods.items():
         print(
             f"{name}: {run.n_runs} runs ({run.failed_runs} failed, {run.reused_runs} reused from the cache), "
@@ -173,6 +208,21 @@ def _compare(args: argparse.Namespace) -> int:
 
     print(f"comparison: {write_comparison(args.dirs, args.out)}")
     return EXIT_OK
+
+
+class _Notes:
+    """No progress bar (``--quiet``), but the runner's notes still reach stderr."""
+
+    def start_method(self, name: str, total: int, reused: int) -> None: ...
+
+    def advance(self, runs: int) -> None: ...
+
+    def end_method(self, name: str) -> None: ...
+
+    def note(self, text: str) -> None:
+        print(f"uqmob: {text}", file=sys.stderr)
+
+    def stop(self) -> None: ...
 
 
 class _ProgressBar:
@@ -202,6 +252,9 @@ class _ProgressBar:
 
     def advance(self, runs: int) -> None:
         self._progress.advance(self._task, runs)
+
+    def note(self, text: str) -> None:
+        self._progress.console.print(f"uqmob: {text}", markup=False, highlight=False)
 
     def end_method(self, name: str) -> None:
         # repeated design points run once, so the count may stop short of the total

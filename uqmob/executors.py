@@ -25,6 +25,8 @@ from typing import Any
 from uqmob.errors import SimulationError, UserInputError
 
 EXECUTORS = ("serial", "process", "dask")
+#: How long a Dask scheduler given by address may take to have at least one worker, in seconds.
+WORKER_WAIT_S = 30.0
 
 
 def default_workers() -> int:
@@ -162,6 +164,7 @@ class DaskExecutor(Executor):
         try:
             if scheduler:
                 self._client = Client(scheduler, timeout="20s")
+                self._wait_for_workers(scheduler)
                 n = len(self._client.scheduler_info().get("workers", {}))
             else:
                 n = workers or default_workers()
@@ -174,10 +177,26 @@ class DaskExecutor(Executor):
                     env=WORKER_THREAD_ENVIRON,
                 )
                 self._client = Client(self._cluster)
-        except (OSError, TimeoutError) as exc:
-            raise UserInputError(f"--scheduler {scheduler!r}: cannot connect: {exc}") from exc
+        except (OSError, TimeoutError, ValueError) as exc:
+            if isinstance(exc, UserInputError):
+                raise
+            raise UserInputError(
+                f"--scheduler {scheduler!r}: cannot connect: {exc}"
+                + (" (an address looks like tcp://HOST:8786)" if isinstance(exc, ValueError) else "")
+            ) from exc
         super().__init__(n)
         self.scheduler = scheduler
+
+    def _wait_for_workers(self, scheduler: str) -> None:
+        """A scheduler without workers would take batches and never run them: fail instead."""
+        try:
+            self._client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError as exc:
+            self._client.close()
+            raise UserInputError(
+                f"--scheduler {scheduler!r}: no workers connected to {scheduler} within {WORKER_WAIT_S:g} s; "
+                "start some with `dask worker ADDRESS`"
+            ) from exc
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         from distributed import as_completed

@@ -33,6 +33,7 @@ Examples
 from __future__ import annotations
 
 import functools
+import inspect
 import json
 import math
 import platform
@@ -52,17 +53,20 @@ from uqmob.errors import SimulationError, StudyError, UserInputError, did_you_me
 from uqmob.executors import Executor, SerialExecutor
 from uqmob.store import (
     RUN_KEY,
+    RUNS_DIR,
     RunCache,
     canonical_json,
     fill_missing_outputs,
     has_outputs,
     method_path,
     read_method_file,
+    remove_stale_temporaries,
     run_context,
     run_keys,
     write_method_file,
 )
 from uqmob.study import Study, parse_study
+from uqmob.summary import SUMMARY
 
 MIN_BATCH = 32
 MAX_BATCH = 64
@@ -78,6 +82,8 @@ class Progress(Protocol):
     def advance(self, runs: int) -> None: ...
 
     def end_method(self, name: str) -> None: ...
+
+    # optional: ``note(text)`` shows a one-line message (e.g. "mc: 3 failed runs retried")
 
 
 # -- one batch, on a worker -----------------------------------------------------------------------
@@ -186,6 +192,9 @@ class StudyRun:
     out_dir: Path
     methods: dict[str, MethodRun] = field(default_factory=dict)
     executor: str = "serial"
+    #: Methods that failed while running: their error message and kind, by name.
+    errors: dict[str, str] = field(default_factory=dict)
+    kinds: dict[str, str] = field(default_factory=dict)
 
 
 def default_batch_size(n_runs: int) -> int:
@@ -241,14 +250,24 @@ def run_study(
         When a batch breaks the output contract or too few runs of a method succeed.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise UserInputError(f"--out {out}: exists and is not a folder; give a folder (it is created)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserInputError(f"--out {out}: cannot create the folder: {exc.strerror or exc}") from exc
     executor = executor or SerialExecutor()
     if batch_size is not None and batch_size < 1:
         raise UserInputError(f"--batch-size {batch_size}: must be at least 1")
-    study.make_backend()  # fail here, in the main process, rather than on every worker
+    backend = study.make_backend()  # fail here, in the main process, rather than on every worker
     methods = study.make_methods()
-    cache = RunCache(out / "runs")
-    context = run_context(study.backend, study.backend_options, study.scenario)
+    # one writer per study folder: what a killed run left half-written is removed, and an old
+    # summary never outlives the run that replaces it
+    remove_stale_temporaries(out)
+    remove_stale_temporaries(out / RUNS_DIR)
+    (out / SUMMARY).unlink(missing_ok=True)
+    cache = RunCache(out / RUNS_DIR)
+    context = study_run_context(study, backend)
     options_json = canonical_json(dict(study.backend_options))
     outputs_checked = False
     study_run = StudyRun(study, out, executor=executor.describe())
@@ -259,6 +278,9 @@ def run_study(
         design = method.design(spec.design_seed(study.seed))
         keys = run_keys(context, design)
         done = cache.available(keys)
+        retried = len(cache.failed(keys))
+        if retried and progress is not None and hasattr(progress, "note"):
+            progress.note(f"{spec.name}: {retried} failed runs retried")
         reused = sum(1 for k in keys if k in done)
         todo = _first_of_each_key([i for i, k in enumerate(keys) if k not in done], keys)
         size = batch_size or default_batch_size(len(keys))
@@ -274,49 +296,132 @@ def run_study(
         ]
         if progress:
             progress.start_method(spec.name, len(keys), reused)
-        for _, outcome in executor.map(simulate_batch, tasks):
-            cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)  # kept even if...
-            if not outputs_checked and has_outputs(outcome.outputs):
-                check_outputs(study, outcome.outputs)  # ...[analysis] turns out wrong: fix it, rerun
-                outputs_checked = True
-            if progress:
-                progress.advance(len(outcome.keys))
-        runs = cache.gather(keys)
-        if not outputs_checked and has_outputs(runs):
-            check_outputs(study, runs)
-            outputs_checked = True
-        if not has_outputs(runs):
-            reasons = sorted(set(np.asarray(runs[STATUS].values, dtype=str)))
-            raise SimulationError(
-                f"method {spec.name!r}: all {len(keys)} runs failed: {'; '.join(reasons[:3])}"
-            )
-        runs[STATUS] = (SAMPLE, np.array(failure_reasons(runs.drop_vars(list(BOOKKEEPING))), dtype=object))
         try:
-            result = method.analyze(design, analysis_outputs(study, runs))
-        except SimulationError as exc:
-            raise SimulationError(f"method {spec.name!r}: {exc}") from exc
-        study_run.methods[spec.name] = MethodRun(
-            spec.name,
-            spec.kind,
-            spec.settings(),
-            design,
-            runs,
-            result,
-            reused,
-            time.perf_counter() - t0,
-        )
+            for _, outcome in executor.map(simulate_batch, tasks):
+                # failed runs are stored too (this invocation reports them) but never reused
+                cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)  # kept even if...
+                if not outputs_checked and has_outputs(outcome.outputs):
+                    check_outputs(study, outcome.outputs)  # ...[analysis] turns out wrong: fix it, rerun
+                    outputs_checked = True
+                if progress:
+                    progress.advance(len(outcome.keys))
+            runs = cache.gather(keys)
+            if not outputs_checked and has_outputs(runs):
+                check_outputs(study, runs)
+                outputs_checked = True
+            run = _analyze_method(study, spec, method, design, runs, reused, t0)
+        except SimulationError as exc:  # one failing method must not take the others with it
+            study_run.errors[spec.name] = str(exc)
+            study_run.kinds[spec.name] = spec.kind
+            if progress:
+                progress.end_method(spec.name)
+            continue
+        study_run.methods[spec.name] = run
         write_method_file(
             method_path(out, spec.name),
             design,
-            runs,
-            result.to_dataset(),
-            provenance(study, study_run.methods[spec.name], study_run.executor),
+            run.runs,
+            run.result.to_dataset(),
+            provenance(study, run, study_run.executor),
         )
         if progress:
             progress.end_method(spec.name)
 
-    finish(study_run, report=report)
+    finish(study_run, report=report and bool(study_run.methods))
+    if study_run.errors:
+        raise SimulationError(
+            "; ".join(f"{name}: {message}" for name, message in study_run.errors.items())
+            + f" (the other methods finished; see {out / SUMMARY})"
+        )
     return study_run
+
+
+def _analyze_method(
+    study: Study, spec: Any, method: Any, design: xr.Dataset, runs: xr.Dataset, reused: int, t0: float
+) -> MethodRun:
+    """Fit ``method`` on the successful ``runs``; SimulationError when it cannot."""
+    keys_n = int(design.sizes[SAMPLE])
+    if not has_outputs(runs):
+        reasons = sorted(set(np.asarray(runs[STATUS].values, dtype=str)))
+        raise SimulationError(f"method {spec.name!r}: all {keys_n} runs failed: {'; '.join(reasons[:3])}")
+    runs[STATUS] = (SAMPLE, np.array(failure_reasons(runs.drop_vars(list(BOOKKEEPING))), dtype=object))
+    try:
+        result = method.analyze(design, analysis_outputs(study, runs))
+    except SimulationError as exc:
+        raise SimulationError(f"method {spec.name!r}: {exc}") from exc
+    return MethodRun(
+        spec.name, spec.kind, spec.settings(), design, runs, result, reused, time.perf_counter() - t0
+    )
+
+
+def normalised(value: Any) -> Any:
+    """``value`` with every int that is a number written as a float, for cache keys.
+
+    ``a = 7`` and ``a = 7.0`` in a study mean the same run, so they must hash the same.
+
+    Examples
+    --------
+    >>> normalised({"a": 7, "b": [1, True, "x"], "c": 2.5})
+    {'a': 7.0, 'b': [1.0, True, 'x'], 'c': 2.5}
+    """
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int | np.integer):
+        return float(value)
+    if isinstance(value, float | np.floating):
+        return float(value)
+    if isinstance(value, Mapping):
+        return {str(k): normalised(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [normalised(v) for v in value]
+    return value
+
+
+def resolved_options(cls: type, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The constructor arguments ``cls(**options)`` really gets, defaults filled in.
+
+    Examples
+    --------
+    >>> class B:
+    ...     def __init__(self, model="x", steps=10, **extra): ...
+    >>> resolved_options(B, {"steps": 10}) == resolved_options(B, {}) == {"model": "x", "steps": 10}
+    True
+    """
+    try:
+        signature = inspect.signature(cls)
+        bound = signature.bind(**dict(options))
+    except (TypeError, ValueError):  # no signature, or options it rejects (the loader reports those)
+        return dict(options)
+    bound.apply_defaults()
+    arguments: dict[str, Any] = {}
+    for name, value in bound.arguments.items():
+        kind = signature.parameters[name].kind
+        if kind is inspect.Parameter.VAR_KEYWORD:
+            arguments.update(value)
+        elif kind is not inspect.Parameter.VAR_POSITIONAL:
+            arguments[name] = value
+    return arguments
+
+
+def study_run_context(study: Study, backend: Any | None = None) -> str:
+    """The cache context of ``study``'s runs: backend name and distribution version, and the
+    options and scenario the backend really uses (defaults filled in, ints as floats).
+
+    So ``a = 7``, ``a = 7.0`` and ``a`` left out (default 7) share runs, while a backend
+    release that changes a default does not reuse runs made under the old one.
+    """
+    from uqmob.registry import backend_distribution
+
+    backend = backend if backend is not None else study.make_backend()
+    resolver = getattr(backend, "resolve_scenario", None)
+    scenario = resolver(study.scenario) if resolver else study.scenario
+    options = resolved_options(type(backend), study.backend_options)
+    return run_context(
+        study.backend,
+        normalised(options),
+        normalised(dict(scenario)),
+        distribution=backend_distribution(study.backend),
+    )
 
 
 def _first_of_each_key(indices: list[int], keys: Sequence[str]) -> list[int]:
@@ -374,7 +479,7 @@ def check_outputs(study: Study, outputs: xr.Dataset) -> None:
 
 def package_versions(backend: str) -> dict[str, str]:
     """Versions of uqmob, its main dependencies and the backend's distribution."""
-    from uqmob.registry import list_backends
+    from uqmob.registry import backend_distribution
 
     versions = {"python": platform.python_version()}
     for package in ("uqmob", "numpy", "scipy", "xarray", "chaospy", "h5netcdf"):
@@ -382,8 +487,7 @@ def package_versions(backend: str) -> dict[str, str]:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
             versions[package] = "not installed"
-    entry = list_backends().get(backend)
-    versions[f"backend {backend}"] = entry.distribution if entry else "not installed"
+    versions[f"backend {backend}"] = backend_distribution(backend)
     return versions
 
 

@@ -21,6 +21,8 @@ import json
 import math
 import os
 import tempfile
+import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -34,6 +36,12 @@ from uqmob.errors import SimulationError, UserInputError
 RUNS_DIR = "runs"
 RUN_KEY = "run_key"
 ENGINE: Literal["h5netcdf"] = "h5netcdf"
+#: A ``.tmp-*`` file untouched for this long belongs to no live writer (a write takes seconds).
+STALE_TMP_AGE_S = 600.0
+
+
+class CacheWarning(UserWarning):
+    """A run-cache file could not be read; its runs are redone."""
 
 
 def canonical_json(value: Any) -> str:
@@ -50,8 +58,18 @@ def canonical_json(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=True, default=str)
 
 
-def run_context(backend: str, options: Mapping[str, Any], scenario: Mapping[str, Any]) -> str:
+def run_context(
+    backend: str,
+    options: Mapping[str, Any],
+    scenario: Mapping[str, Any],
+    *,
+    distribution: str | None = None,
+) -> str:
     """Hash of everything but the parameter values that determines a run's outputs.
+
+    ``distribution`` (e.g. ``"uqmob 0.3.0"``), when given, also enters the hash, so runs of one
+    backend release are not reused by another. The runner passes the backend-resolved options
+    and scenario (:func:`uqmob.runner.study_run_context`); this function hashes what it is given.
 
     Examples
     --------
@@ -60,7 +78,9 @@ def run_context(backend: str, options: Mapping[str, Any], scenario: Mapping[str,
     >>> run_context("ishigami", {}, {"a": 7.0}) == run_context("ishigami", {}, {"a": 7.5})
     False
     """
-    payload = {"backend": backend, "options": dict(options), "scenario": dict(scenario)}
+    payload: dict[str, Any] = {"backend": backend, "options": dict(options), "scenario": dict(scenario)}
+    if distribution is not None:
+        payload["distribution"] = distribution
     return hashlib.sha256(canonical_json(payload).encode()).hexdigest()
 
 
@@ -93,11 +113,43 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
         write(tmp)
         with open(tmp, "rb") as handle:
             os.fsync(handle.fileno())
+        # mkstemp makes the file 0600; give it the mode an ordinary open() would have
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def remove_stale_temporaries(folder: Path, max_age_s: float = STALE_TMP_AGE_S) -> int:
+    """Delete the ``.tmp-*`` files a killed writer left in ``folder``; returns how many.
+
+    Only files untouched for ``max_age_s`` go: a live writer touches its temporary file until it
+    renames it a few seconds later, so another process writing to the same folder is safe.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / ".tmp-abc.nc").write_text("half")
+    >>> remove_stale_temporaries(folder), remove_stale_temporaries(folder, max_age_s=0.0)
+    (0, 1)
+    """
+    removed = 0
+    now = time.time()
+    for path in Path(folder).glob(".tmp-*"):
+        with contextlib.suppress(OSError):
+            if now - path.stat().st_mtime >= max_age_s:
+                path.unlink()
+                removed += 1
+    return removed
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -140,19 +192,43 @@ class RunCache:
 
     def __init__(self, folder: Path) -> None:
         self.folder = Path(folder)
-        self._index: dict[str, tuple[Path, int]] | None = None
+        self._index: dict[str, tuple[Path, int, bool]] | None = None
         self._loaded: dict[Path, xr.Dataset] = {}
 
-    def _scan(self) -> dict[str, tuple[Path, int]]:
+    def _scan(self) -> dict[str, tuple[Path, int, bool]]:
         if self._index is None:
             self._index = {}
             for path in sorted(self.folder.glob("*.nc")):
                 if path.name.startswith(".tmp-"):
                     continue
-                ds = self._load(path)
-                for position, key in enumerate(ds[RUN_KEY].values):
-                    self._index.setdefault(str(key), (path, position))
+                try:
+                    ds = self._load(path)
+                    keys = [str(k) for k in ds[RUN_KEY].values]
+                    ok = status_strings(ds) == OK
+                except Exception as exc:  # junk, truncated, unreadable: redo its runs, never crash
+                    self._set_aside(path, exc)
+                    continue
+                for position, key in enumerate(keys):
+                    self._record(key, (path, position, bool(ok[position])))
         return self._index
+
+    def _record(self, key: str, location: tuple[Path, int, bool]) -> None:
+        """Index ``key`` at ``location``; a successful run wins over a failed one."""
+        assert self._index is not None
+        current = self._index.get(key)
+        if current is None or (location[2] and not current[2]):
+            self._index[key] = location
+
+    def _set_aside(self, path: Path, exc: BaseException) -> None:
+        """Rename an unreadable cache file to ``*.nc.bad`` (kept for inspection) and warn once."""
+        self._loaded.pop(path, None)
+        with contextlib.suppress(OSError):
+            path.replace(path.with_name(path.name + ".bad"))
+        warnings.warn(
+            f"{self.folder.name}/{path.name} is unreadable ({type(exc).__name__}); its runs will be redone",
+            CacheWarning,
+            stacklevel=3,
+        )
 
     def _load(self, path: Path) -> xr.Dataset:
         if path not in self._loaded:
@@ -162,9 +238,19 @@ class RunCache:
         return self._loaded[path]
 
     def available(self, keys: Iterable[str]) -> set[str]:
-        """The keys among ``keys`` that have a finished run."""
+        """The keys among ``keys`` whose run finished successfully.
+
+        A failed run is not available: it is simulated again on the next invocation, since its
+        failure may have been the environment's (memory, a licence, a missing file), not the
+        inputs'. Failed runs stay readable by :meth:`gather` for the invocation that made them.
+        """
         index = self._scan()
-        return {k for k in keys if k in index}
+        return {k for k in keys if k in index and index[k][2]}
+
+    def failed(self, keys: Iterable[str]) -> set[str]:
+        """The keys among ``keys`` stored only as failed runs (they are retried)."""
+        index = self._scan()
+        return {k for k in keys if k in index and not index[k][2]}
 
     def put(self, keys: Sequence[str], outputs: xr.Dataset, compute_time_s: float) -> None:
         """Store one finished batch (``outputs`` has one sample per key, in order)."""
@@ -178,9 +264,11 @@ class RunCache:
         name = hashlib.sha256("".join(keys).encode()).hexdigest()[:32]
         path = self.folder / f"{name}.nc"
         atomic_write(path, lambda tmp: _write_batch(_netcdf_safe(ds), tmp))
-        index = self._scan()
+        self._loaded.pop(path, None)  # a retried batch replaces the file of its failed attempt
+        self._scan()
+        ok = status_strings(outputs) == OK
         for position, key in enumerate(keys):
-            index.setdefault(key, (path, position))
+            self._record(key, (path, position, bool(ok[position])))
 
     def gather(self, keys: Sequence[str]) -> xr.Dataset:
         """The stored outputs of ``keys``, in that order, along a fresh ``sample`` dim 0..n-1.
@@ -193,7 +281,7 @@ class RunCache:
         if missing:
             raise SimulationError(f"{len(missing)} runs are not in the run cache {self.folder}")
         pieces = []
-        for path, group in _group_by_file([index[k] for k in keys]):
+        for path, group in _group_by_file([index[k][:2] for k in keys]):
             ds = self._load(path)
             piece = ds.isel({SAMPLE: [position for _, position in group]})
             share = float(ds.attrs.get("compute_time_s", 0.0)) / max(int(ds.sizes[SAMPLE]), 1)
@@ -212,7 +300,11 @@ class RunCache:
 
 def _write_batch(ds: xr.Dataset, path: Path) -> None:
     """A batch as classic netCDF (scipy: >10x faster to write and read than HDF5 for small
-    files), or netCDF4 when the outputs hold what classic netCDF cannot (e.g. 64-bit integers)."""
+    files), or netCDF4 when the outputs hold what classic netCDF cannot (e.g. 64-bit integers)
+    or what scipy cannot read back (a zero-length dim)."""
+    if any(size == 0 for size in ds.sizes.values()):
+        ds.to_netcdf(path, engine=ENGINE)
+        return
     try:
         ds.to_netcdf(path, engine="scipy")
     except (ValueError, TypeError, OverflowError):

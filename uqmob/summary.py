@@ -12,7 +12,8 @@ Schema (documented in ``docs/study-files.md``)::
                         "loo_error": {OUTPUT: V}}}}                                   # pce only
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
-coordinate value (wheel name). Non-finite numbers are ``null``.
+coordinate value (wheel name). Non-finite numbers are ``null``. A method that failed while
+running has only ``{"kind": str, "error": str}``; the other methods are summarised as usual.
 """
 
 from __future__ import annotations
@@ -112,11 +113,22 @@ def summarize(study_run: Any) -> dict[str, Any]:
         "backend": study.backend,
         "seed": study.seed,
         "study_sha256": study.sha256,
-        "methods": {
-            name: method_summary(run, study.analysis.ellipse_probabilities)
-            for name, run in study_run.methods.items()
-        },
+        "methods": _methods(study_run),
     }
+
+
+def _methods(study_run: Any) -> dict[str, Any]:
+    """Every method in file order: its summary, or ``kind`` and ``error`` when it failed."""
+    errors = getattr(study_run, "errors", {})
+    kinds = getattr(study_run, "kinds", {})
+    entries: dict[str, Any] = {}
+    for spec in study_run.study.methods:
+        if spec.name in study_run.methods:
+            run = study_run.methods[spec.name]
+            entries[spec.name] = method_summary(run, study_run.study.analysis.ellipse_probabilities)
+        elif spec.name in errors:
+            entries[spec.name] = {"kind": kinds.get(spec.name, spec.kind), "error": errors[spec.name]}
+    return entries
 
 
 def write_summary(study_run: Any) -> dict[str, Any]:

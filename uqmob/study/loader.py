@@ -189,17 +189,26 @@ def _check_backend(
     parsed: StudyFile, parameters: dict[str, dict[str, Any]], source: str, problems: list[str]
 ) -> dict[str, Any]:
     """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario."""
-    from uqmob.registry import list_backends, load_backend
+    from uqmob.registry import backend_names, get_backend_class, option_problems
 
     name = parsed.study.backend
-    installed = list_backends()
+    installed = backend_names()
     if name not in installed:
         problems.append(
             f"{source}: [study].backend = {name!r}: " + unknown_name_message("backend", name, installed)
         )
         return {}
     try:
-        backend = load_backend(name, parsed.backend)
+        cls = get_backend_class(name)
+    except UserInputError as exc:
+        problems.append(f"{source}: [study].backend = {name!r}: {exc}")
+        return {}
+    option_lines = option_problems(cls, parsed.backend)
+    if option_lines:
+        problems.extend(f"{source}: {line}" for line in option_lines)
+        return {}
+    try:
+        backend = cls(**parsed.backend)
     except (UserInputError, ValueError, TypeError) as exc:
         problems.append(f"{source}: [backend]: {exc}")
         return {}

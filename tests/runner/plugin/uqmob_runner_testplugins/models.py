@@ -99,3 +99,18 @@ class Drift(BaseBackend):
         }
         sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
         return xr.Dataset(data, coords={SAMPLE: sample, TIME: (TIME, t[0], {"units": "s"}), WHEEL: WHEELS})
+
+
+class EnvironmentSensitive(Ishigami):
+    """The Ishigami function that fails every run while the environment variable
+    ``UQMOB_TEST_OUT_OF_MEMORY`` is set: an environmental failure, not the inputs' fault."""
+
+    name = "test-environment"
+    description = "Ishigami failing while UQMOB_TEST_OUT_OF_MEMORY is set (tests only)"
+
+    def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
+        import os
+
+        if os.environ.get("UQMOB_TEST_OUT_OF_MEMORY"):
+            raise MemoryError("out of memory (simulated)")
+        return super().simulate(inputs, scenario)
