@@ -16,7 +16,7 @@
     surrogate-sampled quantiles ``quantile_samples`` (default 100000) and ``quantile_seed``
     (default 0). The quantiles :meth:`~uqmob.results.Result.to_dataset` stores are cheaper:
     ``stored_quantile_samples`` (default 10000) surrogate samples at ``stored_quantile_steps``
-    (default 101; ``None`` = every step) evenly spaced steps of the ``time`` dim. See
+    (default 101; 0 or ``None`` = every step) evenly spaced steps of the ``time`` dim. See
     :mod:`uqmob.pce.selection`.
 
 ``method.design(seed)`` gives the points to run; ``method.analyze(design, outputs)`` drops the
@@ -78,7 +78,9 @@ _PCE_SETTINGS = {
     "quantile_seed": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),
     "stored_quantile_samples": Setting(STORED_QUANTILE_SAMPLES, lambda v: _is_int(v, 10), "an integer >= 10"),
     "stored_quantile_steps": Setting(
-        STORED_QUANTILE_STEPS, lambda v: v is None or _is_int(v, 2), "an integer >= 2, or None (every step)"
+        STORED_QUANTILE_STEPS,
+        lambda v: v is None or (_is_int(v, 0) and v == 0) or _is_int(v, 2),
+        "an integer >= 2, or 0 or None (every step)",
     ),
 }
 SETTINGS: dict[str, dict[str, Setting]] = {

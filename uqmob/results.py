@@ -379,7 +379,7 @@ class PCEResult(Result):
         self.quantile_seed = int(settings.get("quantile_seed", 0))
         self.stored_quantile_samples = int(settings.get("stored_quantile_samples", STORED_QUANTILE_SAMPLES))
         steps = settings.get("stored_quantile_steps", STORED_QUANTILE_STEPS)
-        self.stored_quantile_steps = None if steps is None else int(steps)
+        self.stored_quantile_steps = int(steps) if steps else None  # 0 or None: every step (TOML has no None)
 
     @cached_property
     def _variance(self) -> np.ndarray:
@@ -479,7 +479,7 @@ class PCEResult(Result):
     def _stored_quantiles(self, q: Sequence[float]) -> xr.Dataset:
         """Quantiles for storage: from ``stored_quantile_samples`` surrogate samples (seed
         ``quantile_seed``), at ``stored_quantile_steps`` evenly spaced steps of the ``time`` dim
-        (first and last included; all when ``None`` or when there are fewer), NaN at the others.
+        (first and last included; all when 0, ``None`` or when there are fewer), NaN at the others.
 
         :meth:`quantile` at 10^5 samples and every step took 64 s for 5 outputs x 2000 steps and
         would take a quarter of an hour at 20 x 10,000: too much for a by-product of every study.

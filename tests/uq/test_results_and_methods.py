@@ -198,9 +198,10 @@ def test_stored_quantiles_are_thinned_in_time_and_say_how() -> None:
     np.testing.assert_allclose(stored.isel(time=steps).values, exact.values, rtol=1e-13)
     expected = "500 surrogate samples (seed 3), at most 5 evenly spaced steps of 'time'"
     assert stored.attrs["quantiles_from"].startswith(expected)
-    everywhere = make_method("pce", SPACE, stored_quantile_steps=None, stored_quantile_samples=500)
-    ds = everywhere.analyze(design, _rover_like(design, n_time=41)).to_dataset()
-    assert not np.isnan(ds["x__quantile"]).any() and ds.attrs["quantiles_from"].endswith("every step")
+    for every in (None, 0):  # 0 for study files: TOML has no None
+        everywhere = make_method("pce", SPACE, stored_quantile_steps=every, stored_quantile_samples=500)
+        ds = everywhere.analyze(design, _rover_like(design, n_time=41)).to_dataset()
+        assert not np.isnan(ds["x__quantile"]).any() and ds.attrs["quantiles_from"].endswith("every step")
     sampled = make_method("latin-hypercube", SPACE, samples=30)
     points = sampled.design(0)
     ds = sampled.analyze(points, _rover_like(points, n_time=41)).to_dataset()
@@ -273,7 +274,7 @@ def test_bad_queries_and_points_are_user_errors_naming_the_value() -> None:
         (
             "pce",
             {"stored_quantile_steps": 1},
-            "setting stored_quantile_steps = 1: must be an integer >= 2, or None",
+            "setting stored_quantile_steps = 1: must be an integer >= 2, or 0 or None",
         ),
         (
             "pce",
