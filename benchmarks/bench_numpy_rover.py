@@ -6,11 +6,14 @@
    Its CPU time (``time.process_time``) is reported too: on this shared machine the wall time
    depends on what else runs, the CPU time much less. For comparison, the same run with the
    readable numpy engine (``engine="numpy"``, the reference the compiled kernels are tested
-   against) and with the Jacobians refreshed every second step (``jacobian_interval=2``, which
-   moves the final position by about 0.8 mm, docs/rover.md).
+   against), with that engine and forward-difference Jacobians (the code before the compiled
+   engine and the exact derivatives) and with the Jacobians refreshed every second step
+   (``jacobian_interval=2``, which moves the final position by about 0.8 mm, docs/rover.md).
 2. Steps per second (integration steps x samples per second of wall time), batched and one sample
-   at a time, and their ratio (target >= 30x). The one-sample rate is measured on a 10 s traverse
-   of a few samples run one by one, which is how a non-batched backend would run them.
+   at a time, and their ratio in CPU time (target >= 30x) and in wall time. The one-sample rate is measured on
+   a 10 s traverse of a few samples run one by one with the same (default, compiled) engine, which
+   is how a non-batched backend would run them: a step of one sample costs the fixed per-call
+   overheads of the kernels and of the terrain model's plug-in call.
 
 Peak memory is the process's peak resident set size (``ru_maxrss``), measured in a fresh process
 that imports uqmob and runs only the Monte Carlo, so it includes the interpreter and the imports.
@@ -54,9 +57,11 @@ def lunar_inputs(n: int, seed: int = 2026) -> xr.Dataset:
     )
 
 
-def monte_carlo(jacobian_interval: int = 1, engine: str = "numba") -> dict[str, float]:
+def monte_carlo(
+    jacobian_interval: int = 1, engine: str = "numba", jacobian: str = "analytic"
+) -> dict[str, float]:
     """Run the 500-sample Monte Carlo once; wall and CPU time, peak RSS and a summary of the result."""
-    rover = NumpyRover(jacobian_interval=jacobian_interval, engine=engine)
+    rover = NumpyRover(jacobian_interval=jacobian_interval, engine=engine, jacobian=jacobian)
     inputs = lunar_inputs(N_SAMPLES)
     warm_up = {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1}  # compile the kernels first
     rover.simulate(inputs.isel(sample=[0, 1]), warm_up)
@@ -81,35 +86,39 @@ def monte_carlo(jacobian_interval: int = 1, engine: str = "numba") -> dict[str, 
     }
 
 
-def one_by_one_rate(n: int = 3) -> float:
-    """Sample-steps per second when each sample is its own simulation."""
+def one_by_one_rate(n: int = 3) -> tuple[float, float]:
+    """Sample-steps per second of wall and of CPU time when each sample is its own simulation."""
     rover = NumpyRover()
     inputs = lunar_inputs(n, seed=7)
     rover.simulate(inputs.isel(sample=[0]), {**SHORT, "duration_s": 0.1, "output_interval_s": 0.1})
     steps = SHORT["duration_s"] / rover.resolve_scenario(SHORT)["dt_s"]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for i in range(n):
         rover.simulate(inputs.isel(sample=[i]), SHORT)
-    return n * steps / (time.perf_counter() - start)
+    return n * steps / (time.perf_counter() - start), n * steps / (time.process_time() - cpu)
 
 
-def _fresh_monte_carlo(jacobian_interval: int, engine: str = "numba") -> dict[str, float]:
+def _fresh_monte_carlo(
+    jacobian_interval: int, engine: str = "numba", jacobian: str = "analytic"
+) -> dict[str, float]:
     """The Monte Carlo in a fresh process, so that the peak memory is its alone."""
-    command = [sys.executable, __file__, "--monte-carlo-only", str(jacobian_interval), engine]
+    command = [sys.executable, __file__, "--monte-carlo-only", str(jacobian_interval), engine, jacobian]
     done = subprocess.run(command, capture_output=True, text=True, check=True)
     return dict(json.loads(done.stdout.strip().splitlines()[-1]))
 
 
 def main() -> None:
     if "--monte-carlo-only" in sys.argv:
-        print(json.dumps(monte_carlo(int(sys.argv[-2]), sys.argv[-1])))
+        print(json.dumps(monte_carlo(int(sys.argv[-3]), sys.argv[-2], sys.argv[-1])))
         return
     load_start = os.getloadavg()[0]
     mc, mc_reuse, mc_numpy = _fresh_monte_carlo(1), _fresh_monte_carlo(2), _fresh_monte_carlo(1, "numpy")
+    mc_before = _fresh_monte_carlo(1, "numpy", "finite-difference")
     load = os.getloadavg()[0]
     batched = N_SAMPLES * mc["steps"] / mc["wall_s"]
-    single = one_by_one_rate()
+    single, single_cpu = one_by_one_rate()
     ratio = batched / single
+    ratio_cpu = (N_SAMPLES * mc["steps"] / mc["cpu_s"]) / single_cpu
     wall, rss = mc["wall_s"], mc["peak_rss_mb"]
     rows = [
         row("500-sample Monte Carlo, 60 s traverse (paper Case A)", wall, "s", "<= 30", wall <= 30),
@@ -117,18 +126,24 @@ def main() -> None:
         row("peak memory of that run (process RSS)", rss, "MB", "<= 2048", rss <= 2048),
         row("batched throughput (sample-steps per second)", batched, "1/s", "", None),
         row("one sample at a time (sample-steps per second)", single, "1/s", "", None),
-        row("batched / one-by-one throughput", ratio, "x", ">= 30", ratio >= 30),
+        # The target on the CPU-time ratio: the two runs see different loads of the shared machine.
+        row("batched / one-by-one throughput, in CPU time", ratio_cpu, "x", ">= 30", ratio_cpu >= 30),
+        row("batched / one-by-one throughput, in wall time", ratio, "x", "", None),
         row("same Monte Carlo, jacobian_interval=2 (not the default)", mc_reuse["wall_s"], "s", "", None),
         row("same Monte Carlo, engine='numpy' (the reference)", mc_numpy["wall_s"], "s", "", None),
         row("CPU time of the engine='numpy' run", mc_numpy["cpu_s"], "s", "", None),
+        row("same, engine='numpy', jacobian='finite-difference' (the code before)", mc_before["wall_s"], "s"),
+        row("CPU time of that run", mc_before["cpu_s"], "s", "", None),
     ]
     moved = math.hypot(mc["x_mean"] - mc_numpy["x_mean"], mc["y_mean"] - mc_numpy["y_mean"])
+    moved_before = math.hypot(mc["x_mean"] - mc_before["x_mean"], mc["y_mean"] - mc_before["y_mean"])
     notes = (
         f"{int(mc['ok'])}/{N_SAMPLES} samples ok; at 60 s (mean over samples): y = {mc['y_mean']:.3f} m "
         f"(sd {mc['y_std']:.3f}), front-left slip ratio {mc['slip_ratio_fl']:.3f}, slip angle "
         f"{mc['slip_angle_fl']:.1f} deg, roll {mc['roll']:.2f} deg, yaw {mc['yaw']:.2f} deg. "
         f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s. The numpy engine's mean "
-        f"final position differs by {moved:.1e} m. Load average (1 min) {load_start:.1f} at the start and "
+        f"final position differs by {moved:.1e} m, that of the code before (numpy, finite differences) "
+        f"by {moved_before:.1e} m. Load average (1 min) {load_start:.1f} at the start and "
         f"{load:.1f} at the end on {os.cpu_count()} cores (other jobs share the machine; wall times "
         "scale with it, CPU times much less)."
     )
