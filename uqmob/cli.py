@@ -143,6 +143,13 @@ def _validate(args: argparse.Namespace) -> int:
     runs = sum(m.n_runs for m in methods.values())
     listing = ", ".join(f"{name} ({m.kind}, {m.n_runs} runs)" for name, m in methods.items())
     print(f"{args.study}: valid: study {study.name!r} on backend {study.backend!r}; {runs} runs: {listing}")
+    named = [k for k in ("outputs", "wheel") if getattr(study.analysis, k) is not None]
+    if named:
+        # a backend's outputs and wheels are known only from its results, so nothing runs here
+        print(
+            f"note: [analysis].{' and '.join(named)} are checked against the backend's outputs when "
+            "`uqmob run` finishes its first batch"
+        )
     return EXIT_OK
 
 

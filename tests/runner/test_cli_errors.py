@@ -117,6 +117,13 @@ CASES: dict[str, tuple[str | None, tuple[str, ...], tuple[str, ...]]] = {
     ),
     "scheduler-without-dask": (GOOD, ("run", "--out", "{out}", "--scheduler", "tcp://x:1"), ("--scheduler",)),
     "report-of-nothing": (None, ("report", "{out}"), ("no study results",)),
+    "out-is-a-file": (GOOD, ("run", "--out", "{outfile}"), ("--out", "is not a folder")),
+    "scheduler-not-an-address": (
+        GOOD,
+        ("run", "--out", "{out}", "--executor", "dask", "--scheduler", "notanaddress"),
+        ("--scheduler 'notanaddress'", "cannot connect"),
+    ),
+    "no-outputs": (GOOD + "\n[analysis]\noutputs = []\n", ("validate",), ("[analysis].outputs",)),
 }
 
 
@@ -127,7 +134,11 @@ SUBPROCESS_CASES = ("toml-syntax", "unknown-backend", "unknown-output-at-run", "
 def _argv(case_id: str, folder) -> list[str]:
     text, command, _ = CASES[case_id]
     study = write_study(folder, text) if text is not None else folder / "missing.toml"
-    args = [a.replace("{out}", str(folder / "out")) for a in command]
+    if "{outfile}" in command:
+        (folder / "out.txt").write_text("not a folder")
+    args = [
+        a.replace("{outfile}", str(folder / "out.txt")).replace("{out}", str(folder / "out")) for a in command
+    ]
     if command[0] != "report":
         args.insert(1, str(study))
     return args
@@ -180,3 +191,21 @@ def test_every_problem_is_reported_at_once(tmp_path, capsys):
     ):
         assert any(fragment in line for line in lines), fragment
     assert all(line.startswith(str(tmp_path / "study.toml") + ": ") for line in lines)
+
+
+def test_an_unreadable_cache_file_is_one_warning_line_and_the_run_succeeds(tmp_path, capsys):
+    study = write_study(tmp_path, GOOD)
+    assert main(["run", str(study), "--out", str(tmp_path / "out"), "--quiet", "--no-report"]) == 0
+    (tmp_path / "out" / "runs" / "junk.nc").write_text("not netCDF")
+    result = run_cli("run", study, "--out", tmp_path / "out", "--quiet", "--no-report")  # as a user sees it
+    assert result.returncode == 0, result.stderr
+    err = result.stderr
+    (line,) = [x for x in err.splitlines() if "junk.nc" in x]
+    assert line == "uqmob: warning: runs/junk.nc is unreadable (ValueError); its runs will be redone"
+    assert "warnings.warn" not in err and "Traceback" not in err
+
+
+def test_validate_says_when_outputs_are_checked(tmp_path, capsys):
+    study = write_study(tmp_path, GOOD + '\n[analysis]\noutputs = ["y"]\n')
+    assert main(["validate", str(study)]) == 0
+    assert "[analysis].outputs are checked against the backend's outputs" in capsys.readouterr().out

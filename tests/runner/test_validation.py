@@ -44,15 +44,42 @@ def test_problems_of_several_parameters_and_methods_are_all_listed():
             '\n[[methods]]\nname = "b"\nkind = "latin-hypercube"\n',
         )
     )
-    text = text.replace("upper = 3.141592653589793", "upper = -4.0", 2)
-    problems = _problems(text)
-    assert len(problems) == 2  # the parameter space is checked before the methods that need it
-    assert all("parameter 'x" in p and "must be < upper" in p for p in problems)
-    text = text.replace("upper = -4.0", "upper = 3.141592653589793")
-    problems = _problems(text)
-    assert problems == [
+    method_problems = [
         "s.toml: methods[0] (name 'a'): pce: setting order = 0: must be an integer >= 1",
         "s.toml: methods[1] (name 'b'): latin-hypercube: setting 'samples' is required: an integer >= 2",
+    ]
+    assert _problems(text) == method_problems
+    # bad parameters no longer hide the methods' problems: those are checked on the valid ones
+    text = text.replace("upper = 3.141592653589793", "upper = -4.0", 2)
+    problems = _problems(text)
+    assert len(problems) == 4 and problems[2:] == method_problems
+    assert all("parameter 'x" in p and "must be < upper" in p for p in problems[:2])
+    # ... or on placeholders when no parameter is valid
+    text = text.replace("upper = 3.141592653589793", "upper = -4.0")
+    assert _problems(text)[3:] == method_problems
+
+
+def test_a_structure_error_does_not_hide_backend_and_method_problems():
+    text = ishigami_study(methods=('\n[[methods]]\nname = "a"\nkind = "pce"\norder = 0\n',))
+    text = text.replace("seed = 11", "seed = 11\n[scenario]\nn_tme = 3\n[analysis]\nwheeel = 1\n")
+    text = text.replace("[parameters.x3]", "[parameters.x33]")
+    problems = _problems(text)
+    assert len(problems) == 4, problems
+    for fragment in ("[analysis].wheeel", "[scenario].n_tme", "[parameters.x33]", "methods[0] (name 'a')"):
+        assert sum(fragment in p for p in problems) == 1, (fragment, problems)
+
+
+def test_an_absurd_number_of_samples_is_rejected_naming_the_key():
+    text = ishigami_study(
+        methods=('\n[[methods]]\nname = "m"\nkind = "monte-carlo"\nsamples = 100000000000\n',)
+    )
+    assert _problems(text) == ["s.toml: methods[0].samples = 100000000000: at most 10000000 runs per method"]
+
+
+def test_backend_options_are_checked_by_name_with_a_suggestion(plugins):
+    text = ishigami_study(backend="test-slow", extra="[backend]\nsleep = 1.0")
+    assert _problems(text) == [
+        "s.toml: [backend].sleep = 1.0: unknown option (did you mean 'sleep_s'?); allowed: sleep_s"
     ]
 
 
@@ -66,6 +93,38 @@ def test_measured_path_needs_x_and_y_columns(tmp_path):
     )
     # a stored study re-read elsewhere need not find the file
     assert parse_study(text, "s.toml", check_files=False).analysis.measured_path.name == "path.csv"
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ("", "the file is empty"),
+        ("time,x,y\n", "header but no rows"),
+        ("x,y\n0,0\n1,abc\n", "row 2: y = 'abc' is not a finite number"),
+        ("x,y\n0,0\n1,\n", "row 2: y = '' is not a finite number"),
+        ("x,y\nnan,0\n", "row 1: x = 'nan' is not a finite number"),
+        ("time,x,y\n0,0,0\n2,1,1\n1,2,2\n", "row 3: time does not increase"),
+        (None, "is a folder, not a CSV file"),
+    ],
+    ids=["empty", "header-only", "text", "blank", "nan", "time-order", "folder"],
+)
+def test_measured_path_is_checked_in_full_at_load(tmp_path, content, fragment):
+    target = tmp_path / "path.csv"
+    if content is None:
+        target.mkdir()
+    else:
+        target.write_text(content)
+    text = ishigami_study() + '\n[analysis]\nmeasured_path = "path.csv"\n'
+    with pytest.raises(StudyError) as info:
+        load_study(write_study(tmp_path, text))
+    (line,) = info.value.problems
+    assert "[analysis].measured_path = 'path.csv': " in line and fragment in line, line
+
+
+def test_a_good_measured_path_validates(tmp_path):
+    (tmp_path / "path.csv").write_text("time, x, y\n0, 0.0, 0.0\n1, 0.5, 0.1\n")
+    text = ishigami_study() + '\n[analysis]\nmeasured_path = "path.csv"\n'
+    assert load_study(write_study(tmp_path, text)).analysis.measured_path == tmp_path / "path.csv"
 
 
 def test_backend_checks_can_be_skipped_for_a_stored_study():

@@ -167,7 +167,13 @@ def measured_path(study: Study) -> pd.DataFrame | None:
     path = study.analysis.measured_path
     if path is None or not path.is_file():
         return None
-    return pd.read_csv(path, skipinitialspace=True)
+    from uqmob.errors import UserInputError
+    from uqmob.study.loader import read_measured_path
+
+    try:
+        return read_measured_path(path)  # type: ignore[no-any-return]
+    except UserInputError as exc:
+        raise UserInputError(f"[analysis].measured_path = {str(path)!r}: {exc}") from exc
 
 
 def inside_ellipses(points: np.ndarray, ellipses: xr.Dataset) -> np.ndarray:

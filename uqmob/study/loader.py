@@ -24,7 +24,7 @@ from uqmob.backend import Backend
 from uqmob.contract import is_snake_case
 from uqmob.errors import StudyError, UserInputError, did_you_mean, unknown_name_message
 from uqmob.study.problems import short_repr, validation_problems
-from uqmob.study.schema import MethodSection, StudyFile
+from uqmob.study.schema import AnalysisSection, MethodSection, StudyFile, StudySection
 
 MEASURED_COLUMNS = ("x", "y")
 
@@ -155,43 +155,108 @@ def parse_study(
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError([f"{source}: not valid TOML: {exc}"]) from exc
+    problems: list[str] = []
     try:
         parsed = StudyFile.model_validate(raw)
+        sections = _Sections(
+            parsed.study,
+            dict(parsed.backend),
+            dict(parsed.scenario),
+            {name: dict(d) for name, d in parsed.parameters.items()},
+            list(enumerate(parsed.methods)),
+            parsed.analysis,
+        )
     except ValidationError as exc:
-        raise StudyError(validation_problems(exc, StudyFile, source)) from None
+        # every section is checked on its own, so one bad table does not hide the others' problems
+        problems.extend(validation_problems(exc, StudyFile, source))
+        sections = _valid_sections(raw, exc)
 
-    problems: list[str] = []
     resolved: dict[str, Any] = {}
-    parameters = {name: dict(d) for name, d in parsed.parameters.items()}
-    if check_backend:
-        resolved = _check_backend(parsed, parameters, source, problems)
-    problems.extend(_check_uq(parsed, parameters, source))
-    analysis = _check_analysis(parsed, Path(base_dir), source, problems, check_files)
+    parameters = sections.parameters
+    if check_backend and sections.study is not None and sections.backend is not None:
+        resolved = _check_backend(
+            sections.study.backend, sections.backend, sections.scenario or {}, parameters, source, problems
+        )
+    problems.extend(_check_uq(sections.methods, parameters, source))
+    analysis = (
+        _check_analysis(sections.analysis, Path(base_dir), source, problems, check_files)
+        if sections.analysis is not None
+        else Analysis()
+    )
     if problems:
         raise StudyError(problems)
+    assert sections.study is not None and sections.backend is not None and sections.scenario is not None
     return Study(
-        name=parsed.study.name,
-        backend=parsed.study.backend,
-        seed=parsed.study.seed,
-        backend_options=dict(parsed.backend),
-        scenario=dict(parsed.scenario),
+        name=sections.study.name,
+        backend=sections.study.backend,
+        seed=sections.study.seed,
+        backend_options=sections.backend,
+        scenario=sections.scenario,
         parameters=parameters,
-        methods=tuple(parsed.methods),
+        methods=tuple(m for _, m in sections.methods),
         analysis=analysis,
         text=text,
         source=source,
-        description=parsed.study.description,
+        description=sections.study.description,
         resolved_scenario=resolved,
     )
 
 
+@dataclass
+class _Sections:
+    """The sections of a study file that are structurally valid (None: invalid or missing)."""
+
+    study: StudySection | None
+    backend: dict[str, Any] | None
+    scenario: dict[str, Any] | None
+    parameters: dict[str, dict[str, Any]]
+    methods: list[tuple[int, MethodSection]]
+    analysis: AnalysisSection | None
+
+
+def _valid_sections(raw: Mapping[str, Any], error: ValidationError) -> _Sections:
+    """Each section of ``raw`` that validates on its own; the problems are already reported."""
+    locations = [tuple(e["loc"]) for e in error.errors() if e["loc"]]
+    bad = {str(loc[0]) for loc in locations}
+    bad_methods = {loc[1] for loc in locations if loc[0] == "methods" and len(loc) > 1}
+
+    def table(name: str) -> dict[str, Any] | None:
+        value = raw.get(name, {})
+        return dict(value) if name not in bad and isinstance(value, Mapping) else None
+
+    raw_parameters = raw.get("parameters", {})
+    parameters = (
+        {str(k): dict(v) for k, v in raw_parameters.items() if isinstance(v, Mapping)}
+        if isinstance(raw_parameters, Mapping)
+        else {}
+    )
+    raw_methods = raw.get("methods", [])
+    methods = []
+    if isinstance(raw_methods, list):
+        for i, method in enumerate(raw_methods):
+            if i not in bad_methods and not ("methods" in bad and not bad_methods):
+                methods.append((i, MethodSection.model_validate(method)))
+    return _Sections(
+        study=StudySection.model_validate(raw["study"]) if "study" not in bad else None,
+        backend=table("backend"),
+        scenario=table("scenario"),
+        parameters=parameters,
+        methods=methods,
+        analysis=AnalysisSection.model_validate(raw.get("analysis", {})) if "analysis" not in bad else None,
+    )
+
+
 def _check_backend(
-    parsed: StudyFile, parameters: dict[str, dict[str, Any]], source: str, problems: list[str]
+    name: str,
+    options: dict[str, Any],
+    scenario: dict[str, Any],
+    parameters: dict[str, dict[str, Any]],
+    source: str,
+    problems: list[str],
 ) -> dict[str, Any]:
     """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario."""
     from uqmob.registry import backend_names, get_backend_class, option_problems
 
-    name = parsed.study.backend
     installed = backend_names()
     if name not in installed:
         problems.append(
@@ -203,25 +268,25 @@ def _check_backend(
     except UserInputError as exc:
         problems.append(f"{source}: [study].backend = {name!r}: {exc}")
         return {}
-    option_lines = option_problems(cls, parsed.backend)
+    option_lines = option_problems(cls, options)
     if option_lines:
         problems.extend(f"{source}: {line}" for line in option_lines)
         return {}
     try:
-        backend = cls(**parsed.backend)
+        backend = cls(**options)
     except (UserInputError, ValueError, TypeError) as exc:
         problems.append(f"{source}: [backend]: {exc}")
         return {}
 
     keys = backend.scenario_keys()
-    unknown = [k for k in parsed.scenario if k not in keys]
+    unknown = [k for k in scenario if k not in keys]
     for key in unknown:
         problems.append(
-            f"{source}: [scenario].{key} = {short_repr(parsed.scenario[key])}: "
+            f"{source}: [scenario].{key} = {short_repr(scenario[key])}: "
             + unknown_name_message("scenario key", key, keys)
         )
     resolved: dict[str, Any] = {}
-    known = {k: v for k, v in parsed.scenario.items() if k in keys}
+    known = {k: v for k, v in scenario.items() if k in keys}
     resolver = getattr(backend, "resolve_scenario", None)
     try:
         # the known keys alone, so bad values are reported together with unknown keys
@@ -250,22 +315,54 @@ def _check_backend(
     return resolved
 
 
-def _check_uq(parsed: StudyFile, parameters: dict[str, dict[str, Any]], source: str) -> list[str]:
-    """Distributions and method settings, checked by the UQ layer itself."""
+#: The most runs one method may ask for: more is a typo (or needs more memory than any machine).
+MAX_SAMPLES = 10_000_000
+_PLACEHOLDER = {"distribution": "uniform", "lower": 0.0, "upper": 1.0}
+
+
+def _check_uq(
+    methods: list[tuple[int, MethodSection]], parameters: dict[str, dict[str, Any]], source: str
+) -> list[str]:
+    """Distributions and method settings, checked by the UQ layer itself.
+
+    The methods are checked against the space of the parameters that are valid (placeholders
+    of the same names when none is), so a bad distribution does not hide a bad method setting.
+    """
     from uqmob.methods import make_method
     from uqmob.parameters import ParameterSpace
 
-    problems = []
+    problems: list[str] = []
+    where = f"{source}: [parameters]"
     try:
-        space = ParameterSpace.from_mapping(parameters, where=f"{source}: [parameters]")
+        # no parameters at all is a structure problem, reported already
+        space = ParameterSpace.from_mapping(parameters or {"placeholder": _PLACEHOLDER}, where=where)
     except UserInputError as exc:
-        return str(exc).splitlines()
+        problems.extend(str(exc).splitlines())
+        valid = {}
+        for name, definition in parameters.items():
+            try:
+                ParameterSpace.from_mapping({name: definition}, where=where)
+            except UserInputError:
+                continue
+            valid[name] = definition
+        names = [n for n in parameters if is_snake_case(n)] or ["placeholder"]
+        stand_in = valid or {n: _PLACEHOLDER for n in names}
+        try:
+            space = ParameterSpace.from_mapping(stand_in)
+        except UserInputError:
+            return problems
     seen: dict[str, int] = {}
-    for i, method in enumerate(parsed.methods):
+    for i, method in methods:
         where = f"{source}: methods[{i}] (name {method.name!r})"
         if method.name in seen:
             problems.append(f"{where}.name: duplicate; methods[{seen[method.name]}] has the same name")
         seen.setdefault(method.name, i)
+        samples = method.settings().get("samples")
+        if isinstance(samples, int) and not isinstance(samples, bool) and samples > MAX_SAMPLES:
+            problems.append(
+                f"{source}: methods[{i}].samples = {samples}: at most {MAX_SAMPLES} runs per method"
+            )
+            continue
         try:
             make_method(method.kind, space, **method.settings())
         except UserInputError as exc:
@@ -274,9 +371,8 @@ def _check_uq(parsed: StudyFile, parameters: dict[str, dict[str, Any]], source: 
 
 
 def _check_analysis(
-    parsed: StudyFile, base_dir: Path, source: str, problems: list[str], check_files: bool = True
+    spec: AnalysisSection, base_dir: Path, source: str, problems: list[str], check_files: bool = True
 ) -> Analysis:
-    spec = parsed.analysis
     for i, p in enumerate(spec.ellipse_probabilities):
         if not (math.isfinite(p) and 0.0 < p < 1.0):
             problems.append(
@@ -307,22 +403,72 @@ def _check_analysis(
 
 
 def measured_path_problem(path: Path) -> str:
-    """Why ``path`` is not a usable trajectory CSV (``""`` when it is).
+    """Why ``path`` is not a usable trajectory CSV (``""`` when it is); see :func:`read_measured_path`."""
+    try:
+        read_measured_path(path)
+    except UserInputError as exc:
+        return str(exc)
+    return ""
+
+
+def read_measured_path(path: Path) -> Any:
+    """The measured trajectory at ``path`` as a :class:`pandas.DataFrame`, checked in full.
 
     The CSV has a header row with at least the columns ``x`` and ``y`` (metres) and optionally
-    ``time`` (seconds).
+    ``time`` (seconds), then at least one row; every ``x``, ``y`` (and ``time``) is a finite
+    number and ``time``, when given, increases.
+
+    Raises
+    ------
+    UserInputError
+        Saying what is wrong, e.g. ``row 3: x = 'abc' is not a number``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> p = Path(tempfile.mkdtemp()) / "path.csv"
+    >>> _ = p.write_text("time, x, y\\n0, 0.0, 0.0\\n1, 0.5, x\\n")
+    >>> read_measured_path(p)
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: row 2: y = 'x' is not a finite number
     """
+    import numpy as np
+    import pandas as pd
+
+    if path.is_dir():
+        raise UserInputError(f"is a folder, not a CSV file ({path})")
     if not path.is_file():
-        return f"no such file ({path})"
+        raise UserInputError(f"no such file ({path})")
     try:
-        header = path.read_text(encoding="utf-8").splitlines()[0]
-    except (OSError, UnicodeDecodeError, IndexError) as exc:
-        return f"cannot read it as a CSV file: {exc}"
-    columns = [c.strip() for c in header.split(",")]
+        table = pd.read_csv(path, skipinitialspace=True, dtype=str, keep_default_na=False)
+    except pd.errors.EmptyDataError:
+        raise UserInputError(
+            f"the file is empty; needed: a header x, y (optional time) and rows ({path})"
+        ) from None
+    except (OSError, UnicodeDecodeError, pd.errors.ParserError) as exc:
+        raise UserInputError(f"cannot read it as a CSV file: {exc}") from exc
+    table.columns = [str(c).strip() for c in table.columns]
+    columns = list(table.columns)
     missing = [c for c in MEASURED_COLUMNS if c not in columns]
     if missing:
         hint = "".join(did_you_mean(m, columns) for m in missing)
-        return (
+        raise UserInputError(
             f"the header {columns} lacks column(s) {', '.join(missing)}{hint}; needed: x, y (optional time)"
         )
-    return ""
+    if table.empty:
+        raise UserInputError("the file has a header but no rows; needed: at least one point")
+    wanted = [c for c in ("time", *MEASURED_COLUMNS) if c in columns]
+    for column in wanted:
+        values = pd.to_numeric(table[column].str.strip(), errors="coerce").to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            row = int(bad[0])
+            raise UserInputError(
+                f"row {row + 1}: {column} = {table[column].iloc[row]!r} is not a finite number"
+            )
+        table[column] = values
+    if "time" in columns and np.any(np.diff(table["time"].to_numpy()) <= 0):
+        row = int(np.flatnonzero(np.diff(table["time"].to_numpy()) <= 0)[0]) + 2
+        raise UserInputError(f"row {row}: time does not increase")
+    return table[wanted]

@@ -75,7 +75,7 @@ class AnalysisSection(_Section):
     ellipse_probabilities: list[Annotated[float, Field(gt=0.0, lt=1.0)]] = Field(
         default_factory=lambda: [0.68, 0.95], min_length=1
     )
-    outputs: list[str] | None = None
+    outputs: list[str] | None = Field(default=None, min_length=1)
     wheel: str | None = None
     measured_path: str | None = None
 
