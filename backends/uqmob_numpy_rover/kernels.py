@@ -8,7 +8,9 @@ The same mathematics as the readable numpy path, which stays the reference (``en
   ``(sinkage, slip ratio, slip angle)`` of every wheel, followed by the three finite-difference
   perturbations when the Jacobians are due by finite differences (:func:`finite_differences`);
 - :func:`wheel_loads` is the rest of ``WheelContact.evaluate`` (mirror, low-speed fade, vertical
-  damper, the finite-difference Jacobian chained to the wheel velocities) and of
+  damper, the terrain model's derivatives, exact ones from
+  :mod:`uqmob_numpy_rover.ishigami_derivatives` or :func:`finite_differences`, chained to the
+  wheel velocities) and of
   :meth:`~uqmob_numpy_rover.simulation.RoverSystem.evaluate` (wrench, linearisation, mass matrix,
   gravity and gyroscopic moment);
 - :func:`implicit_euler_step` is :func:`~uqmob_numpy_rover.integrator.velocity_increment` (a 6x6
@@ -36,7 +38,7 @@ import numpy.typing as npt
 
 Array = npt.NDArray[np.float64]
 
-#: Finite-difference steps in slip ratio [1], slip angle [rad] and sinkage [m] (``wheel_contact``'s).
+#: Finite-difference steps in slip ratio [1], slip angle [rad] and sinkage [m].
 STEP_SLIP, STEP_ANGLE, STEP_SINKAGE = 1e-6, 1e-6, 1e-8
 
 #: Failure codes of :func:`implicit_euler_step`.

@@ -35,15 +35,13 @@ import numpy as np
 import numpy.typing as npt
 
 from uqmob_numpy_rover.ishigami_derivatives import Derivatives
+from uqmob_numpy_rover.kernels import STEP_ANGLE, STEP_SINKAGE, STEP_SLIP
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED, wheel_slip
 from uqmob_terramechanics.protocol import TerrainModel, WheelState
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
 
 Array = npt.NDArray[np.float64]
-
-#: Finite-difference steps in slip ratio [1], slip angle [rad] and sinkage [m].
-_STEP_SLIP, _STEP_ANGLE, _STEP_SINKAGE = 1e-6, 1e-6, 1e-8
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,9 +130,9 @@ class WheelContact:
             raw = self.soil_forces(h, s, beta)
         elif jacobian:
             # Perturb away from the clip at |s| = 1 and |beta| = 90 deg so the difference sees the slope.
-            ds = np.where(s > 0.0, -_STEP_SLIP, _STEP_SLIP)
-            db = np.where(beta > 0.0, -_STEP_ANGLE, _STEP_ANGLE)
-            dh = _STEP_SINKAGE
+            ds = np.where(s > 0.0, -STEP_SLIP, STEP_SLIP)
+            db = np.where(beta > 0.0, -STEP_ANGLE, STEP_ANGLE)
+            dh = STEP_SINKAGE
             stacked = self.soil_forces(
                 np.stack([h, h, h, h + dh]),
                 np.stack([s, s + ds, s, s]),
