@@ -9,7 +9,7 @@ CASES = [BackendCase(load_backend(name)) for name in sorted(list_backends())]
 
 
 def test_our_backends_are_registered() -> None:
-    assert {"ishigami", "numpy-rover"} <= set(list_backends())
+    assert {"ishigami", "numpy-rover", "bullet-rover"} <= set(list_backends())
 
 
 @parametrize_with_checks(CASES)

@@ -181,7 +181,9 @@ class FunctionBackend(BaseBackend):
 
     The function is called as ``f(params, scenario)`` with ``params`` a dict of floats; it
     returns a mapping from output name to a scalar or an array whose shape matches the output's
-    declared dims. An exception or a non-finite value marks that sample as failed in ``status``.
+    declared dims. An exception or a non-finite value marks that sample as failed in ``status``
+    (``"<ExceptionType>: <message>"`` or ``"non-finite output"``); when every sample of a batch
+    raises, the result holds ``status`` alone.
     """
 
     _spec: ClassVar[_FunctionSpec]
@@ -210,22 +212,26 @@ class FunctionBackend(BaseBackend):
                         raise ValueError(
                             f"output {name!r} has {arr.ndim} dims, declared {outputs[name].dims}"
                         )
-                status.append("ok")
+                finite = all(np.all(np.isfinite(arr)) for arr in row.values())
+                status.append("ok" if finite else "non-finite output")
             except Exception as exc:  # a failed run is data, not a crash of the whole batch
                 row = {name: None for name in outputs}  # type: ignore[misc]
                 status.append(f"{type(exc).__name__}: {exc}")
             for name in outputs:
                 results[name].append(row[name])  # type: ignore[arg-type]
+        sample_coord = {SAMPLE: inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)}
+        if all(reason != "ok" and reason != "non-finite output" for reason in status):
+            # no sample gave outputs, so the length of their dims is unknown: return the failure
+            # reasons alone (the runner gives these samples NaN outputs shaped like other batches')
+            return xr.Dataset({STATUS: (SAMPLE, np.array(status, dtype=object))}, coords=sample_coord)
         data_vars: dict[str, Any] = {}
         for name, info in outputs.items():
-            template = next((r for r in results[name] if r is not None), None)
-            shape = () if template is None else template.shape
+            shape = next(r for r in results[name] if r is not None).shape
             stacked = np.stack([np.full(shape, np.nan) if r is None else r for r in results[name]])
             attrs = {"units": info.units, "long_name": info.long_name or name.replace("_", " ")}
             data_vars[name] = ((SAMPLE, *info.dims), stacked, attrs)
         data_vars[STATUS] = (SAMPLE, np.array(status, dtype=object))
-        coords = {SAMPLE: inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)}
-        coords.update(self._spec.coords)
+        coords = {**sample_coord, **self._spec.coords}
         return xr.Dataset(data_vars, coords=coords)
 
 

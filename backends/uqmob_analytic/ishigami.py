@@ -6,6 +6,7 @@ It also returns a short time series ``y_t = y * t`` so time-dependent code paths
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -14,6 +15,7 @@ import xarray as xr
 
 from uqmob.backend import BaseBackend, ParameterInfo, ScenarioKey
 from uqmob.contract import SAMPLE, STATUS, TIME
+from uqmob.errors import ScenarioError
 
 
 class Ishigami(BaseBackend):
@@ -39,6 +41,33 @@ class Ishigami(BaseBackend):
         ScenarioKey("b", "coefficient of x3^4 sin(x1)", 0.1),
         ScenarioKey("n_time", "number of time steps of the y_t series", 5),
     )
+
+    def resolve_scenario(self, scenario: Mapping[str, Any] | None) -> dict[str, Any]:
+        """Defaults filled in; ``a`` and ``b`` finite numbers, ``n_time`` an integer >= 1.
+
+        Examples
+        --------
+        >>> Ishigami().resolve_scenario({"a": 7})
+        {'a': 7.0, 'b': 0.1, 'n_time': 5}
+        >>> Ishigami().resolve_scenario({"n_time": 2.5})
+        Traceback (most recent call last):
+        ...
+        uqmob.errors.ScenarioError: ishigami: n_time = 2.5: must be an integer >= 1
+        """
+        resolved = super().resolve_scenario(scenario)
+        problems = []
+        for key in ("a", "b"):
+            value = resolved[key]
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+                problems.append(f"{self.name}: {key} = {value!r}: must be a finite number")
+            else:
+                resolved[key] = float(value)
+        n_time = resolved["n_time"]
+        if isinstance(n_time, bool) or not isinstance(n_time, int) or n_time < 1:
+            problems.append(f"{self.name}: n_time = {n_time!r}: must be an integer >= 1")
+        if problems:
+            raise ScenarioError("\n".join(problems))
+        return resolved
 
     def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
         self.check_inputs(inputs, scenario)

@@ -124,6 +124,18 @@ class LosesSampleCoord(Linear):
         return super().simulate(inputs, scenario).assign_coords({SAMPLE: np.arange(inputs.sizes[SAMPLE])})
 
 
+class NominalNotANumber(Linear):
+    PARAMETERS = (ParameterInfo("a", "m", "zero", "slope input"), ParameterInfo("b", "m", 0.5, "offset"))  # type: ignore[arg-type]
+
+
+class TimeDependsOnBatch(Linear):
+    """Its time grid depends on the batch size: one-by-one runs have another grid than the batch."""
+
+    def simulate(self, inputs, scenario):
+        out = super().simulate(inputs, scenario)
+        return out.assign_coords(time=[0.0, float(inputs.sizes[SAMPLE])])
+
+
 BROKEN = [
     (NoUnits, "check_output_schema", "variable 'y' has no attrs['units']"),
     (CamelCase, "check_output_schema", "'SlipRatio' is not snake_case"),
@@ -137,6 +149,8 @@ BROKEN = [
     (AcceptsAnything, "check_rejects_unknown_parameter", "accepted silently"),
     (IgnoresScenario, "check_rejects_unknown_scenario_key", "accepted silently"),
     (NoDescription, "check_declares_parameters", "description"),
+    (NominalNotANumber, "check_declares_parameters", "a finite nominal"),
+    (TimeDependsOnBatch, "check_batch_equals_one_by_one", "coordinate 'time' differs"),
 ]
 
 

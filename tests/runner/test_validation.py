@@ -176,3 +176,19 @@ def test_run_command_shows_progress_and_then_reuses_every_run(tmp_path, capsys):
     second = capsys.readouterr()
     assert "mc: 40 runs (0 failed, 40 reused from the cache)" in second.out
     assert "40/40" not in second.err and (out / "report.md").exists()
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ('a = "seven"', "ishigami: a = 'seven': must be a finite number"),
+        ("b = nan", "ishigami: b = nan: must be a finite number"),
+        ("n_time = -3", "ishigami: n_time = -3: must be an integer >= 1"),
+        ("n_time = 0", "ishigami: n_time = 0: must be an integer >= 1"),
+        ("n_time = 2.5", "ishigami: n_time = 2.5: must be an integer >= 1"),
+        ("n_time = true", "ishigami: n_time = True: must be an integer >= 1"),
+    ],
+)
+def test_ishigami_scenario_values_are_checked(line, message):
+    (problem,) = _problems(ishigami_study(extra=f"[scenario]\n{line}"))
+    assert problem == f"s.toml: [scenario]: {message}"

@@ -89,7 +89,15 @@ def example_inputs(backend: Backend, scenario: Mapping[str, Any] | None = None, 
     steps = np.array([-1.0, 0.0, 1.0, 0.5, -0.5, 0.25][:n] + [0.1] * max(0, n - 6)) * 0.03
     data = {}
     for name, info in backend.parameters(scenario).items():
-        nominal = float(info.nominal)
+        try:
+            nominal = float(info.nominal)
+        except (TypeError, ValueError):  # the check that covers it says so, rather than a bare error
+            label = getattr(backend, "name", "") or type(backend).__name__
+            raise ConformanceError(
+                f"check_declares_parameters: backend {label!r}: "
+                f"parameter {name!r} needs units (str), a finite nominal and a description; "
+                f"nominal is {info.nominal!r}"
+            ) from None
         values = nominal * (1.0 + steps) if nominal != 0.0 else nominal + steps
         data[name] = (SAMPLE, values, {"units": info.units})
     return xr.Dataset(data, coords={SAMPLE: np.arange(10, 10 + n)})
@@ -137,7 +145,11 @@ def check_declares_parameters(case: BackendCase) -> None:
             raise _fail(name, case, f"parameter {key!r} must be a ParameterInfo named {key!r}, got {p!r}")
         if not is_snake_case(key):
             raise _fail(name, case, f"parameter {key!r} is not snake_case")
-        if not isinstance(p.units, str) or not math.isfinite(float(p.nominal)) or not p.description:
+        try:
+            nominal_ok = not isinstance(p.nominal, bool) and math.isfinite(float(p.nominal))
+        except (TypeError, ValueError):  # e.g. nominal "zero": a finding, not a crash of the check
+            nominal_ok = False
+        if not isinstance(p.units, str) or not nominal_ok or not p.description:
             raise _fail(
                 name, case, f"parameter {key!r} needs units (str), a finite nominal and a description"
             )
@@ -204,8 +216,20 @@ def check_batch_equals_one_by_one(case: BackendCase) -> None:
         singles, dim=SAMPLE, data_vars="all", coords="minimal", compat="override", join="override"
     )
     diffs = _differences(batch, joined, case.rtol, case.atol)
+    # the singles were joined by position, so compare the coordinates of the other dims too
+    for single in singles:
+        for coord_name, coord in single.coords.items():
+            if SAMPLE in coord.dims:
+                continue
+            if coord_name not in batch.coords:
+                diffs.append(f"coordinate {coord_name!r} of a single run is missing from the batch")
+            elif coord.shape != batch[coord_name].shape or not np.array_equal(
+                np.asarray(coord.values), np.asarray(batch[coord_name].values)
+            ):
+                diffs.append(f"coordinate {coord_name!r} differs between the batch and a single run")
+                break
     if diffs:
-        raise _fail("check_batch_equals_one_by_one", case, "; ".join(diffs))
+        raise _fail("check_batch_equals_one_by_one", case, "; ".join(dict.fromkeys(diffs)))
 
 
 def check_sample_order_invariant(case: BackendCase) -> None:
