@@ -121,3 +121,15 @@ def test_unknown_backend_lists_installed_with_suggestion() -> None:
     message = str(info.value)
     assert "'numpy-rovr'" in message and "did you mean 'numpy-rover'" in message
     assert "ishigami" in message
+
+
+def test_looking_up_one_backend_imports_no_other_plugin() -> None:
+    code = (
+        "import sys; from uqmob.registry import backend_names, load_backend; "
+        "names = backend_names(); load_backend('ishigami'); "
+        "print(sorted(names), 'uqmob_bullet_rover' in sys.modules, 'pybullet' in sys.modules, "
+        "'uqmob_numpy_rover' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "'bullet-rover'" in out and "'numpy-rover'" in out
+    assert out.strip().endswith("False False False")
