@@ -123,10 +123,26 @@ def validation_problems(error: ValidationError, model: type[BaseModel], source: 
                 f"{source}: {path} = {short_repr(value)}: must start with a letter or digit and hold only "
                 "letters, digits, '_', '.' and '-'"
             )
+        elif kind == "too_short":
+            least = int(err.get("ctx", {}).get("min_length", 1))
+            problems.append(
+                f"{source}: {path} = {short_repr(value)}: must have at least {least} "
+                f"entr{'y' if least == 1 else 'ies'}"
+            )
+        elif kind in _PLAIN_TYPES:
+            problems.append(f"{source}: {path} = {short_repr(value)}: must be {_PLAIN_TYPES[kind]}")
         else:
             message = err["msg"].replace("Input should be", "must be")
             problems.append(f"{source}: {path} = {short_repr(value)}: {message}")
     return problems
+
+
+#: Pydantic's type errors in the words of a TOML file.
+_PLAIN_TYPES = {
+    "model_type": "a table",
+    "dict_type": "a table",
+    "list_type": "an array",
+}
 
 
 _EXPECTED = {

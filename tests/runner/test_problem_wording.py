@@ -1,0 +1,28 @@
+"""Structure errors are worded for a TOML file, not in pydantic's vocabulary."""
+
+from __future__ import annotations
+
+import pytest
+
+from uqmob.errors import StudyError
+from uqmob.study import parse_study
+
+HEAD = '[study]\nname = "w"\nbackend = "ishigami"\nseed = 1\n'
+PARAMS = '[parameters.x1]\ndistribution = "uniform"\nlower = 0.0\nupper = 1.0\n'
+
+
+def problems(text: str) -> list[str]:
+    with pytest.raises(StudyError) as info:
+        parse_study(text, source="w.toml")
+    return info.value.problems
+
+
+def test_empty_lists_and_wrong_table_types_read_plainly() -> None:
+    found = problems(
+        HEAD + PARAMS + '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n'
+        "[analysis]\nellipse_probabilities = []\n"
+    )
+    assert "w.toml: [analysis].ellipse_probabilities = []: must have at least 1 entry" in found
+    found = problems("study = 3\n" + PARAMS + '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n')
+    assert "w.toml: [study] = 3: must be a table" in found
+    assert not any("valid dictionary" in p or "after validation" in p for p in found)
