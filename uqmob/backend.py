@@ -17,6 +17,7 @@ function with :func:`function_backend`.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol, runtime_checkable
@@ -82,7 +83,7 @@ class Backend(Protocol):
         ...
 
 
-class BaseBackend:
+class BaseBackend(ABC):
     """Convenience base class: input and scenario checks shared by all backends.
 
     Subclasses set ``name``, ``description``, ``PARAMETERS`` (or override :meth:`parameters`),
@@ -101,8 +102,9 @@ class BaseBackend:
     def scenario_keys(self) -> Mapping[str, ScenarioKey]:
         return {k.name: k for k in self.SCENARIO_KEYS}
 
+    @abstractmethod
     def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
-        raise NotImplementedError
+        """Run every sample of ``inputs`` under ``scenario`` (see the module docstring)."""
 
     def example_scenario(self) -> dict[str, Any]:
         """A cheap, valid scenario for the conformance checks (override for slow models)."""

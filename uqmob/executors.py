@@ -17,6 +17,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from types import TracebackType
@@ -37,7 +38,7 @@ def default_workers() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
-class Executor:
+class Executor(ABC):
     """Base class: a context manager with :meth:`map`."""
 
     kind = ""
@@ -45,10 +46,11 @@ class Executor:
     def __init__(self, workers: int = 1) -> None:
         self.workers = workers
 
+    @abstractmethod
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
-        raise NotImplementedError
+        """Yield ``(index, fn(item))`` for every item, in whatever order they finish."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 (a no-op default: the serial executor holds nothing)
         """Release workers (idempotent)."""
 
     def __enter__(self) -> Executor:

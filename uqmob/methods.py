@@ -26,6 +26,7 @@ failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -126,7 +127,7 @@ def resolve_settings(kind: str, settings: Mapping[str, Any]) -> dict[str, Any]:
     return resolved
 
 
-class Method:
+class Method(ABC):
     """A UQ method over a parameter space: what to run and how to analyse it."""
 
     kind: str
@@ -141,17 +142,17 @@ class Method:
         return f"{type(self).__name__}({self.kind!r}, {settings})"
 
     @property
+    @abstractmethod
     def n_runs(self) -> int:
         """The planned number of model runs."""
-        raise NotImplementedError
 
+    @abstractmethod
     def design(self, seed: int) -> xr.Dataset:
         """The points to run, reproducible from ``seed`` (see :func:`uqmob.designs.make_design`)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def analyze(self, design: xr.Dataset, outputs: xr.Dataset) -> Result:
         """Statistics of the successful runs of ``design`` whose results are ``outputs``."""
-        raise NotImplementedError
 
     # -- shared by every method -------------------------------------------------------------------
     def _successful(self, design: xr.Dataset, outputs: xr.Dataset) -> tuple[xr.Dataset, xr.Dataset, int]:

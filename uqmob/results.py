@@ -28,6 +28,7 @@ A query a method cannot answer raises :class:`UnsupportedQuery`.
 from __future__ import annotations
 
 import json
+from abc import ABC, abstractmethod
 from collections.abc import Hashable, Sequence
 from functools import cached_property
 
@@ -80,7 +81,7 @@ def quantile_levels(q: float | Sequence[float]) -> np.ndarray:
     return levels
 
 
-class Result:
+class Result(ABC):
     """Statistics of one UQ method's runs. Subclasses answer what their method can.
 
     Attributes
@@ -133,24 +134,29 @@ class Result:
             raise UserInputError(unknown_name_message("output", name, map(str, self.output_names)))
 
     # -- queries every method answers -----------------------------------------------------------
+    @abstractmethod
     def mean(self) -> xr.Dataset:
-        raise NotImplementedError
+        """Mean of every output (``sample`` reduced away)."""
 
+    @abstractmethod
     def var(self) -> xr.Dataset:
-        raise NotImplementedError
+        """Variance of every output."""
 
+    @abstractmethod
     def std(self) -> xr.Dataset:
-        raise NotImplementedError
+        """Standard deviation of every output."""
 
+    @abstractmethod
     def cov(self, a: str, b: str) -> xr.DataArray:
-        raise NotImplementedError
+        """Covariance of outputs ``a`` and ``b`` at each remaining coordinate (``n - 1`` for samples)."""
 
+    @abstractmethod
     def quantile(self, q: float | Sequence[float]) -> xr.Dataset:
-        raise NotImplementedError
+        """Quantiles of every output, with a ``quantile`` dim."""
 
+    @abstractmethod
     def probability_above(self, name: str, threshold: float) -> xr.DataArray:
         """Probability that output ``name`` exceeds ``threshold``, per remaining dim."""
-        raise NotImplementedError
 
     def ellipses(
         self, x: str = "x", y: str = "y", probabilities: float | Sequence[float] = (0.68, 0.95)
