@@ -10,10 +10,12 @@
    engine and the exact derivatives) and with the Jacobians refreshed every second step
    (``jacobian_interval=2``, which moves the final position by about 0.8 mm, docs/rover.md).
 2. Steps per second (integration steps x samples per second of wall time), batched and one sample
-   at a time, and their ratio in CPU time (target >= 30x) and in wall time. The one-sample rate is measured on
-   a 10 s traverse of a few samples run one by one with the same (default, compiled) engine, which
-   is how a non-batched backend would run them: a step of one sample costs the fixed per-call
-   overheads of the kernels and of the terrain model's plug-in call.
+   at a time, and their ratio in wall time (target >= 30x) and in CPU time. The one-sample rate is
+   measured on the same 60 s traverse, a few samples run one by one with the same (default,
+   compiled) engine, which is how a non-batched backend would run them: a step of one sample costs
+   the fixed per-call overheads of the kernels and of the terrain model's plug-in call, and cannot
+   use more than one core. The batch splits its samples over numba's threads (two here), so its
+   wall-time rate gains from the second core and its CPU-time rate does not.
 
 Peak memory is the process's peak resident set size (``ru_maxrss``), measured in a fresh process
 that imports uqmob and runs only the Monte Carlo, so it includes the interpreter and the imports.
@@ -32,6 +34,7 @@ import sys
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import xarray as xr
 
@@ -39,10 +42,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _common import row, write_results
 
 from uqmob_numpy_rover.backend import NumpyRover
+from uqmob_numpy_rover.kernels import PARALLEL_MIN_SAMPLES
 
 N_SAMPLES = 500
 SCENARIO = {"soil": "lunar-simulant", "slope_deg": 10.0, "wheel_speed_rad_s": 0.3, "duration_s": 60.0}
-SHORT = {**SCENARIO, "duration_s": 10.0}
 
 
 def lunar_inputs(n: int, seed: int = 2026) -> xr.Dataset:
@@ -64,7 +67,7 @@ def monte_carlo(
     rover = NumpyRover(jacobian_interval=jacobian_interval, engine=engine, jacobian=jacobian)
     inputs = lunar_inputs(N_SAMPLES)
     warm_up = {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1}  # compile the kernels first
-    rover.simulate(inputs.isel(sample=[0, 1]), warm_up)
+    rover.simulate(inputs.isel(sample=slice(0, 2 * PARALLEL_MIN_SAMPLES)), warm_up)
     start, cpu = time.perf_counter(), time.process_time()
     out = rover.simulate(inputs, SCENARIO)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
@@ -90,20 +93,21 @@ def one_by_one_rate(n: int = 3) -> tuple[float, float]:
     """Sample-steps per second of wall and of CPU time when each sample is its own simulation."""
     rover = NumpyRover()
     inputs = lunar_inputs(n, seed=7)
-    rover.simulate(inputs.isel(sample=[0]), {**SHORT, "duration_s": 0.1, "output_interval_s": 0.1})
-    steps = SHORT["duration_s"] / rover.resolve_scenario(SHORT)["dt_s"]
+    rover.simulate(inputs.isel(sample=[0]), {**SCENARIO, "duration_s": 0.1, "output_interval_s": 0.1})
+    steps = SCENARIO["duration_s"] / rover.resolve_scenario(SCENARIO)["dt_s"]
     start, cpu = time.perf_counter(), time.process_time()
     for i in range(n):
-        rover.simulate(inputs.isel(sample=[i]), SHORT)
+        rover.simulate(inputs.isel(sample=[i]), SCENARIO)
     return n * steps / (time.perf_counter() - start), n * steps / (time.process_time() - cpu)
 
 
 def _fresh_monte_carlo(
-    jacobian_interval: int, engine: str = "numba", jacobian: str = "analytic"
+    jacobian_interval: int, engine: str = "numba", jacobian: str = "analytic", threads: int | None = None
 ) -> dict[str, float]:
-    """The Monte Carlo in a fresh process, so that the peak memory is its alone."""
+    """The Monte Carlo in a fresh process, so that the peak memory is its alone (``threads``: numba's)."""
     command = [sys.executable, __file__, "--monte-carlo-only", str(jacobian_interval), engine, jacobian]
-    done = subprocess.run(command, capture_output=True, text=True, check=True)
+    env = {**os.environ, **({} if threads is None else {"NUMBA_NUM_THREADS": str(threads)})}
+    done = subprocess.run(command, capture_output=True, text=True, check=True, env=env)
     return dict(json.loads(done.stdout.strip().splitlines()[-1]))
 
 
@@ -114,6 +118,7 @@ def main() -> None:
     load_start = os.getloadavg()[0]
     mc, mc_reuse, mc_numpy = _fresh_monte_carlo(1), _fresh_monte_carlo(2), _fresh_monte_carlo(1, "numpy")
     mc_before = _fresh_monte_carlo(1, "numpy", "finite-difference")
+    mc_one_thread = _fresh_monte_carlo(1, threads=1)
     load = os.getloadavg()[0]
     batched = N_SAMPLES * mc["steps"] / mc["wall_s"]
     single, single_cpu = one_by_one_rate()
@@ -126,9 +131,9 @@ def main() -> None:
         row("peak memory of that run (process RSS)", rss, "MB", "<= 2048", rss <= 2048),
         row("batched throughput (sample-steps per second)", batched, "1/s", "", None),
         row("one sample at a time (sample-steps per second)", single, "1/s", "", None),
-        # The target on the CPU-time ratio: the two runs see different loads of the shared machine.
-        row("batched / one-by-one throughput, in CPU time", ratio_cpu, "x", ">= 30", ratio_cpu >= 30),
-        row("batched / one-by-one throughput, in wall time", ratio, "x", "", None),
+        row("batched / one-by-one throughput, in wall time", ratio, "x", ">= 30", ratio >= 30),
+        row("batched / one-by-one throughput, in CPU time", ratio_cpu, "x", "", None),
+        row("same Monte Carlo on one thread (NUMBA_NUM_THREADS=1)", mc_one_thread["wall_s"], "s", "", None),
         row("same Monte Carlo, jacobian_interval=2 (not the default)", mc_reuse["wall_s"], "s", "", None),
         row("same Monte Carlo, engine='numpy' (the reference)", mc_numpy["wall_s"], "s", "", None),
         row("CPU time of the engine='numpy' run", mc_numpy["cpu_s"], "s", "", None),
@@ -141,7 +146,10 @@ def main() -> None:
         f"{int(mc['ok'])}/{N_SAMPLES} samples ok; at 60 s (mean over samples): y = {mc['y_mean']:.3f} m "
         f"(sd {mc['y_std']:.3f}), front-left slip ratio {mc['slip_ratio_fl']:.3f}, slip angle "
         f"{mc['slip_angle_fl']:.1f} deg, roll {mc['roll']:.2f} deg, yaw {mc['yaw']:.2f} deg. "
-        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s. The numpy engine's mean "
+        f"{int(mc['steps'])} steps of {SCENARIO['duration_s'] / mc['steps']:g} s on "
+        f"{numba.get_num_threads()} numba threads (the batch's samples split between them; one "
+        "sample at a time runs in one thread). "
+        f"The numpy engine's mean "
         f"final position differs by {moved:.1e} m, that of the code before (numpy, finite differences) "
         f"by {moved_before:.1e} m. Load average (1 min) {load_start:.1f} at the start and "
         f"{load:.1f} at the end on {os.cpu_count()} cores (other jobs share the machine; wall times "

@@ -31,8 +31,12 @@ from uqmob_terramechanics.soil import soil_parameters
 #: Options the rover passes to a terrain model unless the user sets them. The Ishigami model's
 #: bulldozing force jumps with sign(slip angle); a ramp over 1 deg keeps a straight run on flat ground
 #: exactly symmetric instead of chattering on round-off (no effect at the 10-40 deg of a side slope).
+#: Six graded Gauss-Legendre nodes per side instead of the model's eight: the wheel forces change by
+#: at most 4e-7 of the largest component on the paper soils (1e-5 at a sinkage exponent of 0.3), a
+#: 60 s traverse's final position by under 0.001 mm (the step-size error is about 1 mm), and a step
+#: costs a fifth less (docs/rover.md).
 DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
-    "ishigami-wheel": {"bulldozing_ramp": math.radians(1.0)}
+    "ishigami-wheel": {"bulldozing_ramp": math.radians(1.0), "nodes": 6}
 }
 
 #: Options changed for the model instance that only linearises the wheel forces (the integrator's

@@ -180,21 +180,21 @@ def _local(rows, velocity, omega, joint_rim, local):  # type: ignore[no-untyped-
 
 
 @numba.njit(cache=True)
-def model_states(
-    position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed, creep_speed, out
-):  # type: ignore[no-untyped-def]
+def _model_states_rows(
+    lo, hi, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    creep_speed, out,
+):  # type: ignore[no-untyped-def]  # fmt: skip
     """The terrain model's inputs of every wheel into ``out`` (3, m, n, 4): sinkage, slip ratio, slip angle.
 
     ``m = 1``: the current state; ``m = 4``: also the forward-difference perturbations in slip ratio,
     slip angle and sinkage (``WheelContact.evaluate``'s stacked batch), for the Jacobians.
     """
-    n = position.shape[0]
     m = out.shape[1]
     rows = np.empty((4, 6))
     axle = np.empty(3)
     local = np.empty(4)
     cos_steer, sin_steer = np.cos(steering), np.sin(steering)
-    for i in range(n):
+    for i in range(lo, hi):
         for k in range(4):
             cos_d, sin_d = cos_steer[k], sin_steer[k]
             h = _geometry(
@@ -253,9 +253,9 @@ def _contact(raw, slip, h, vz, damping, forces):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def wheel_loads(
-    position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed, creep_speed,
-    damping, raw, derivatives, mass, inertia_body, spin_inertia, gravity,
+def _wheel_loads_rows(
+    lo, hi, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    creep_speed, damping, raw, derivatives, mass, inertia_body, spin_inertia, gravity,
     force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
     """Forces (n, 6), mass matrices (n, 6, 6) and, if ``derivatives`` has rows, the linearisation.
@@ -272,7 +272,6 @@ def wheel_loads(
 
     The other outputs are the per-wheel results (n, 4, 4) and (n, 4) of ``ContactResult``.
     """
-    n = position.shape[0]
     refresh = derivatives.shape[0] > 0
     rows = np.empty((4, 6))
     axle = np.empty(3)
@@ -291,7 +290,7 @@ def wheel_loads(
     d_acc = np.empty((6, 6))
     k_acc = np.empty((6, 6))
     cos_steer, sin_steer = np.cos(steering), np.sin(steering)
-    for i in range(n):
+    for i in range(lo, hi):
         for j in range(6):
             force[i, j] = 0.0
             for l in range(6):
@@ -467,8 +466,8 @@ def _rotation_from_vector(v0, v1, v2, out):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True)
-def implicit_euler_step(
-    position, rotation, velocity, omega, wheel_angle, force, mass_matrix, damping_jacobian, stiffness,
+def _implicit_euler_step_rows(
+    lo, hi, position, rotation, velocity, omega, wheel_angle, force, mass_matrix, damping_jacobian, stiffness,
     wheel_speed, dt, alive, normal, max_speed, max_angular_speed, max_tilt_deg, codes,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
     """One linearly implicit Euler step of every ``alive`` sample, in place; failures in ``codes``.
@@ -476,7 +475,6 @@ def implicit_euler_step(
     A sample whose new state is not finite or too fast (``DIVERGED``) or tilted beyond
     ``max_tilt_deg`` from the terrain normal (``TIPPED``) keeps its old state; dead samples stand still.
     """
-    n = position.shape[0]
     system = np.empty((6, 6))
     rhs = np.empty(6)
     du = np.empty(6)
@@ -484,7 +482,7 @@ def implicit_euler_step(
     turn = np.empty((3, 3))
     new_rotation = np.empty((3, 3))
     new_position = np.empty(3)
-    for i in range(n):
+    for i in range(lo, hi):
         codes[i] = FINE
         if not alive[i]:
             continue
@@ -534,6 +532,54 @@ def implicit_euler_step(
                 rotation[i, a, b] = new_rotation[a, b]
         for k in range(4):
             wheel_angle[i, k] += dt * wheel_speed[k]
+
+
+# -- the per-step kernels: one thread, or the samples split over numba's threads ----------------------
+# A batch of PARALLEL_MIN_SAMPLES or more samples runs on the thread pool; a smaller one (a single sample
+# at each Bullet step, say) in the calling thread, where waking the pool would cost more than it saves.
+PARALLEL_MIN_SAMPLES = 16
+
+
+@numba.njit(cache=True)
+def model_states(*args):  # type: ignore[no-untyped-def]
+    """The terrain model's inputs of every wheel, one thread (:func:`_model_states_rows`)."""
+    _model_states_rows(0, args[0].shape[0], *args)
+
+
+@numba.njit(parallel=True, cache=True)
+def model_states_parallel(chunks, *args):  # type: ignore[no-untyped-def]
+    """:func:`model_states` split into ``chunks`` contiguous runs of samples on numba's threads."""
+    n = args[0].shape[0]
+    for c in numba.prange(chunks):
+        _model_states_rows(c * n // chunks, (c + 1) * n // chunks, *args)
+
+
+@numba.njit(cache=True)
+def wheel_loads(*args):  # type: ignore[no-untyped-def]
+    """Forces, mass matrices and linearisation of every sample, one thread (:func:`_wheel_loads_rows`)."""
+    _wheel_loads_rows(0, args[0].shape[0], *args)
+
+
+@numba.njit(parallel=True, cache=True)
+def wheel_loads_parallel(chunks, *args):  # type: ignore[no-untyped-def]
+    """:func:`wheel_loads` split into ``chunks`` contiguous runs of samples on numba's threads."""
+    n = args[0].shape[0]
+    for c in numba.prange(chunks):
+        _wheel_loads_rows(c * n // chunks, (c + 1) * n // chunks, *args)
+
+
+@numba.njit(cache=True)
+def implicit_euler_step(*args):  # type: ignore[no-untyped-def]
+    """One implicit Euler step of every sample, one thread (:func:`_implicit_euler_step_rows`)."""
+    _implicit_euler_step_rows(0, args[0].shape[0], *args)
+
+
+@numba.njit(parallel=True, cache=True)
+def implicit_euler_step_parallel(chunks, *args):  # type: ignore[no-untyped-def]
+    """:func:`implicit_euler_step` split into ``chunks`` contiguous runs of samples on numba's threads."""
+    n = args[0].shape[0]
+    for c in numba.prange(chunks):
+        _implicit_euler_step_rows(c * n // chunks, (c + 1) * n // chunks, *args)
 
 
 # -- the no-Jacobian contact path for a few wheels (bullet-rover) -------------------------------------

@@ -14,8 +14,11 @@ built from :mod:`~uqmob_numpy_rover.dynamics`, :mod:`~uqmob_numpy_rover.wheel_co
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -337,10 +340,11 @@ def _run_compiled(
     codes = np.zeros(n, dtype=np.int64)
     limits = (MAX_SPEED, MAX_ANGULAR_SPEED, MAX_TILT_DEG)
     wheel_speed = geometry[4]
+    model_states, wheel_loads, implicit_euler_step = _step_kernels(n)
     for step in range(n_steps + 1):
         refresh = step % jacobian_interval == 0
         states = states_jacobian if refresh and exact is None else states_now
-        kernels.model_states(position, rotation, velocity, omega, *geometry, states)
+        model_states(position, rotation, velocity, omega, *geometry, states)
         raw = None
         if refresh and exact is not None:
             exact(states[0, 0], states[1, 0], states[2, 0], jacobian_forces, derivatives)
@@ -350,7 +354,7 @@ def _run_compiled(
             raw = jacobian_raw[0] if contact.jacobian_model is None else None
         if raw is None:
             raw = contact.soil_forces(states[0, 0], states[1, 0], states[2, 0])
-        kernels.wheel_loads(
+        wheel_loads(
             position, rotation, velocity, omega, *geometry, damping, raw,
             derivatives if refresh else no_derivatives, *inertia,
             force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
@@ -363,7 +367,7 @@ def _run_compiled(
             )
         if step == n_steps:
             break
-        kernels.implicit_euler_step(
+        implicit_euler_step(
             position, rotation, velocity, omega, wheel_angle, force, mass_matrix, damping_jacobian,
             stiffness, wheel_speed, dt, alive, geometry[2], *limits, codes,
         )  # fmt: skip
@@ -371,6 +375,18 @@ def _run_compiled(
             _fail(status, alive, alive & (codes == kernels.DIVERGED), "diverged", (step + 1) * dt)
             _fail(status, alive, alive & (codes == kernels.TIPPED), "tipped over", (step + 1) * dt)
     return RoverState(position, rotation, velocity, omega, wheel_angle)
+
+
+def _step_kernels(n: int) -> tuple[Callable[..., None], Callable[..., None], Callable[..., None]]:
+    """The per-step kernels for ``n`` samples: on numba's threads from ``PARALLEL_MIN_SAMPLES`` on."""
+    chunks = numba.get_num_threads()
+    if n < kernels.PARALLEL_MIN_SAMPLES or chunks == 1:
+        return kernels.model_states, kernels.wheel_loads, kernels.implicit_euler_step
+    return (
+        partial(kernels.model_states_parallel, chunks),
+        partial(kernels.wheel_loads_parallel, chunks),
+        partial(kernels.implicit_euler_step_parallel, chunks),
+    )
 
 
 def _per_sample(soil: Soil, n: int) -> Soil:

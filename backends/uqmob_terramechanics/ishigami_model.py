@@ -119,7 +119,7 @@ class IshigamiWheelModel:
         bulldozing: bool = True,
         bulldozing_ramp: float = 0.0,
         engine: Engine = "numba",
-        parallel_min_states: int = 20_000,
+        parallel_min_states: int = 64,
     ) -> None:
         if engine not in ENGINES:
             raise UserInputError(unknown_name_message("ishigami-wheel engine", str(engine), ENGINES))

@@ -8,6 +8,7 @@ import xarray as xr
 from scipy.optimize import fsolve
 
 from uqmob_numpy_rover.dynamics import RoverState
+from uqmob_numpy_rover.kernels import PARALLEL_MIN_SAMPLES
 from uqmob_numpy_rover.simulation import run
 from uqmob_numpy_rover.vehicle import Vehicle, mass_properties
 from uqmob_terramechanics.protocol import WheelState
@@ -147,16 +148,19 @@ def test_with_the_drive_off_gravity_and_soil_never_add_energy(rover, make_system
 
 
 def test_batch_equals_per_sample_loop(rover) -> None:
+    """A batch large enough for numba's thread pool against samples run alone (in one thread)."""
+    rng = np.random.default_rng(3)
+    n = 4 * PARALLEL_MIN_SAMPLES
     inputs = xr.Dataset(
         {
-            "cohesion": ("sample", [8000.0, 6500.0, 9500.0, 8000.0]),
-            "friction_angle": ("sample", [37.2, 33.0, 41.0, 30.0]),
-            "body_mass": ("sample", [12.2, 12.0, 12.5, 11.0]),
+            "cohesion": ("sample", rng.uniform(6500.0, 9500.0, n)),
+            "friction_angle": ("sample", rng.uniform(30.0, 41.0, n)),
+            "body_mass": ("sample", rng.uniform(11.0, 12.5, n)),
         }
     )
     scenario = {**SIDE, "duration_s": 3.0}
     batch = rover.simulate(inputs, scenario)
-    for i in range(inputs.sizes["sample"]):
+    for i in (0, n // 3, n // 2 + 1, n - 1):  # in different threads' chunks
         one = rover.simulate(inputs.isel(sample=[i]), scenario)
         for name in ("x", "y", "z", "roll", "pitch", "yaw", "slip_ratio", "slip_angle", "fx", "fy", "torque"):
             assert np.allclose(batch[name].values[i], one[name].values[0], rtol=1e-9, atol=1e-12), (i, name)
