@@ -2,6 +2,7 @@
 
 ``y = sin(x1) + a sin(x2)^2 + b x3^4 sin(x1)`` with ``x_i ~ U(-pi, pi)``; defaults a = 7, b = 0.1.
 It also returns a short time series ``y_t = y * t`` so time-dependent code paths are exercised.
+The function and its exact statistics are those of :mod:`uqmob_analytic.functions`.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import xarray as xr
 from uqmob.backend import BaseBackend, ParameterInfo, ScenarioKey
 from uqmob.contract import SAMPLE, STATUS, TIME
 from uqmob.errors import ScenarioError
+from uqmob_analytic.functions import ishigami, ishigami_statistics
 
 
 class Ishigami(BaseBackend):
@@ -73,8 +75,7 @@ class Ishigami(BaseBackend):
         self.check_inputs(inputs, scenario)
         sc = self.resolve_scenario(scenario)
         p = self.parameter_values(inputs, sc)
-        x1, x2, x3 = p["x1"], p["x2"], p["x3"]
-        y = np.sin(x1) + sc["a"] * np.sin(x2) ** 2 + sc["b"] * x3**4 * np.sin(x1)
+        y = ishigami([p["x1"], p["x2"], p["x3"]], sc["a"], sc["b"])
         t = np.linspace(0.0, 1.0, int(sc["n_time"]))
         n = inputs.sizes[SAMPLE]
         sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
@@ -93,16 +94,19 @@ class Ishigami(BaseBackend):
 
     @staticmethod
     def analytic(a: float = 7.0, b: float = 0.1) -> dict[str, Any]:
-        """Mean, variance and first/total Sobol indices for x_i ~ U(-pi, pi)."""
-        pi = np.pi
-        mean = a / 2
-        v1 = 0.5 * (1 + b * pi**4 / 5) ** 2
-        v2 = a**2 / 8
-        v13 = b**2 * pi**8 * (1 / 18 - 1 / 50)
-        var = v1 + v2 + v13
+        """Mean, variance and first/total Sobol indices for x_i ~ U(-pi, pi), by input name.
+
+        Examples
+        --------
+        >>> exact = Ishigami.analytic()
+        >>> exact["mean"], round(exact["total"]["x3"], 4)
+        (3.5, 0.2437)
+        """
+        exact = ishigami_statistics(a, b)
+        names = [info.name for info in Ishigami.PARAMETERS]
         return {
-            "mean": mean,
-            "variance": var,
-            "first": {"x1": v1 / var, "x2": v2 / var, "x3": 0.0},
-            "total": {"x1": (v1 + v13) / var, "x2": v2 / var, "x3": v13 / var},
+            "mean": exact.mean,
+            "variance": exact.variance,
+            "first": dict(zip(names, exact.first.tolist(), strict=True)),
+            "total": dict(zip(names, exact.total.tolist(), strict=True)),
         }

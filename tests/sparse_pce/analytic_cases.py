@@ -1,4 +1,8 @@
-"""Test functions with analytic moments and Sobol indices, and designs, for the sparse PCE tests."""
+"""Test functions with analytic moments and Sobol indices, and designs, for the sparse PCE tests.
+
+The Ishigami function and its exact statistics come from :mod:`uqmob_analytic.functions` (shared
+with the benchmark); the two others are specific to these tests.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ from scipy.stats import qmc
 from uqmob.parameters import ParameterSpace
 from uqmob.pce.basis import Basis
 from uqmob.pce.statistics import sobol_indices
-from uqmob_analytic.ishigami import Ishigami
+from uqmob_analytic import functions
 
 
 @dataclass(frozen=True)
@@ -45,27 +49,15 @@ class Analytic:
 
 def ishigami() -> Analytic:
     """Three uniform inputs on [-pi, pi]."""
-    uniform = {"distribution": "uniform", "lower": -np.pi, "upper": np.pi}
-    space = ParameterSpace.from_mapping({f"x{i}": uniform for i in (1, 2, 3)})
-    exact = Ishigami.analytic()
-
-    def model(x: np.ndarray) -> np.ndarray:
-        return np.sin(x[0]) + 7 * np.sin(x[1]) ** 2 + 0.1 * x[2] ** 4 * np.sin(x[0])
+    space = ParameterSpace.from_mapping(functions.ishigami_inputs())
+    exact = functions.ishigami_statistics()
 
     def absent(alpha: np.ndarray) -> np.ndarray:
         # x2 enters only through sin(x2)^2, alone; x3 only through x3^4 sin(x1).
         on = alpha > 0
         return (on[:, 1] & (on[:, 0] | on[:, 2])) | (on[:, 2] & ~on[:, 0])
 
-    return Analytic(
-        space,
-        model,
-        exact["mean"],
-        float(np.sqrt(exact["variance"])),
-        np.array([exact["first"][n] for n in space.names]),
-        np.array([exact["total"][n] for n in space.names]),
-        absent,
-    )
+    return Analytic(space, functions.ishigami, exact.mean, exact.std, exact.first, exact.total, absent)
 
 
 def mixed_normal() -> Analytic:
