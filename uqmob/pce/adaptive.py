@@ -65,6 +65,47 @@ def score(loo: np.ndarray) -> float:
     return np.inf if np.isinf(loo).any() else np.nan
 
 
+class DegreeSearch:
+    """The stopping rule of :func:`choose_degree`, on one score per degree offered in order.
+
+    A score improves on the best so far when it is smaller (unless the best is already at
+    round-off, :data:`ROUNDOFF_LOO`, which cannot be beaten), or when it is a number and the best
+    is NaN; the search has stopped once ``patience`` scores in a row did not improve. Use it to
+    search degrees with another fitting code by exactly the same rule (the benchmark does this for
+    OpenTURNS).
+
+    Examples
+    --------
+    >>> search = DegreeSearch(patience=2)
+    >>> [search.offer(value) for value in (0.5, 0.2, 0.3, 0.25)]
+    [True, True, False, False]
+    >>> search.best_index, search.stopped
+    (1, True)
+    """
+
+    def __init__(self, patience: int = DEFAULT_PATIENCE) -> None:
+        self.patience = patience
+        self.best_score: float | None = None
+        self.best_index = -1
+        self.offered = 0
+        self.misses = 0
+
+    def offer(self, value: float) -> bool:
+        """Record the next degree's score; ``True`` if it is the new best."""
+        index, self.offered = self.offered, self.offered + 1
+        best = self.best_score
+        if best is None or (value < best and best > ROUNDOFF_LOO) or (np.isnan(best) and not np.isnan(value)):
+            self.best_score, self.best_index, self.misses = value, index, 0
+            return True
+        self.misses += 1
+        return False
+
+    @property
+    def stopped(self) -> bool:
+        """``patience`` scores in a row did not improve: try no further degree."""
+        return self.misses >= self.patience
+
+
 def choose_degree(
     psi: np.ndarray,
     multi_indices: np.ndarray,
@@ -129,8 +170,8 @@ def _choose_degree(
     n_candidates, m = psi.shape[1], y.shape[1]
     degrees: list[int] = []
     losses: list[np.ndarray] = []
-    best: tuple[float, int, SparseFit] | None = None
-    misses = 0
+    search = DegreeSearch(patience)
+    best: tuple[int, SparseFit] | None = None
     for degree in range(min_degree, top + 1):
         columns = np.flatnonzero(hyperbolic_mask(multi_indices, degree, q_norm) & (degree_of_term <= degree))
         try:
@@ -139,27 +180,19 @@ def _choose_degree(
             if best is None:
                 raise
             break  # the runs cannot support this many candidates
-        coefficients = np.zeros((n_candidates, m))
-        coefficients[columns] = result.coefficients
-        kept = np.zeros((n_candidates, m), dtype=bool)
-        kept[columns] = result.kept if isinstance(result, SparseFit) else True
-        embedded = SparseFit(coefficients, result.loo_error, kept)
         corrected = result.loo_error if isinstance(result, SparseFit) else _corrected(psi[:, columns], result)
         degrees.append(degree)
         losses.append(corrected)
-        value = score(corrected)
-        if (
-            best is None
-            or (value < best[0] and best[0] > ROUNDOFF_LOO)
-            or (np.isnan(best[0]) and not np.isnan(value))
-        ):
-            best, misses = (value, degree, embedded), 0
-        else:
-            misses += 1
-            if misses >= patience:
-                break
-    assert best is not None  # degree 1 either fitted or raised
-    return DegreeChoice(best[1], best[2], tuple(degrees), np.array(losses))
+        if search.offer(score(corrected)):
+            coefficients = np.zeros((n_candidates, m))
+            coefficients[columns] = result.coefficients
+            kept = np.zeros((n_candidates, m), dtype=bool)
+            kept[columns] = result.kept if isinstance(result, SparseFit) else True
+            best = (degree, SparseFit(coefficients, result.loo_error, kept))
+        if search.stopped:
+            break
+    assert best is not None  # the first degree either fitted or raised
+    return DegreeChoice(best[0], best[1], tuple(degrees), np.array(losses))
 
 
 def _corrected(psi: np.ndarray, result: Fit) -> np.ndarray:

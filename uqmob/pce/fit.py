@@ -17,12 +17,15 @@ choose one basis per column (:mod:`uqmob.pce.selection` gives a time series one 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Hashable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg  # noqa: F401  (loads scipy's BLAS before _thread_pools() scans for it)
 import xarray as xr
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from uqmob.contract import SAMPLE, TERM
 from uqmob.errors import SimulationError, UserInputError, unknown_name_message
@@ -110,13 +113,28 @@ def fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
         return _fit_ols(psi, y)
 
 
-def single_blas_thread() -> threadpool_limits:
+@functools.cache
+def _thread_pools() -> ThreadpoolController:
+    """The BLAS libraries loaded (numpy's and scipy's; both are imported above), scanned once."""
+    return ThreadpoolController()
+
+
+def single_blas_thread() -> AbstractContextManager[object]:
     """Context limiting BLAS to one thread, for the small factorisations of a PCE fit.
 
     The design matrix is small (runs x terms): BLAS threads buy nothing, and OpenBLAS's spinning
-    threads made a 100 x 20 SVD 100x slower on a loaded 2-core machine.
+    threads made a 100 x 20 SVD 100x slower on a loaded 2-core machine. The scan of the loaded
+    libraries is done once: ``threadpool_limits`` repeats it on every call (2-3 ms, as much as a
+    small sparse fit, and 20 % of a degree search whose every fit entered this context again).
+
+    Examples
+    --------
+    >>> from threadpoolctl import threadpool_info
+    >>> with single_blas_thread(), single_blas_thread():
+    ...     {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"}
+    {1}
     """
-    return threadpool_limits(limits=1, user_api="blas")
+    return _thread_pools().limit(limits=1, user_api="blas")
 
 
 def _fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
