@@ -5,6 +5,14 @@ The core package is generic: it propagates uncertain inputs through any register
 and knows nothing about rovers.
 """
 
+import os
+
+# numba's OpenMP thread pool (uqmob's surrogate kernels, the backends' batched kernels) busy-waits
+# after every parallel region by default. When another process keeps a core busy, the spinning
+# threads take the cores the work needs: a batched rover step ran 8x slower than in one thread.
+# Passive waiting costs microseconds per region. Set before any pool starts; the user's setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 from uqmob.errors import (
     BackendNotFound,
     ConformanceError,

@@ -82,7 +82,7 @@ class NumpyRover(BaseBackend):
         ``"numpy"`` with the readable numpy reference. They agree at round-off.
     jacobian : {"analytic", "finite-difference"}
         How the integrator gets the terrain forces' derivatives: exact ones for the
-        ``ishigami-wheel`` model (:mod:`uqmob_numpy_rover.ishigami_derivatives`; default, with
+        ``ishigami-wheel`` model (its ``force_derivatives``; default, with
         forward differences for any other model) or forward differences always.
 
     Examples

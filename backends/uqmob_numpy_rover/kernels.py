@@ -9,7 +9,7 @@ The same mathematics as the readable numpy path, which stays the reference (``en
   perturbations when the Jacobians are due by finite differences (:func:`finite_differences`);
 - :func:`wheel_loads` is the rest of ``WheelContact.evaluate`` (mirror, low-speed fade, vertical
   damper, the terrain model's derivatives, exact ones from
-  :mod:`uqmob_numpy_rover.ishigami_derivatives` or :func:`finite_differences`, chained to the
+  the terrain model's ``force_derivatives`` or :func:`finite_differences`, chained to the
   wheel velocities) and of
   :meth:`~uqmob_numpy_rover.simulation.RoverSystem.evaluate` (wrench, linearisation, mass matrix,
   gravity and gyroscopic moment);

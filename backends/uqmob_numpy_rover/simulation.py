@@ -26,11 +26,10 @@ from uqmob_numpy_rover import kernels
 from uqmob_numpy_rover.dynamics import RoverState, body_forces, mass_matrix, wheel_geometry, wrench_map
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
 from uqmob_numpy_rover.integrator import advance, velocity_increment
-from uqmob_numpy_rover.ishigami_derivatives import analytic_derivatives
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle, mass_properties
 from uqmob_numpy_rover.wheel_contact import ContactResult, WheelContact
-from uqmob_terramechanics.protocol import TerrainModel
+from uqmob_terramechanics.protocol import TerrainModel, exact_force_derivatives
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
 
@@ -83,7 +82,7 @@ class RoverSystem:
         How :func:`run` steps the rovers: the compiled kernels or the numpy reference.
     jacobian : {"analytic", "finite-difference"}
         ``"analytic"``: exact derivatives of the Jacobian model where
-        :func:`~uqmob_numpy_rover.ishigami_derivatives.analytic_derivatives` provides them (the
+        :func:`~uqmob_terramechanics.protocol.exact_force_derivatives` provides them (the
         ``ishigami-wheel`` model), forward differences otherwise. :attr:`jacobian_method` says which.
     """
 
@@ -117,7 +116,7 @@ class RoverSystem:
         self.soil = _per_sample(soil, n)
         derivatives = None
         if jacobian == "analytic":
-            derivatives = analytic_derivatives(jacobian_model or model, self.soil, self.wheel, n)
+            derivatives = exact_force_derivatives(jacobian_model or model, self.soil, self.wheel, (n, 4))
         #: The method in use: "analytic" or "finite-difference".
         self.jacobian_method = "finite-difference" if derivatives is None else "analytic"
         self.contact = WheelContact(

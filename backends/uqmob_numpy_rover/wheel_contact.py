@@ -19,7 +19,7 @@ normal stiffness ``k`` at the static sinkage and a quarter of the rover's mass `
 (default 0.5) is the damping ratio. The total normal force never pulls (it is clipped at zero).
 
 Derivatives: those of the terrain model with respect to slip ratio, slip angle and sinkage come
-either from ``derivatives`` (exact ones, :mod:`uqmob_numpy_rover.ishigami_derivatives`) or by
+either from ``derivatives`` (exact ones, the terrain model's ``force_derivatives``) or by
 forward differences, computed in one call of the model on a stacked batch (base state and three
 perturbed copies); either way they are chained analytically to ``q``. They may come from a
 cheaper instance of the model (``jacobian_model``, e.g. fewer quadrature nodes): the linearisation
@@ -34,10 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_numpy_rover.ishigami_derivatives import Derivatives
 from uqmob_numpy_rover.kernels import STEP_ANGLE, STEP_SINKAGE, STEP_SLIP
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED, wheel_slip
-from uqmob_terramechanics.protocol import TerrainModel, WheelState
+from uqmob_terramechanics.protocol import ForceDerivatives, TerrainModel, WheelState
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
 
@@ -83,7 +82,7 @@ class WheelContact:
         The instance that linearises the forces (default: ``model``).
     derivatives : callable, optional
         Exact forces and derivatives of the Jacobian model for wheel states of shape (n, 4) (see
-        :func:`uqmob_numpy_rover.ishigami_derivatives.analytic_derivatives`); default: forward
+        :func:`uqmob_terramechanics.protocol.exact_force_derivatives`); default: forward
         differences.
     """
 
@@ -95,7 +94,7 @@ class WheelContact:
         damping: Array | float = 0.0,
         creep_speed: float = DEFAULT_CREEP_SPEED,
         jacobian_model: TerrainModel | None = None,
-        derivatives: Derivatives | None = None,
+        derivatives: ForceDerivatives | None = None,
     ) -> None:
         self.model = model
         self.jacobian_model = jacobian_model

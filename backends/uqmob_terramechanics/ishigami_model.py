@@ -25,7 +25,7 @@ import numpy as np
 
 from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_terramechanics import contact
-from uqmob_terramechanics.protocol import Array, WheelForces, WheelState
+from uqmob_terramechanics.protocol import Array, ForceDerivatives, WheelForces, WheelState
 from uqmob_terramechanics.soil import NUMERIC_FIELDS, Soil, check_pressure_sinkage
 from uqmob_terramechanics.wheel import Wheel
 
@@ -155,6 +155,29 @@ class IshigamiWheelModel:
         if self.engine == "numba":
             return self._forces_numba(state, soil, wheel)
         return self._forces_numpy(state, soil, wheel)
+
+    def force_derivatives(self, soil: Soil, wheel: Wheel, shape: tuple[int, int]) -> ForceDerivatives | None:
+        """Forces and their exact derivatives in (sinkage, slip ratio, slip angle), for a simulator.
+
+        Returns an evaluator ``f(sinkage, slip_ratio, slip_angle, forces_out, derivatives_out)`` for
+        states of ``shape`` = (samples, wheels) (see :data:`~uqmob_terramechanics.protocol.ForceDerivatives`),
+        set up once for ``soil`` (scalars or per-sample fields of shape (samples, 1)), or None if a
+        subclass changed the forces (:mod:`uqmob_terramechanics.ishigami_derivatives`).
+
+        Examples
+        --------
+        >>> from uqmob_terramechanics.soil import get_soil
+        >>> from uqmob_terramechanics.wheel import PAPER_WHEEL
+        >>> evaluate = IshigamiWheelModel().force_derivatives(get_soil("toyoura-sand"), PAPER_WHEEL, (1, 2))
+        >>> forces, d = np.empty((1, 2, 4)), np.empty((1, 2, 4, 3))
+        >>> evaluate(np.full((1, 2), 0.01), np.array([[0.2, 0.5]]), np.zeros((1, 2)), forces, d)
+        >>> bool((d[0, :, 0, 1] > 0).all())  # more slip, more drawbar pull
+        True
+        """
+        from uqmob_terramechanics.ishigami_derivatives import prepare_force_derivatives
+
+        check_pressure_sinkage(soil.pressure_sinkage)
+        return prepare_force_derivatives(self, soil, wheel, shape)
 
     # -- the readable reference -------------------------------------------------------------------
     def _forces_numpy(self, state: WheelState, soil: Soil, wheel: Wheel) -> WheelForces:

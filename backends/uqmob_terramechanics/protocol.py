@@ -14,10 +14,15 @@ terrain normal). Forces are those the soil exerts *on* the wheel:
 - ``torque``: resistive torque about the axle, positive when it opposes forward wheel rotation.
 
 Zero (or negative) sinkage means no contact: all four outputs are exactly zero, never NaN.
+
+A model may also offer exact derivatives of its forces (:class:`DifferentiableTerrainModel`); a
+rover asks for them with :func:`exact_force_derivatives` and falls back to finite differences when
+the model has none.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -107,3 +112,43 @@ class TerrainModel(Protocol):
     def forces(self, state: WheelState, soil: Soil, wheel: Wheel) -> WheelForces:
         """Forces and torque on each wheel of ``state`` in ``soil``."""
         ...
+
+
+#: ``f(sinkage, slip_ratio, slip_angle, forces_out, derivatives_out)`` for states of shape
+#: (samples, wheels): writes the forces (samples, wheels, 4) in the order fx, fy, fz, torque and
+#: their derivatives (samples, wheels, 4, 3) in (sinkage, slip ratio, slip angle).
+ForceDerivatives = Callable[[Array, Array, Array, Array, Array], None]
+
+
+@runtime_checkable
+class DifferentiableTerrainModel(TerrainModel, Protocol):
+    """A terrain model that also gives the exact derivatives of its forces (optional capability)."""
+
+    def force_derivatives(self, soil: Soil, wheel: Wheel, shape: tuple[int, int]) -> ForceDerivatives | None:
+        """An evaluator of forces and derivatives for states of ``shape`` in ``soil``, or None.
+
+        ``soil`` holds scalars or per-sample fields of shape (samples, 1). The evaluator is set up
+        once (soils packed, constants computed) and called at every step of a simulation.
+        """
+        ...
+
+
+def exact_force_derivatives(
+    model: TerrainModel, soil: Soil, wheel: Wheel, shape: tuple[int, int]
+) -> ForceDerivatives | None:
+    """``model.force_derivatives(soil, wheel, shape)`` if the model offers it, else None.
+
+    Examples
+    --------
+    >>> from uqmob_terramechanics.registry import load_terrain_model
+    >>> from uqmob_terramechanics.soil import get_soil
+    >>> from uqmob_terramechanics.wheel import PAPER_WHEEL
+    >>> soil = get_soil("toyoura-sand")
+    >>> exact_force_derivatives(load_terrain_model("ishigami-wheel"), soil, PAPER_WHEEL, (2, 4)) is None
+    False
+    >>> exact_force_derivatives(load_terrain_model("bekker-wong"), soil, PAPER_WHEEL, (2, 4)) is None
+    True
+    """
+    if isinstance(model, DifferentiableTerrainModel):
+        return model.force_derivatives(soil, wheel, shape)
+    return None

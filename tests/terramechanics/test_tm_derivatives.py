@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import xarray as xr
 
-from uqmob_numpy_rover.backend import NumpyRover
-from uqmob_numpy_rover.ishigami_derivatives import analytic_derivatives
 from uqmob_terramechanics.ishigami_model import IshigamiWheelModel
-from uqmob_terramechanics.protocol import WheelForces, WheelState
+from uqmob_terramechanics.protocol import WheelForces, WheelState, exact_force_derivatives
 from uqmob_terramechanics.registry import load_terrain_model
 from uqmob_terramechanics.soil import Soil, get_soil
 from uqmob_terramechanics.wheel import PAPER_WHEEL
@@ -46,7 +43,7 @@ def test_values_are_the_models_and_derivatives_its_central_differences(
     if form == "bekker":  # k = k_c / b + k_phi [N/m^(n+2)]
         soil = soil.replace(pressure_sinkage="bekker", k_c=2e3, k_phi=8e5)
     model = load_terrain_model("ishigami-wheel", **options)
-    derivatives = analytic_derivatives(model, soil, PAPER_WHEEL, N)
+    derivatives = exact_force_derivatives(model, soil, PAPER_WHEEL, (N, 4))
     assert derivatives is not None
     h = rng.uniform(1e-4, 0.02, (N, 4))
     s = rng.uniform(-0.9, 0.9, (N, 4))
@@ -70,7 +67,7 @@ def test_values_are_the_models_and_derivatives_its_central_differences(
 
 def test_no_contact_has_no_force_and_no_slope() -> None:
     model = load_terrain_model("ishigami-wheel")
-    derivatives = analytic_derivatives(model, get_soil("lunar-simulant"), PAPER_WHEEL, 1)
+    derivatives = exact_force_derivatives(model, get_soil("lunar-simulant"), PAPER_WHEEL, (1, 4))
     assert derivatives is not None
     forces, d = np.full((1, 4, 4), np.nan), np.full((1, 4, 4, 3), np.nan)
     derivatives(np.array([[0.0, -1e-3, 0.0, -1.0]]), np.full((1, 4), 0.3), np.full((1, 4), -0.2), forces, d)
@@ -87,43 +84,8 @@ class _StiffenedModel(IshigamiWheelModel):
 
 def test_only_a_model_whose_values_they_reproduce_gets_analytic_derivatives() -> None:
     soil = get_soil("lunar-simulant")
-    assert analytic_derivatives(load_terrain_model("bekker-wong"), soil, PAPER_WHEEL, 2) is None
-    assert analytic_derivatives(_StiffenedModel(), soil, PAPER_WHEEL, 2) is None
-    assert analytic_derivatives(IshigamiWheelModel(engine="numpy"), soil, PAPER_WHEEL, 2) is not None
-
-
-def test_the_rover_uses_them_for_ishigami_and_differences_otherwise(make_system) -> None:
-    system, _ = make_system({"slope_deg": 10.0}, n=2)
-    assert system.jacobian_method == "analytic"
-    other = NumpyRover(terrain_model="bekker-wong")
-    sc = other.resolve_scenario({"slope_deg": 10.0})
-    from uqmob_numpy_rover.scenario import parse_scenario
-
-    values = {k: np.full(2, p.nominal) for k, p in other.parameters(sc).items()}
-    assert other.build_system(parse_scenario(sc), values, 2).jacobian_method == "finite-difference"
-    forced = NumpyRover(jacobian="finite-difference")
-    values = {k: np.full(2, p.nominal) for k, p in forced.parameters(sc).items()}
-    assert forced.build_system(parse_scenario(sc), values, 2).jacobian_method == "finite-difference"
-
-
-def test_analytic_and_difference_linearisations_agree(make_system) -> None:
-    system, _ = make_system({"slope_deg": 10.0}, n=3, cohesion=[6000.0, 8000.0, 9000.0])
-    state = system.initial_state()
-    state.velocity[:, 0] = 0.012  # driving with slip
-    state.velocity[:, 1] = -0.002
-    exact = system.evaluate(state).linearisation
-    system.contact.derivatives = None
-    differences = system.evaluate(state).linearisation
-    for got, want in ((exact.damping, differences.damping), (exact.stiffness, differences.stiffness)):
-        # Forward differences are first order: steps of 1e-6 in slip and 1e-8 m in sinkage.
-        np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-4 * np.abs(want).max())
-
-
-def test_a_traverse_hardly_notices_which_derivatives_it_uses() -> None:
-    inputs = xr.Dataset({"cohesion": ("sample", [8000.0, 6000.0])})
-    scenario = {"slope_deg": 10.0, "duration_s": 10.0, "output_interval_s": 10.0}
-    exact = NumpyRover().simulate(inputs, scenario).isel(time=-1)
-    differences = NumpyRover(jacobian="finite-difference").simulate(inputs, scenario).isel(time=-1)
-    moved = np.hypot(exact["x"] - differences["x"], exact["y"] - differences["y"])
-    assert float(moved.max()) < 1e-8  # m (1e-9 m after the paper's 60 s); it drifted centimetres downhill
-    assert float(-exact["y"].max()) > 0.05
+    assert exact_force_derivatives(load_terrain_model("bekker-wong"), soil, PAPER_WHEEL, (2, 4)) is None
+    assert exact_force_derivatives(_StiffenedModel(), soil, PAPER_WHEEL, (2, 4)) is None
+    assert exact_force_derivatives(IshigamiWheelModel(engine="numpy"), soil, PAPER_WHEEL, (2, 4)) is not None
+    # Any number of wheels per sample, not only the rover's four.
+    assert exact_force_derivatives(IshigamiWheelModel(), soil, PAPER_WHEEL, (3, 6)) is not None

@@ -1,37 +1,40 @@
 """Exact derivatives of the ``ishigami-wheel`` model's forces in sinkage, slip ratio and slip angle.
 
-The semi-implicit integrator needs ``d (fx, fy, fz, torque) / d (h, s, beta)`` of every wheel at
-every step. Forward differences cost three more evaluations of the terrain model (on a stacked
-batch, see :mod:`uqmob_numpy_rover.wheel_contact`), three quarters of a step's terrain work at
-three Gauss-Legendre nodes. This module differentiates the model instead, in forward mode: one
-pass over the quadrature nodes carries each intermediate quantity with its three partial
-derivatives, at about the cost of two evaluations.
+A time-stepping rover with an implicit integrator needs ``d (fx, fy, fz, torque) / d (h, s, beta)``
+of every wheel at every step. Forward differences cost three more evaluations of the model. This
+module differentiates the model instead, in forward mode: one pass over the quadrature nodes
+carries each intermediate quantity with its three partial derivatives, at about 1.4 times the
+cost of one evaluation. :meth:`IshigamiWheelModel.force_derivatives
+<uqmob_terramechanics.ishigami_model.IshigamiWheelModel.force_derivatives>` is the way in (the
+optional part of the terrain-model protocol, :func:`uqmob_terramechanics.protocol.exact_force_derivatives`).
 
 The arithmetic follows :func:`uqmob_terramechanics._kernel.wheel_forces` (the graded
 Gauss-Legendre rule on each side of ``theta_m``, the mirrored rear stress, the bulldozing term)
-operation by operation, so its force values equal the model's to round-off. That equality is the
-guard against the two drifting apart: :func:`analytic_derivatives` returns ``None`` (and the rover
-falls back to finite differences) unless the model is an
-:class:`~uqmob_terramechanics.ishigami_model.IshigamiWheelModel` whose values this kernel
-reproduces to 1e-12 on a set of test states in the run's soils. The derivatives are exact where
-the model is smooth; at its kinks (the clip of ``theta_m``, a wheel at ``h = 2 r``) they are the
-one-sided derivative of the branch the state is on.
+operation by operation, so its force values equal the model's to round-off; the tests hold the two
+together for every option of the model. :func:`prepare_force_derivatives` also checks it at run
+time, on test states in the run's soils, and returns ``None`` (so the caller falls back to finite
+differences) if a subclass has changed the forces. The derivatives are exact where the model is
+smooth; at its kinks (the clip of ``theta_m``, a wheel at ``h = 2 r``) they are the one-sided
+derivative of the branch the state is on.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 import numpy.typing as npt
 
+from uqmob_terramechanics._kernel import graded_gauss_legendre
 from uqmob_terramechanics.contact import MAX_ABS_SLIP_ANGLE
-from uqmob_terramechanics.ishigami_model import IshigamiWheelModel, graded_gauss_legendre
-from uqmob_terramechanics.protocol import TerrainModel, WheelState
+from uqmob_terramechanics.protocol import ForceDerivatives, WheelState
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
+
+if TYPE_CHECKING:  # the model imports this module when asked for derivatives
+    from uqmob_terramechanics.ishigami_model import IshigamiWheelModel
 
 Array = npt.NDArray[np.float64]
 
@@ -46,10 +49,6 @@ SOIL_ROWS = (
     "shear_modulus_x",
     "shear_modulus_y",
 )
-
-#: ``f(sinkage, slip_ratio, slip_angle, forces_out, derivatives_out)`` for states of shape (n, 4):
-#: forces (n, 4, 4) and their derivatives (n, 4, 4, 3) in (h, s, beta).
-Derivatives = Callable[[Array, Array, Array, Array, Array], None]
 
 
 @numba.njit(cache=True, inline="always")
@@ -316,34 +315,35 @@ def model_parameters(model: IshigamiWheelModel, wheel: Wheel, soil: Soil) -> Arr
     )
 
 
-def analytic_derivatives(model: TerrainModel, soil: Soil, wheel: Wheel, n: int) -> Derivatives | None:
-    """Forces and exact derivatives of ``model`` for ``n`` samples x 4 wheels, or None if unavailable.
+def prepare_force_derivatives(
+    model: IshigamiWheelModel, soil: Soil, wheel: Wheel, shape: tuple[int, int]
+) -> ForceDerivatives | None:
+    """Forces and exact derivatives of ``model`` for states of ``shape`` = (samples, wheels), or None.
 
-    ``soil`` holds per-sample fields of shape (n, 1) or scalars. None unless ``model`` is an
-    :class:`~uqmob_terramechanics.ishigami_model.IshigamiWheelModel` whose forces this module
-    reproduces to 1e-12 (relative to the largest force) on test states in these soils.
+    ``soil`` holds per-sample fields of shape (samples, 1) or scalars. None if the kernel does not
+    reproduce ``model.forces`` to 1e-12 (relative to the largest force) on test states in these
+    soils: a subclass that changed the forces.
 
     Examples
     --------
     >>> from uqmob_terramechanics.registry import load_terrain_model
     >>> from uqmob_terramechanics.soil import get_soil
     >>> from uqmob_terramechanics.wheel import PAPER_WHEEL
-    >>> derivatives = analytic_derivatives(
-    ...     load_terrain_model("ishigami-wheel", nodes=3), get_soil("lunar-simulant"), PAPER_WHEEL, 1)
+    >>> model = load_terrain_model("ishigami-wheel", nodes=3)
+    >>> derivatives = prepare_force_derivatives(model, get_soil("lunar-simulant"), PAPER_WHEEL, (1, 4))
     >>> h, s, beta = np.full((1, 4), 1e-3), np.full((1, 4), 0.2), np.full((1, 4), -0.3)
     >>> forces, d = np.empty((1, 4, 4)), np.empty((1, 4, 4, 3))
     >>> derivatives(h, s, beta, forces, d)
     >>> bool(d[0, 0, 2, 0] > 0)  # the normal force grows with sinkage
     True
     """
-    if not isinstance(model, IshigamiWheelModel):
-        return None
+    n, wheels = shape
     columns = np.empty((len(SOIL_ROWS), n))
     for row, name in enumerate(SOIL_ROWS):
         columns[row] = np.broadcast_to(np.asarray(getattr(soil, name), dtype=np.float64).reshape(-1), (n,))
     params = model_parameters(model, wheel, soil)
     nodes, weights = (np.ascontiguousarray(a) for a in graded_gauss_legendre(model.nodes))
-    sample_of = np.repeat(np.arange(n, dtype=np.int64), 4)
+    sample_of = np.repeat(np.arange(n, dtype=np.int64), wheels)
 
     def derivatives(sinkage: Array, slip_ratio: Array, slip_angle: Array, out: Array, d_out: Array) -> None:
         # The model's own rule for when numba's thread pool is worth waking.
@@ -361,11 +361,12 @@ def analytic_derivatives(model: TerrainModel, soil: Soil, wheel: Wheel, n: int) 
             d_out.reshape(-1, 4, 3),
         )
 
-    # The guard: the same force values as the model on driving, braking, sliding and deep states.
-    h = np.broadcast_to([[1e-4, 1e-3, 5e-3, 0.02]], (n, 4))
-    s = np.broadcast_to([[0.0, 0.35, -0.4, 0.9]], (n, 4))
-    beta = np.broadcast_to([[0.0, -0.4, 0.2, -1.2]], (n, 4))
-    forces, d = np.empty((n, 4, 4)), np.empty((n, 4, 4, 3))
+    # The check: the model's force values on driving, braking, sliding and deep states.
+    probes = np.resize(
+        np.array([[1e-4, 0.0, 0.0], [1e-3, 0.35, -0.4], [5e-3, -0.4, 0.2], [0.02, 0.9, -1.2]]), (wheels, 3)
+    )
+    h, s, beta = (np.broadcast_to(probes[:, j], shape) for j in range(3))
+    forces, d = np.empty((*shape, 4)), np.empty((*shape, 4, 3))
     derivatives(h, s, beta, forces, d)
     expected = model.forces(WheelState(h, s, beta), soil, wheel).as_array()
     scale = np.abs(expected).max(axis=(1, 2), keepdims=True)
