@@ -1,32 +1,44 @@
 """Sparse PCE against plain least squares, chaospy and OpenTURNS (area "sparse_pce").
 
-Three functions with analytic moments and Sobol indices, on the same Latin hypercube designs
-(3 designs per budget, 50/100/200/400 runs):
+Three functions with analytic moments and Sobol indices (:mod:`uqmob_analytic.functions`), on the
+same Latin hypercube designs (3 designs per budget, 50/100/200/400 runs):
 
 - Ishigami (3 inputs, uniform on [-pi, pi]);
 - Sobol' g function (8 inputs, uniform on [0, 1], a = 0, 1, 4.5, 9, 99, 99, 99, 99);
-- ``exp(sum a_i xi_i)`` with 5 standard normal inputs, a = 0.5, 0.4, 0.3, 0.2, 0.1 (lognormal
-  output: ``S_i = (e^{a_i^2} - 1) / (e^{|a|^2} - 1)``).
+- ``exp(sum a_i xi_i)`` with 5 standard normal inputs, a = 0.5, 0.4, 0.3, 0.2, 0.1 (lognormal).
 
 Contenders:
 
-- uqmob sparse: ``fit = "lars"`` and ``"omp"`` with a degree search over 1 to the largest degree
-  OpenTURNS is run at (``max_order``: corrected LOO picks the degree; nothing tuned per function),
-  and, for a like-for-like fit time, uqmob
-  LARS at OpenTURNS' oracle degree;
+- uqmob sparse with automatic degree: ``fit = "lars"`` and ``"omp"``, degrees 1, 2, ... up to
+  ``max_degree`` (14, 5, 6), stopped by :class:`uqmob.pce.adaptive.DegreeSearch` (3 degrees
+  without a better corrected LOO); nothing tuned per function;
+- uqmob LARS at a fixed degree (the oracle degree below);
 - uqmob OLS and chaospy OLS (``chaospy.fit_regression``): the paper's rule, the largest total
   degree whose term count is at most half the runs;
 - OpenTURNS ``FunctionalChaosAlgorithm`` with ``LeastSquaresMetaModelSelectionFactory(LARS(),
-  CorrectedLeaveOneOut())`` on a total-degree candidate basis. OpenTURNS has no degree search, so
-  it is run at several degrees and reported twice: at the degree its own corrected LOO prefers
-  (per design: what a user of OpenTURNS would do), and credited with the degree that turned out
-  best *against the analytic answer* (an oracle no user has), per function and budget.
+  CorrectedLeaveOneOut())`` on a total-degree candidate basis, fitted at every degree
+  1..``max_degree``. OpenTURNS has no degree search, so it is given uqmob's: the same degrees in
+  the same order and the same stopping rule, on OpenTURNS' own corrected LOO error ("openturns lars
+  search"); its time is the sum of the fits at every degree the search had to try. It is also
+  shown at the *oracle degree*: the degree whose median Sobol error over the 3 designs is smallest
+  *against the analytic answer*, which no user can know.
+
+Targets, each like for like:
+
+1. uqmob LARS at the oracle degree against OpenTURNS at the same degree (the same candidates):
+   Sobol error no worse (within 0.1 %), fit time at most 2x.
+2. uqmob LARS with automatic degree against OpenTURNS' search: Sobol error no worse (within
+   0.1 %), time at most 2x OpenTURNS' whole search.
+
+The oracle rows, OMP and the OLS contenders carry no target (information).
 
 The error is the largest absolute error over all first and total Sobol indices, and the absolute
 errors of mean and standard deviation relative to the true standard deviation; each is the median
-over the 3 designs. Fit time is the median wall time of one fit (for OpenTURNS at its oracle
-degree). Linear algebra runs single-threaded (``OPENBLAS_NUM_THREADS=1``) for every contender: on
-this shared 2-core machine multi-threaded BLAS makes small factorisations 100x slower.
+over the 3 designs. A fit's time is its best of :data:`REPEAT` calls (the least disturbed by the
+shared machine), median over the designs; it covers building and evaluating the candidate basis
+and the fit, not the statistics computed afterwards, nor the input distribution each code is
+given once. Linear algebra runs single-threaded (``OPENBLAS_NUM_THREADS=1``) for every contender:
+on this shared 2-core machine multi-threaded BLAS makes small factorisations 100x slower.
 
 A second part times the time-series fit as ``PCEMethod.analyze`` does it
 (:func:`uqmob.pce.selection.fit_expansion`, one shared basis per output variable): 200 runs x 10
@@ -47,6 +59,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import chaospy as cp
 import numpy as np
@@ -56,18 +69,24 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _common import best_time, row, write_results
 
 from uqmob.parameters import ParameterSpace
-from uqmob.pce.adaptive import choose_degree
+from uqmob.pce.adaptive import DegreeSearch, choose_degree, score
 from uqmob.pce.basis import Basis, number_of_terms
 from uqmob.pce.fit import fit_ols
 from uqmob.pce.selection import fit_expansion
 from uqmob.pce.sparse import fit_lars, fit_omp
 from uqmob.pce.statistics import sobol_indices
-from uqmob_analytic.ishigami import Ishigami
+from uqmob_analytic import functions
 
 BUDGETS = (50, 100, 200, 400)
 #: Errors within this relative distance count as equal (the same model up to round-off).
 TIE_RTOL = 1e-3
+#: Fit time targets: at most this many times OpenTURNS'.
+TIME_RATIO = 2.0
 DESIGNS = 3
+#: Each timed fit is repeated this many times and its best time kept, for every contender alike.
+REPEAT = 2
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -75,76 +94,64 @@ class Case:
     name: str
     space: ParameterSpace
     model: Callable[[np.ndarray], np.ndarray]  # physical points (d, n) -> (n,)
-    mean: float
-    std: float
-    first: np.ndarray
-    total: np.ndarray
-    ot_degrees: tuple[int, ...]
-    max_degree: int  # uqmob searches degrees 1..max_degree: the largest OpenTURNS is run at
+    exact: functions.ExactStatistics
+    max_degree: int  # both degree searches try 1..max_degree; OpenTURNS is fitted at each
 
 
-def ishigami() -> Case:
-    uniform = {"distribution": "uniform", "lower": -np.pi, "upper": np.pi}
-    space = ParameterSpace.from_mapping({f"x{i}": uniform for i in (1, 2, 3)})
-    exact = Ishigami.analytic()
-
-    def model(x: np.ndarray) -> np.ndarray:
-        return np.sin(x[0]) + 7 * np.sin(x[1]) ** 2 + 0.1 * x[2] ** 4 * np.sin(x[0])
-
-    first = np.array([exact["first"][n] for n in space.names])
-    total = np.array([exact["total"][n] for n in space.names])
-    return Case(
-        "ishigami",
-        space,
-        model,
-        exact["mean"],
-        np.sqrt(exact["variance"]),
-        first,
-        total,
-        (6, 8, 10, 12, 14),
-        14,
-    )
-
-
-def g_function() -> Case:
-    a = np.array([0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0])
-    space = ParameterSpace.from_mapping(
-        {f"x{i}": {"distribution": "uniform", "lower": 0.0, "upper": 1.0} for i in range(8)}
-    )
-
-    def model(x: np.ndarray) -> np.ndarray:
-        return np.prod((np.abs(4 * x - 2) + a[:, None]) / (1 + a[:, None]), axis=0)
-
-    partial = 1 / (3 * (1 + a) ** 2)
-    variance = np.prod(1 + partial) - 1
-    first = partial / variance
-    total = partial * np.prod(1 + partial) / (1 + partial) / variance
-    return Case("g-function-8", space, model, 1.0, np.sqrt(variance), first, total, (2, 3, 4, 5), 5)
+def cases() -> list[Case]:
+    a_g = [0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0]
+    a_e = [0.5, 0.4, 0.3, 0.2, 0.1]
+    return [
+        Case(
+            "ishigami",
+            ParameterSpace.from_mapping(functions.ishigami_inputs()),
+            functions.ishigami,
+            functions.ishigami_statistics(),
+            14,
+        ),
+        Case(
+            "g-function-8",
+            ParameterSpace.from_mapping(functions.g_function_inputs(8)),
+            lambda x: functions.g_function(x, a_g),
+            functions.g_function_statistics(a_g),
+            5,
+        ),
+        Case(
+            "exp-normal-5",
+            ParameterSpace.from_mapping(functions.exp_linear_inputs(5)),
+            lambda x: functions.exp_linear(x, a_e),
+            functions.exp_linear_statistics(a_e),
+            6,
+        ),
+    ]
 
 
-def exp_normal() -> Case:
-    a = np.array([0.5, 0.4, 0.3, 0.2, 0.1])
-    space = ParameterSpace.from_mapping(
-        {f"x{i}": {"distribution": "normal", "mean": 0.0, "std": 1.0} for i in range(5)}
-    )
+@dataclass(frozen=True)
+class Outcome:
+    """One contender on one design."""
 
-    def model(x: np.ndarray) -> np.ndarray:
-        return np.exp(a @ x)
+    errors: np.ndarray  # [Sobol error, mean error / std, std error / std]
+    seconds: float
+    degree: int | None = None  # the degree used, or chosen by a search
+    fitted: int | None = None  # degrees a search fitted
 
-    s2 = float(a @ a)
-    variance = np.exp(s2) * (np.exp(s2) - 1)
-    first = np.expm1(a**2) / np.expm1(s2)
-    total = 1 - np.exp(s2) * np.expm1(s2 - a**2) / variance
-    return Case(
-        "exp-normal-5", space, model, np.exp(s2 / 2), np.sqrt(variance), first, total, (2, 3, 4, 5, 6), 6
-    )
+
+def timed(fn: Callable[[], T]) -> tuple[T, float]:
+    """``fn()`` and its best wall time over :data:`REPEAT` calls."""
+    best = np.inf
+    for _ in range(REPEAT):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
 
 
 # -- statistics of one expansion -------------------------------------------------------------------
 def errors(case: Case, mean: float, std: float, first: np.ndarray, total: np.ndarray) -> np.ndarray:
     """[Sobol error, mean error / std, std error / std]."""
-    sobol = max(np.abs(first - case.first).max(), np.abs(total - case.total).max())
-    return np.array([sobol, abs(mean - case.mean) / case.std, abs(std - case.std) / case.std])
+    exact = case.exact
+    sobol = max(np.abs(first - exact.first).max(), np.abs(total - exact.total).max())
+    return np.array([sobol, abs(mean - exact.mean) / exact.std, abs(std - exact.std) / exact.std])
 
 
 def from_coefficients(case: Case, basis: Basis, c: np.ndarray) -> np.ndarray:
@@ -162,141 +169,196 @@ def paper_degree(dimension: int, n: int) -> int:
 
 
 # -- contenders ------------------------------------------------------------------------------------
-def uqmob_sparse(case: Case, xi: np.ndarray, y: np.ndarray, fit: Callable) -> np.ndarray:
-    basis = Basis(case.space, case.max_degree)
-    choice = choose_degree(basis.evaluate(xi), basis.multi_indices, y[:, None], fit)
-    return from_coefficients(case, basis, choice.fit.coefficients)
+def uqmob_search(case: Case, xi: np.ndarray, y: np.ndarray, fit: Callable) -> Outcome:
+    def run() -> Any:
+        basis = Basis(case.space, case.max_degree)
+        return basis, choose_degree(basis.evaluate(xi), basis.multi_indices, y[:, None], fit)
+
+    (basis, choice), seconds = timed(run)
+    return Outcome(
+        from_coefficients(case, basis, choice.fit.coefficients), seconds, choice.degree, len(choice.degrees)
+    )
 
 
-def uqmob_lars_at(case: Case, xi: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
-    basis = Basis(case.space, degree)
-    return from_coefficients(case, basis, fit_lars(basis.evaluate(xi), y[:, None]).coefficients)
+def uqmob_lars_at(case: Case, xi: np.ndarray, y: np.ndarray, degree: int) -> Outcome:
+    def run() -> Any:
+        basis = Basis(case.space, degree)
+        return basis, fit_lars(basis.evaluate(xi), y[:, None])
+
+    (basis, fit), seconds = timed(run)
+    return Outcome(from_coefficients(case, basis, fit.coefficients), seconds, degree)
 
 
-def uqmob_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
-    basis = Basis(case.space, paper_degree(case.space.dimension, y.size))
-    return from_coefficients(case, basis, fit_ols(basis.evaluate(xi), y[:, None]).coefficients)
+def uqmob_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> Outcome:
+    degree = paper_degree(case.space.dimension, y.size)
+
+    def run() -> Any:
+        basis = Basis(case.space, degree)
+        return basis, fit_ols(basis.evaluate(xi), y[:, None])
+
+    (basis, fit), seconds = timed(run)
+    return Outcome(from_coefficients(case, basis, fit.coefficients), seconds, degree)
 
 
-def chaospy_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> np.ndarray:
+def chaospy_ols(case: Case, xi: np.ndarray, y: np.ndarray) -> Outcome:
     joint = case.space.standard_joint
-    expansion = cp.generate_expansion(paper_degree(case.space.dimension, y.size), joint, normed=True)
-    surrogate, coefficients = cp.fit_regression(expansion, xi, y, retall=1)
+    degree = paper_degree(case.space.dimension, y.size)
+
+    def run() -> Any:
+        expansion = cp.generate_expansion(degree, joint, normed=True)
+        return expansion, cp.fit_regression(expansion, xi, y, retall=1)
+
+    (expansion, (surrogate, coefficients)), seconds = timed(run)
     std = float(np.sqrt(cp.Var(surrogate, joint)))
     first = np.asarray(cp.FirstOrderSobol(expansion, coefficients), dtype=float)
     total = np.asarray(cp.TotalOrderSobol(expansion, coefficients), dtype=float)
-    return errors(case, float(cp.E(surrogate, joint)), std, first, total)
+    return Outcome(errors(case, float(cp.E(surrogate, joint)), std, first, total), seconds, degree)
 
 
-def openturns_lars(case: Case, x: np.ndarray, y: np.ndarray, degree: int) -> tuple[np.ndarray, float]:
-    """Errors, and OpenTURNS' own corrected LOO error of the selected model."""
-    import openturns as ot
+class OpenTurnsLars:
+    """OpenTURNS' LARS + corrected LOO PCE of one design, at any total degree.
 
-    marginals = []
-    for p in case.space.parameters:
-        n = p.numbers
-        if p.distribution == "uniform":
-            marginals.append(ot.Uniform(n["lower"], n["upper"]))
-        else:
-            marginals.append(ot.Normal(n["mean"], n["std"]))
-    distribution = ot.JointDistribution(marginals)
-    d = case.space.dimension
-    enumerate_function = ot.LinearEnumerateFunction(d)
-    families = [ot.StandardDistributionPolynomialFactory(m) for m in marginals]
-    basis = ot.OrthogonalProductPolynomialFactory(families, enumerate_function)
-    size = enumerate_function.getBasisSizeFromTotalDegree(degree)
-    selection = ot.LeastSquaresMetaModelSelectionFactory(ot.LARS(), ot.CorrectedLeaveOneOut())
-    algorithm = ot.FunctionalChaosAlgorithm(
-        ot.Sample(x.T),
-        ot.Sample(y[:, None]),
-        distribution,
-        ot.FixedStrategy(basis, size),
-        ot.LeastSquaresStrategy(selection),
-    )
-    algorithm.run()
-    result = algorithm.getResult()
-    sobol = ot.FunctionalChaosSobolIndices(result)
-    first = np.array([sobol.getSobolIndex(i) for i in range(d)])
-    total = np.array([sobol.getSobolTotalIndex(i) for i in range(d)])
-    vector = ot.FunctionalChaosRandomVector(result)
-    mean = float(vector.getMean()[0])
-    std = float(np.sqrt(vector.getCovariance()[0, 0]))
-    return errors(case, mean, std, first, total), float(np.min(np.asarray(result.getErrorHistory())))
+    The distribution and the samples are given (as uqmob is given its parameter space and
+    arrays); the polynomial basis factory is built once, like uqmob's :class:`Basis`, and its time
+    (:attr:`basis_seconds`) is part of every fit's time, and counted once in a search.
+    """
+
+    def __init__(self, case: Case, x: np.ndarray, y: np.ndarray) -> None:
+        import openturns as ot
+
+        self.ot, self.case = ot, case
+        marginals = []
+        for p in case.space.parameters:
+            n = p.numbers
+            if p.distribution == "uniform":
+                marginals.append(ot.Uniform(n["lower"], n["upper"]))
+            else:
+                marginals.append(ot.Normal(n["mean"], n["std"]))
+        self.distribution = ot.JointDistribution(marginals)
+        self.x, self.y = ot.Sample(x.T), ot.Sample(y[:, None])
+
+        def basis() -> Any:
+            enumerate_function = ot.LinearEnumerateFunction(case.space.dimension)
+            families = [ot.StandardDistributionPolynomialFactory(m) for m in marginals]
+            return enumerate_function, ot.OrthogonalProductPolynomialFactory(families, enumerate_function)
+
+        (self.enumerate_function, self.basis), self.basis_seconds = timed(basis)
+
+    def fit(self, degree: int) -> tuple[Outcome, float]:
+        """The outcome at ``degree``, and OpenTURNS' corrected LOO error of the model it selected."""
+        ot = self.ot
+
+        def run() -> Any:
+            size = self.enumerate_function.getBasisSizeFromTotalDegree(degree)
+            selection = ot.LeastSquaresMetaModelSelectionFactory(ot.LARS(), ot.CorrectedLeaveOneOut())
+            algorithm = ot.FunctionalChaosAlgorithm(
+                self.x,
+                self.y,
+                self.distribution,
+                ot.FixedStrategy(self.basis, size),
+                ot.LeastSquaresStrategy(selection),
+            )
+            algorithm.run()
+            return algorithm.getResult()
+
+        result, seconds = timed(run)
+        d = self.case.space.dimension
+        sobol = ot.FunctionalChaosSobolIndices(result)
+        first = np.array([sobol.getSobolIndex(i) for i in range(d)])
+        total = np.array([sobol.getSobolTotalIndex(i) for i in range(d)])
+        vector = ot.FunctionalChaosRandomVector(result)
+        mean = float(vector.getMean()[0])
+        std = float(np.sqrt(vector.getCovariance()[0, 0]))
+        # The error history is the corrected LOO along the LARS path; the selected model is its
+        # minimum (relative to the sample variance with n - 1: uqmob's value times (n - 1) / n).
+        own_loo = float(np.min(np.asarray(result.getErrorHistory())))
+        outcome = Outcome(errors(self.case, mean, std, first, total), self.basis_seconds + seconds, degree)
+        return outcome, own_loo
 
 
-def timed(fn: Callable[..., np.ndarray], *args: object) -> tuple[np.ndarray, float]:
-    t0 = time.perf_counter()
-    out = fn(*args)
-    return out, time.perf_counter() - t0
+def openturns_search(fits: dict[int, tuple[Outcome, float]], basis_seconds: float) -> Outcome:
+    """OpenTURNS choosing its degree by its own corrected LOO, by uqmob's rule (DegreeSearch).
+
+    ``fits`` holds OpenTURNS at every degree, in the order tried; the search stops where uqmob's
+    would, and its time is the sum over the degrees it had to fit (the basis factory, part of
+    each fit's time, is built once).
+    """
+    degrees = sorted(fits)
+    search = DegreeSearch()
+    for q in degrees:
+        search.offer(score(np.array([fits[q][1]])))
+        if search.stopped:
+            break
+    tried = degrees[: search.offered]
+    chosen = fits[degrees[search.best_index]][0]
+    seconds = sum(fits[q][0].seconds - basis_seconds for q in tried) + basis_seconds
+    return Outcome(chosen.errors, seconds, chosen.degree, len(tried))
+
+
+# -- comparison ------------------------------------------------------------------------------------
+def _degrees(outcomes: list[Outcome]) -> str:
+    chosen = ", ".join(str(o.degree) for o in outcomes)
+    if outcomes[0].fitted is None:
+        return f"degrees {chosen}"
+    return f"degrees {chosen}; fitted {', '.join(str(o.fitted) for o in outcomes)}"
 
 
 def compare(case: Case) -> list[dict]:
     rows = []
     for n in BUDGETS:
-        results: dict[str, list[np.ndarray]] = {}
-        times: dict[str, list[float]] = {}
+        outcomes: dict[str, list[Outcome]] = {}
         designs = []
-        ot_runs: dict[int, list[tuple[np.ndarray, float, float]]] = {}  # degree -> (errors, own LOO, s)
+        ot_fits: list[dict[int, tuple[Outcome, float]]] = []
         for seed in range(DESIGNS):
             u = qmc.LatinHypercube(d=case.space.dimension, rng=np.random.default_rng(seed)).random(n).T
             xi = case.space.from_unit_cube(u)
             x = case.space.to_physical(xi)
             y = case.model(x)
             designs.append((xi, y))
-            contenders: dict[str, Callable[[Case, np.ndarray, np.ndarray], np.ndarray]] = {
-                "uqmob lars auto": lambda c, xi, y: uqmob_sparse(c, xi, y, fit_lars),
-                "uqmob omp auto": lambda c, xi, y: uqmob_sparse(c, xi, y, fit_omp),
-                "uqmob ols": uqmob_ols,
-                "chaospy ols": chaospy_ols,
-            }
-            for name, fn in contenders.items():
-                err, seconds = timed(fn, case, xi, y)
-                results.setdefault(name, []).append(err)
-                times.setdefault(name, []).append(seconds)
-            for degree in case.ot_degrees:
-                (err, own_loo), seconds = timed(openturns_lars, case, x, y, degree)
-                ot_runs.setdefault(degree, []).append((err, own_loo, seconds))
-        # OpenTURNS at the degree its own corrected LOO prefers, design by design.
-        own = [min(case.ot_degrees, key=lambda q, i=i: ot_runs[q][i][1]) for i in range(DESIGNS)]
-        results["openturns lars (own LOO degree)"] = [ot_runs[q][i][0] for i, q in enumerate(own)]
-        times["openturns lars (own LOO degree)"] = [ot_runs[q][i][2] for i, q in enumerate(own)]
-        best_degree = min(case.ot_degrees, key=lambda q: np.median([r[0][0] for r in ot_runs[q]]))
-        oracle = "openturns lars (oracle degree)"
-        results[oracle] = [r[0] for r in ot_runs[best_degree]]
-        times[oracle] = [r[2] for r in ot_runs[best_degree]]
-        same_degree = f"uqmob lars at degree {best_degree}"
-        for xi, y in designs:
-            err, seconds = timed(uqmob_lars_at, case, xi, y, best_degree)
-            results.setdefault(same_degree, []).append(err)
-            times.setdefault(same_degree, []).append(seconds)
-        median = {name: np.median(np.array(v), axis=0) for name, v in results.items()}
-        ot_sobol, ot_time = median[oracle][0], float(np.median(times[oracle]))
-        for name, err in median.items():
-            seconds = float(np.median(times[name]))
-            label = f"{case.name} n={n} {name}" + (f" (degree {best_degree})" if name == oracle else "")
-            if name.endswith("own LOO degree)"):
-                label += f" (degrees {', '.join(map(str, own))})"
-            sparse = name.startswith("uqmob lars") or name.startswith("uqmob omp")
-            rows.append(
-                row(
-                    f"{label}: Sobol error",
-                    float(err[0]),
-                    "abs",
-                    "<= OpenTURNS oracle" if sparse else "",
-                    bool(err[0] <= ot_sobol * (1 + TIE_RTOL)) if sparse else None,
-                )
-            )
-            rows.append(row(f"{label}: mean error / std", float(err[1]), "rel"))
-            rows.append(row(f"{label}: std error / std", float(err[2]), "rel"))
-            rows.append(
-                row(
-                    f"{label}: fit time",
-                    seconds,
-                    "s",
-                    "<= 2x OpenTURNS oracle" if sparse else "",
-                    bool(seconds <= 2 * ot_time) if sparse else None,
-                )
-            )
+            for name, outcome in (
+                ("uqmob lars auto", uqmob_search(case, xi, y, fit_lars)),
+                ("uqmob omp auto", uqmob_search(case, xi, y, fit_omp)),
+                ("uqmob ols", uqmob_ols(case, xi, y)),
+                ("chaospy ols", chaospy_ols(case, xi, y)),
+            ):
+                outcomes.setdefault(name, []).append(outcome)
+            ot = OpenTurnsLars(case, x, y)
+            fits = {q: ot.fit(q) for q in range(1, case.max_degree + 1)}
+            ot_fits.append(fits)
+            outcomes.setdefault("openturns lars search", []).append(openturns_search(fits, ot.basis_seconds))
+        median_sobol = {q: float(np.median([f[q][0].errors[0] for f in ot_fits])) for q in ot_fits[0]}
+        oracle = min(median_sobol, key=median_sobol.__getitem__)
+        outcomes["openturns lars at the oracle degree"] = [f[oracle][0] for f in ot_fits]
+        outcomes[f"uqmob lars at degree {oracle}"] = [uqmob_lars_at(case, xi, y, oracle) for xi, y in designs]
+
+        error = {name: np.median([o.errors for o in v], axis=0) for name, v in outcomes.items()}
+        seconds = {name: float(np.median([o.seconds for o in v])) for name, v in outcomes.items()}
+        # contender -> (the contender it is held against, how the two targets name it)
+        targets = {
+            "uqmob lars auto": ("openturns lars search", "OpenTURNS search", "OpenTURNS whole search"),
+            f"uqmob lars at degree {oracle}": (
+                "openturns lars at the oracle degree",
+                f"OpenTURNS at degree {oracle}",
+                f"OpenTURNS at degree {oracle}",
+            ),
+        }
+        for name, v in outcomes.items():
+            label = f"{case.name} n={n} {name} ({_degrees(v)})"
+            if name == "openturns lars at the oracle degree":
+                label = f"{case.name} n={n} {name} {oracle} (uses the analytic answer)"
+            if name in targets:
+                reference, error_target, time_target = targets[name]
+                sobol_ok = bool(error[name][0] <= error[reference][0] * (1 + TIE_RTOL))
+                time_ok = bool(seconds[name] <= TIME_RATIO * seconds[reference])
+                error_target, time_target = f"<= {error_target}", f"<= 2x {time_target}"
+            else:
+                sobol_ok = time_ok = None
+                error_target = time_target = ""
+            rows.append(row(f"{label}: Sobol error", float(error[name][0]), "abs", error_target, sobol_ok))
+            rows.append(row(f"{label}: mean error / std", float(error[name][1]), "rel"))
+            rows.append(row(f"{label}: std error / std", float(error[name][2]), "rel"))
+            what = "whole search time" if name == "openturns lars search" else "fit time"
+            rows.append(row(f"{label}: {what}", seconds[name], "s", time_target, time_ok))
     return rows
 
 
@@ -363,21 +425,24 @@ def time_series() -> list[dict]:
 
 def main() -> None:
     rows = time_series()
-    for case in (ishigami(), g_function(), exp_normal()):
+    for case in cases():
         rows += compare(case)
     write_results(
         "sparse_pce",
         rows,
         notes=(
-            "Median over 3 Latin hypercube designs per budget. uqmob sparse = LARS (own path on the raw "
-            "design, as OpenTURNS) or OMP path, OLS refit of every prefix, corrected LOO picks terms and "
-            "degree (max_order search, patience 3). OLS contenders use the paper's rule (terms <= runs/2). "
-            "OpenTURNS 1.27: LARS + CorrectedLeaveOneOut at a fixed degree, shown at the degree its own "
-            "LOO prefers and at the oracle degree (best against the analytic answer); targets compare "
-            "with the oracle. uqmob auto times include basis building and the whole degree search; "
-            "'uqmob lars at degree q' is the like-for-like time. uqmob searches the same degree range "
-            "OpenTURNS is run at. Errors within 0.1 % of OpenTURNS' count as equal. Single-threaded "
-            "BLAS for all; shared, loaded 2-core machine."
+            "Median over 3 Latin hypercube designs per budget; each fit's time is its best of 2 calls. "
+            "uqmob sparse = LARS (own path on the raw design, as OpenTURNS) or OMP path, OLS refit of "
+            "every prefix, corrected LOO picks the terms; 'auto' searches degrees 1..14 / 5 / 6 "
+            "(stop after 3 degrees without a better corrected LOO) and its time includes building and "
+            "evaluating the basis and every degree tried. OpenTURNS 1.27 (LARS + CorrectedLeaveOneOut) "
+            "has no degree search: 'openturns lars search' runs the same degrees with the same stopping "
+            "rule on OpenTURNS' own corrected LOO, timed as the sum of every fit the search needed. "
+            "Targets: uqmob lars auto vs that search (error no worse, time <= 2x); uqmob lars at degree "
+            "q vs OpenTURNS at degree q (same). q is the oracle degree: the one whose median Sobol error "
+            "against the analytic answer is smallest, which no user can know; the oracle row is "
+            "information, not a target. OMP and OLS rows are information. Errors within 0.1 % count as "
+            "equal. Single-threaded BLAS for all; shared 2-core machine."
         ),
     )
 
