@@ -40,9 +40,9 @@ DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
 }
 
 #: Options changed for the model instance that only linearises the wheel forces (the integrator's
-#: Jacobians; the forces themselves use the full model). Three Gauss-Legendre nodes per side instead
-#: of eight make the four evaluations of the Jacobian batch cheaper; a 60 s traverse's final position
-#: moves by under 0.01 mm against full-model Jacobians on both paper soils (docs/rover.md).
+#: Jacobians; the forces themselves use the force model). Three Gauss-Legendre nodes per side make
+#: the exact derivatives cheaper; a 60 s traverse's final position moves by under 0.01 mm against
+#: Jacobians of the force model on both paper soils (docs/rover.md).
 DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
 
 #: (lower, lower inclusive, upper, upper inclusive) of the values a sample may take, per parameter;
