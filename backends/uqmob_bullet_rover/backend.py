@@ -151,7 +151,7 @@ class BulletRover(BaseBackend):
                     continue
                 runs.append(self._run_sample(sc, {name: float(v[i]) for name, v in values.items()}))
         trajectory = _concatenate(runs)
-        sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
+        sample = np.asarray(inputs[SAMPLE].values) if SAMPLE in inputs.coords else np.arange(n)
         out = trajectory_dataset(trajectory, sample, trajectory.status, sc, backend=self.name)
         out.attrs.update(max_step_s=self.max_step_s)
         return out

@@ -216,7 +216,7 @@ class NumpyRover(BaseBackend):
             bad_names = [name for name, bad in zip(invalid, reasons, strict=True) if bad]
             if bad_names:
                 status[i] = "invalid input: " + ", ".join(f"{k} = {values_in[k][i]:g}" for k in bad_names)
-        sample = inputs[SAMPLE].values if SAMPLE in inputs.coords else np.arange(n)
+        sample = np.asarray(inputs[SAMPLE].values) if SAMPLE in inputs.coords else np.arange(n)
         out = trajectory_dataset(trajectory, sample, status, sc, backend=self.name)
         failed = np.array([s.startswith("invalid input") for s in status])
         if failed.any():

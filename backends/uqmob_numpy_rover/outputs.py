@@ -57,7 +57,7 @@ WHEEL_OUTPUTS: dict[str, OutputSpec] = {
 
 
 def rover_dataset(
-    sample: Sequence[Any] | Array,
+    sample: Sequence[Any] | npt.NDArray[Any],
     time: Array,
     body: Mapping[str, Array],
     wheels: Mapping[str, Array],
@@ -118,7 +118,7 @@ def rover_dataset(
 
 def trajectory_dataset(
     trajectory: Trajectory,
-    sample: Sequence[Any] | Array,
+    sample: Sequence[Any] | npt.NDArray[Any],
     status: Sequence[str],
     scenario: RoverScenario,
     backend: str,

@@ -34,6 +34,7 @@ from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
 
 Array = npt.NDArray[np.float64]
+Mask = npt.NDArray[np.bool_]
 
 OK = "ok"
 #: Limits beyond which a sample counts as failed.
@@ -267,7 +268,7 @@ def run(
     if system.engine == "numba":
         final = _run_compiled(system, n_steps, every, dt, jacobian_interval, state, rec, alive, status)
         _flag_stuck(status, rec, system, dt * every)
-        return rec.trajectory(np.arange(n_out) * every * dt, status, final)
+        return rec.trajectory(np.arange(n_out, dtype=np.float64) * every * dt, status, final)
     linear: Linearisation | None = None
     wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
     for step in range(n_steps + 1):
@@ -293,7 +294,7 @@ def run(
         _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
         state = new if alive.all() else new.select(alive, state)
     _flag_stuck(status, rec, system, dt * every)
-    return rec.trajectory(np.arange(n_out) * every * dt, status, state)
+    return rec.trajectory(np.arange(n_out, dtype=np.float64) * every * dt, status, state)
 
 
 def _run_compiled(
@@ -304,7 +305,7 @@ def _run_compiled(
     jacobian_interval: int,
     state: RoverState,
     rec: _Recorder,
-    alive: Array,
+    alive: Mask,
     status: list[str],
 ) -> RoverState:
     """:func:`run`'s loop on the kernels of :mod:`uqmob_numpy_rover.kernels` (state arrays in place)."""
@@ -400,7 +401,7 @@ def _per_sample(soil: Soil, n: int) -> Soil:
     return soil.replace(**changes) if changes else soil
 
 
-def _sane(state: RoverState) -> Array:
+def _sane(state: RoverState) -> Mask:
     finite = np.isfinite(state.position).all(axis=1) & np.isfinite(state.rotation).all(axis=(1, 2))
     finite &= np.isfinite(state.velocity).all(axis=1) & np.isfinite(state.angular_velocity).all(axis=1)
     with np.errstate(invalid="ignore"):
@@ -416,7 +417,7 @@ def _tilt_deg(state: RoverState, slope: Slope) -> Array:
         return np.asarray(np.rad2deg(np.arccos(np.clip(up @ slope.normal, -1.0, 1.0))))
 
 
-def _fail(status: list[str], alive: Array, newly: Array, reason: str, t: float) -> None:
+def _fail(status: list[str], alive: Mask, newly: Mask, reason: str, t: float) -> None:
     for i in np.flatnonzero(newly):
         status[i] = f"{reason} at t = {t:.3f} s"
     alive &= ~newly
@@ -447,7 +448,7 @@ class _Recorder:
         self.sinkage = np.full((n, n_out, 4), np.nan)
         self.forces = np.full((n, n_out, 4, 4), np.nan)
 
-    def record(self, k: int, state: RoverState, ev: Evaluation, alive: Array) -> None:
+    def record(self, k: int, state: RoverState, ev: Evaluation, alive: Mask) -> None:
         c = ev.contact
         self.record_arrays(
             k, state.position, state.rotation, c.slip_ratio, c.slip_angle, ev.sinkage, c.forces, alive
@@ -462,7 +463,7 @@ class _Recorder:
         slip_angle: Array,
         sinkage: Array,
         forces: Array,
-        alive: Array,
+        alive: Mask,
     ) -> None:
         a = alive
         self.position[a, k] = position[a]

@@ -273,7 +273,7 @@ def mass_properties(vehicle: Vehicle, n: int) -> MassProperties:
     body_offset = np.zeros((n, 3))
     body_offset[:, 2] = body_z
     inertia += m_b[:, None, None] * _parallel_axis(body_offset)
-    transverse, spin = wheel_inertia(m_w, r, b)
+    transverse, spin = (np.asarray(i, dtype=np.float64) for i in wheel_inertia(m_w, r, b))
     own = transverse[:, None, None] * eye + (spin - transverse)[:, None, None] * np.diag([0.0, 1.0, 0.0])
     for k in range(4):
         inertia += own + m_w[:, None, None] * _parallel_axis(offsets[:, k])
