@@ -270,11 +270,23 @@ class ParameterSpace:
         self.parameters: tuple[UncertainParameter, ...] = tuple(parameters)
 
     @classmethod
-    def from_mapping(cls, mapping: Mapping[str, Mapping[str, Any]], where: str = "") -> ParameterSpace:
+    def from_mapping(
+        cls, mapping: Mapping[str, Mapping[str, Any]], where: str = "", table: str | None = None
+    ) -> ParameterSpace:
         """Build a space from ``{name: {"distribution": ..., <numbers>...}}``.
 
         Every problem of every parameter is collected into one :class:`~uqmob.errors.ParameterError`,
-        one line each, prefixed with ``where`` (e.g. the study file).
+        one line each, prefixed with ``where`` (e.g. the study file). With ``table`` (the TOML table
+        holding the definitions) each line names the key as it is written there,
+        ``[parameters.cohesion].std``; without it, ``parameter 'cohesion': std``.
+
+        Examples
+        --------
+        >>> ParameterSpace.from_mapping(
+        ...     {"c": {"distribution": "normal", "mean": 1.0, "std": -1.0}}, "study.toml", table="parameters")
+        Traceback (most recent call last):
+        ...
+        uqmob.errors.ParameterError: study.toml: [parameters.c].std = -1.0: must be > 0
         """
         prefix = f"{where}: " if where else ""
         problems: list[str] = []
@@ -282,7 +294,12 @@ class ParameterSpace:
         if not isinstance(mapping, Mapping) or not mapping:
             raise ParameterError(f"{prefix}parameters must be a non-empty table of name -> definition")
         for name, definition in mapping.items():
-            here = f"{prefix}parameter {name!r}"
+            here = f"{prefix}[{table}.{name}]" if table else f"{prefix}parameter {name!r}"
+
+            def at_key(problem: str, here: str = here) -> str:  # "[t.name].std = -1" / "[t.name]: missing"
+                key = problem.split(" = ", 1)[0]
+                return f"{here}.{problem}" if table and key.isidentifier() else f"{here}: {problem}"
+
             if not is_snake_case(name):
                 problems.append(f"{here}: name must be snake_case")
                 continue
@@ -298,11 +315,11 @@ class ParameterSpace:
             description = definition.pop("description", "")
             numbers = definition
             if not isinstance(distribution, str):
-                problems.append(f"{here}: distribution = {distribution!r}: must be a string")
+                problems.append(at_key(f"distribution = {distribution!r}: must be a string"))
                 continue
             found = definition_problems(distribution, numbers, OPTIONAL_KEYS[1:])
             if found:
-                problems.extend(f"{here}: {p}" for p in found)
+                problems.extend(at_key(p) for p in found)
                 continue
             parameters.append(UncertainParameter(name, distribution, numbers, str(units), str(description)))
         if problems:

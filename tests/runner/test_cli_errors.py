@@ -54,12 +54,12 @@ CASES: dict[str, tuple[str | None, tuple[str, ...], tuple[str, ...]]] = {
     "distribution-name": (
         _edit('distribution = "uniform"', 'distribution = "unifrom"'),
         ("validate",),
-        ("parameter 'x1'", "unifrom", "did you mean 'uniform'"),
+        ("[parameters.x1].distribution = 'unifrom'", "did you mean 'uniform'"),
     ),
     "distribution-number": (
         _edit("upper = 3.141592653589793", "uper = 3.141592653589793"),
         ("validate",),
-        ("parameter 'x1'", "uper", "did you mean 'upper'"),
+        ("[parameters.x1].uper = 3.14", "did you mean 'upper'"),
     ),
     "method-kind": (
         _edit('kind = "monte-carlo"', 'kind = "monte-karlo"'),

@@ -53,7 +53,8 @@ def test_problems_of_several_parameters_and_methods_are_all_listed():
     text = text.replace("upper = 3.141592653589793", "upper = -4.0", 2)
     problems = _problems(text)
     assert len(problems) == 4 and problems[2:] == method_problems
-    assert all("parameter 'x" in p and "must be < upper" in p for p in problems[:2])
+    assert all(p.startswith("s.toml: [parameters.x") and "].lower = " in p for p in problems[:2])
+    assert all("must be < upper" in p for p in problems[:2])
     # ... or on placeholders when no parameter is valid
     text = text.replace("upper = 3.141592653589793", "upper = -4.0")
     assert _problems(text)[3:] == method_problems

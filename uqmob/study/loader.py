@@ -74,7 +74,7 @@ class Study:
         """The :class:`uqmob.parameters.ParameterSpace` of ``[parameters]``."""
         from uqmob.parameters import ParameterSpace
 
-        return ParameterSpace.from_mapping(self.parameters, where=f"{self.source}: [parameters]")
+        return ParameterSpace.from_mapping(self.parameters, where=str(self.source), table="parameters")
 
     def make_methods(self) -> dict[str, Any]:
         """Every ``[[methods]]`` entry as a :class:`uqmob.methods.Method`, by name, in file order."""
@@ -332,16 +332,18 @@ def _check_uq(
     from uqmob.parameters import ParameterSpace
 
     problems: list[str] = []
-    where = f"{source}: [parameters]"
+    where = str(source)
     try:
         # no parameters at all is a structure problem, reported already
-        space = ParameterSpace.from_mapping(parameters or {"placeholder": _PLACEHOLDER}, where=where)
+        space = ParameterSpace.from_mapping(
+            parameters or {"placeholder": _PLACEHOLDER}, where=where, table="parameters"
+        )
     except UserInputError as exc:
         problems.extend(str(exc).splitlines())
         valid = {}
         for name, definition in parameters.items():
             try:
-                ParameterSpace.from_mapping({name: definition}, where=where)
+                ParameterSpace.from_mapping({name: definition}, where=where, table="parameters")
             except UserInputError:
                 continue
             valid[name] = definition
