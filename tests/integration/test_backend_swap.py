@@ -51,6 +51,8 @@ def test_swap_pair_runs_and_compares(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert (bullet["distance to first [m]"] > 0.0).all()  # two engines, not one result twice
     stats = pd.read_csv(tmp_path / "cmp" / "tables" / "compare_final_statistics.csv")
     assert {"x", "y", "roll", "yaw"} <= set(stats["output"])
+    units = dict(zip(stats["output"], stats["units"].fillna(""), strict=True))
+    assert units["x"] == "m" and units["yaw"] == "deg"
 
 
 def test_compare_needs_two_result_folders(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -81,7 +81,7 @@ def final_position_comparison(study_runs: Sequence[Any], methods: Sequence[str])
 
 
 def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str]) -> pd.DataFrame:
-    """Final mean and std of every output all studies report, per shared method."""
+    """Final mean and std of every output all studies report, per shared method, with its units."""
     rows = []
     wheel = study_runs[0].study.analysis.wheel
     for method in methods:
@@ -93,6 +93,7 @@ def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str
             row: dict[str, Any] = {"method": method, "output": str(output)}
             if WHEEL in means[0][output].dims:
                 row["output"] += f" ({wheel or str(means[0][WHEEL].values[0])})"
+            row["units"] = str(means[0][output].attrs.get("units", ""))
             for run, mean, std in zip(study_runs, means, stds, strict=True):
                 row[f"{label(run)} mean"] = _final_value(mean[output], wheel)
                 row[f"{label(run)} std"] = _final_value(std[output], wheel)
