@@ -28,7 +28,6 @@ import numpy as np
 import numpy.typing as npt
 
 from uqmob_terramechanics._kernel import graded_gauss_legendre
-from uqmob_terramechanics.contact import MAX_ABS_SLIP_ANGLE
 from uqmob_terramechanics.protocol import ForceDerivatives, WheelState
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
@@ -274,7 +273,7 @@ def forces_and_derivatives(
 
     ``soil`` is (8, n_soils) in :data:`SOIL_ROWS` order and ``sample_of`` (m,) the soil column of
     each state; ``params``, ``nodes``, ``weights`` those of the terrain kernel
-    (:func:`model_parameters`). Tangents are carried as scalars, suffixed ``_h``, ``_s``, ``_b``
+    (the model's ``_params``). Tangents are carried as scalars, suffixed ``_h``, ``_s``, ``_b``
     for sinkage, slip ratio and slip angle, and only where they can be non-zero (the contact
     angles, say, do not depend on the slip angle).
     """
@@ -289,30 +288,6 @@ def forces_and_derivatives_parallel(
     """:func:`forces_and_derivatives` with the states split over numba's threads."""
     for q in numba.prange(sinkage.shape[0]):
         _one_state(q, sinkage, slip_ratio, slip_angle, soil, sample_of, params, nodes, weights, out, d_out)
-
-
-def model_parameters(model: IshigamiWheelModel, wheel: Wheel, soil: Soil) -> Array:
-    """The terrain kernel's constants vector for ``model`` (its ``PARAMS`` layout)."""
-    a_x, b_x, a_y, b_y = model.k_slip_coefficients
-    return np.array(
-        [
-            wheel.radius,
-            wheel.width,
-            model.gravity,
-            model.sinkage_ratio,
-            model.theta_m_a0,
-            model.theta_m_a1,
-            float(soil.pressure_sinkage == "bekker"),
-            float(model.k_slip_dependent),
-            a_x,
-            b_x,
-            a_y,
-            b_y,
-            float(model.bulldozing),
-            model.bulldozing_ramp,
-            MAX_ABS_SLIP_ANGLE,
-        ]
-    )
 
 
 def prepare_force_derivatives(
@@ -341,7 +316,7 @@ def prepare_force_derivatives(
     columns = np.empty((len(SOIL_ROWS), n))
     for row, name in enumerate(SOIL_ROWS):
         columns[row] = np.broadcast_to(np.asarray(getattr(soil, name), dtype=np.float64).reshape(-1), (n,))
-    params = model_parameters(model, wheel, soil)
+    params = model._params(wheel, soil)  # the force kernel's constants, in its layout
     nodes, weights = (np.ascontiguousarray(a) for a in graded_gauss_legendre(model.nodes))
     sample_of = np.repeat(np.arange(n, dtype=np.int64), wheels)
 
