@@ -89,6 +89,10 @@ def one_thread_per_worker() -> None:
     """Initializer of worker processes: one thread per numeric library (see above)."""
     for key, value in WORKER_THREAD_ENVIRON.items():
         os.environ.setdefault(key, value)
+    # The forkserver preloads uqmob.runner, so numba has read NUMBA_NUM_THREADS before this runs.
+    import numba
+
+    numba.set_num_threads(1)
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import operator
+
+import numba
 import pytest
 from runner_helpers import ishigami_study, read_summary, results_only
 
@@ -50,3 +53,12 @@ def test_a_different_seed_gives_different_results(study, serial_summary, tmp_pat
     other = parse_study(study.text.replace("seed = 11", "seed = 12"), "executors.toml")
     run_study(other, tmp_path, report=False)
     assert read_summary(tmp_path)["methods"]["mc"]["final"] != serial_summary["methods"]["mc"]["final"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["process", "dask"])
+def test_workers_run_numba_kernels_on_one_thread(kind) -> None:
+    """The workers are the parallelism: a batched kernel in each must not start a thread pool too."""
+    with make_executor(kind, 2) as executor:
+        threads = [t for _, t in executor.map(operator.call, [numba.get_num_threads] * 4)]
+    assert threads == [1, 1, 1, 1]
