@@ -14,33 +14,28 @@ backend holds no client, so it pickles.
 from __future__ import annotations
 
 import contextlib
-import math
 from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from uqmob.backend import BaseBackend, ParameterInfo
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse
-from uqmob_numpy_rover.backend import DEFAULT_TERRAIN_OPTIONS, invalid_samples
+from uqmob_numpy_rover.backend import invalid_samples
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import trajectory_dataset
-from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
+from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option
+from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import Drive, Trajectory
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
-from uqmob_numpy_rover.vehicle import vehicle_parameters
-from uqmob_terramechanics.protocol import TerrainModel
-from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
-from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
-from uqmob_terramechanics.soil import soil_parameters
+from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL
 
 
-class BulletRover(BaseBackend):
+class BulletRover(RoverBackend):
     """The paper's rover on a planar slope as a PyBullet multibody, one sample at a time.
 
     Parameters
@@ -73,7 +68,8 @@ class BulletRover(BaseBackend):
     description = (
         "The paper's 4-wheeled rover as a PyBullet multibody (same scenario and outputs as numpy-rover)"
     )
-    SCENARIO_KEYS = SCENARIO_KEYS
+
+    OPTIONS = (*RoverBackend.OPTIONS, "max_step_s")
 
     def __init__(
         self,
@@ -84,51 +80,12 @@ class BulletRover(BaseBackend):
         gravity: float = 9.81,
         max_step_s: float = DEFAULT_MAX_STEP,
     ) -> None:
-        for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-                raise UserInputError(f"{self.name} option {option} = {value!r}: must be a finite number >= 0")
-        for option, value in (("gravity", gravity), ("max_step_s", max_step_s)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
-                raise UserInputError(f"{self.name} option {option} = {value!r}: must be a positive number")
-        self.terrain_model = str(terrain_model)
-        self.terrain_options = {
-            **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
-            **dict(terrain_options or {}),
-        }
-        self.damping_ratio = float(damping_ratio)
-        self.creep_speed = float(creep_speed)
-        self.gravity = float(gravity)
-        self.max_step_s = float(max_step_s)
-        self._model: TerrainModel | None = None
-
-    # -- declarations: numpy-rover's ------------------------------------------------------------
-    def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
-        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle."""
-        sc = parse_scenario(self.resolve_scenario(scenario))
-        return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
+        super().__init__(terrain_model, terrain_options, damping_ratio, creep_speed, gravity)
+        self.max_step_s = check_number_option(self.name, "max_step_s", max_step_s, positive=True)
 
     def example_scenario(self) -> dict[str, Any]:
         """A short, cheap side-slope traverse for the conformance checks (0.3 s, 300 Bullet steps)."""
         return {"duration_s": 0.3, "output_interval_s": 0.1, "dt_s": 0.01}
-
-    @property
-    def model(self) -> TerrainModel:
-        """The terrain model, loaded on first use."""
-        if self._model is None:
-            self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
-        return self._model
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = dict(self.__dict__)
-        state["_model"] = None  # rebuilt from its name and options after unpickling
-        return state
-
-    def __repr__(self) -> str:
-        return (
-            f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
-            f"terrain_options={self.terrain_options!r}, damping_ratio={self.damping_ratio!r}, "
-            f"creep_speed={self.creep_speed!r}, gravity={self.gravity!r}, max_step_s={self.max_step_s!r})"
-        )
 
     # -- running --------------------------------------------------------------------------------
     def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
@@ -151,14 +108,13 @@ class BulletRover(BaseBackend):
                     continue
                 runs.append(self._run_sample(sc, {name: float(v[i]) for name, v in values.items()}))
         trajectory = _concatenate(runs)
-        sample = np.asarray(inputs[SAMPLE].values) if SAMPLE in inputs.coords else np.arange(n)
+        sample = self.sample_coordinates(inputs)
         out = trajectory_dataset(trajectory, sample, trajectory.status, sc, backend=self.name)
         out.attrs.update(max_step_s=self.max_step_s)
         return out
 
     def _run_sample(self, sc: RoverScenario, values: Mapping[str, float]) -> Trajectory:
-        soil = sc.soil.replace(**{k: values[k] for k in SOIL_FIELDS if k in values})
-        vehicle = sc.vehicle.replace(**{k: values[k] for k in vehicle_parameters() if k in values})
+        soil, vehicle = self.sample_soil_and_vehicle(sc, values)
         try:
             return run_traverse(
                 vehicle=vehicle,

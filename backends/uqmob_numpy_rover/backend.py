@@ -14,30 +14,17 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from uqmob.backend import BaseBackend, ParameterInfo
+from uqmob.backend import ParameterInfo
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import trajectory_dataset
-from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
+from uqmob_numpy_rover.rover_backend import RoverBackend
+from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, Drive, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
-from uqmob_numpy_rover.vehicle import vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
-from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
-from uqmob_terramechanics.soil import soil_parameters
-
-#: Options the rover passes to a terrain model unless the user sets them. The Ishigami model's
-#: bulldozing force jumps with sign(slip angle); a ramp over 1 deg keeps a straight run on flat ground
-#: exactly symmetric instead of chattering on round-off (no effect at the 10-40 deg of a side slope).
-#: Six graded Gauss-Legendre nodes per side instead of the model's eight: the wheel forces change by
-#: at most 4e-7 of the largest component on the paper soils (1e-5 at a sinkage exponent of 0.3), a
-#: 60 s traverse's final position by under 0.001 mm (the step-size error is about 1 mm), and a step
-#: costs a fifth less (docs/rover.md).
-DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
-    "ishigami-wheel": {"bulldozing_ramp": math.radians(1.0), "nodes": 6}
-}
 
 #: Options changed for the model instance that only linearises the wheel forces (the integrator's
 #: Jacobians; the forces themselves use the force model). Three Gauss-Legendre nodes per side make
@@ -55,7 +42,7 @@ VALID_RANGES: dict[str, tuple[float, bool, float, bool]] = {
 }
 
 
-class NumpyRover(BaseBackend):
+class NumpyRover(RoverBackend):
     """The paper's rover on a planar slope, batched over samples (numpy + the terrain model's kernel).
 
     Parameters
@@ -63,7 +50,8 @@ class NumpyRover(BaseBackend):
     terrain_model : str
         Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
     terrain_options : mapping, optional
-        Options of that model (merged over :data:`DEFAULT_TERRAIN_OPTIONS`).
+        Options of that model (merged over
+        :data:`~uqmob_numpy_rover.rover_backend.DEFAULT_TERRAIN_OPTIONS`).
     jacobian_options : mapping, optional
         Options changed for the instance that computes the Jacobians (merged over
         :data:`DEFAULT_JACOBIAN_OPTIONS`; ``{}`` with an empty default uses the full model).
@@ -99,7 +87,11 @@ class NumpyRover(BaseBackend):
     description = (
         "The paper's 4-wheeled rover on a planar slope, batched numpy dynamics with a terrain plug-in"
     )
-    SCENARIO_KEYS = SCENARIO_KEYS
+    OPTIONS = (
+        "terrain_model", "terrain_options", "jacobian_options", "damping_ratio", "creep_speed",
+        "jacobian_interval", "gravity", "engine", "jacobian",
+    )  # fmt: skip
+    LAZY_MODELS = ("_model", "_jacobian_model")
 
     def __init__(
         self,
@@ -113,45 +105,28 @@ class NumpyRover(BaseBackend):
         engine: str = "numba",
         jacobian: str = "analytic",
     ) -> None:
+        super().__init__(terrain_model, terrain_options, damping_ratio, creep_speed, gravity)
         if engine not in ENGINES:
             raise UserInputError(unknown_name_message(f"{self.name} engine", str(engine), ENGINES))
         if jacobian not in JACOBIAN_METHODS:
             raise UserInputError(
                 unknown_name_message(f"{self.name} jacobian method", str(jacobian), JACOBIAN_METHODS)
             )
-        for option, value in (("damping_ratio", damping_ratio), ("creep_speed", creep_speed)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0.0):
-                raise UserInputError(f"{self.name} option {option} = {value!r}: must be a finite number >= 0")
-        if not (isinstance(gravity, int | float) and math.isfinite(gravity) and gravity > 0.0):
-            raise UserInputError(f"{self.name} option gravity = {gravity!r}: must be a positive number")
-        if not (isinstance(jacobian_interval, int) and jacobian_interval >= 1):
+        integer = isinstance(jacobian_interval, int) and not isinstance(jacobian_interval, bool)
+        if not (integer and jacobian_interval >= 1):
             raise UserInputError(
                 f"{self.name} option jacobian_interval = {jacobian_interval!r}: must be an integer >= 1"
             )
-        self.terrain_model = str(terrain_model)
-        self.terrain_options = {
-            **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
-            **dict(terrain_options or {}),
-        }
-        self.damping_ratio = float(damping_ratio)
-        self.creep_speed = float(creep_speed)
         self.jacobian_interval = int(jacobian_interval)
-        self.gravity = float(gravity)
         self.engine = engine
         self.jacobian = jacobian
         self.jacobian_options = {
             **DEFAULT_JACOBIAN_OPTIONS.get(self.terrain_model, {}),
             **dict(jacobian_options or {}),
         }
-        self._model: TerrainModel | None = None
         self._jacobian_model: TerrainModel | None = None
 
     # -- declarations ---------------------------------------------------------------------------
-    def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
-        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle."""
-        sc = parse_scenario(self.resolve_scenario(scenario))
-        return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
-
     def example_inputs(self, n: int = 4) -> xr.Dataset:
         """``n`` samples spread around the paper's lunar case (cohesion, friction angle, body mass)."""
         steps = np.resize([-1.0, 0.0, 1.0, 0.5, -0.5, 0.25], n)
@@ -167,13 +142,6 @@ class NumpyRover(BaseBackend):
         return {"duration_s": 1.0, "output_interval_s": 0.5, "dt_s": 0.02}
 
     @property
-    def model(self) -> TerrainModel:
-        """The terrain model, loaded on first use."""
-        if self._model is None:
-            self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
-        return self._model
-
-    @property
     def jacobian_model(self) -> TerrainModel | None:
         """The cheaper instance for the Jacobians, or None to use :attr:`model`."""
         if not self.jacobian_options:
@@ -182,20 +150,6 @@ class NumpyRover(BaseBackend):
             options = {**self.terrain_options, **self.jacobian_options}
             self._jacobian_model = load_terrain_model(self.terrain_model, **options)
         return self._jacobian_model
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = dict(self.__dict__)
-        state["_model"] = state["_jacobian_model"] = None  # rebuilt from name and options after unpickling
-        return state
-
-    def __repr__(self) -> str:
-        return (
-            f"{type(self).__name__}(terrain_model={self.terrain_model!r}, "
-            f"terrain_options={self.terrain_options!r}, jacobian_options={self.jacobian_options!r}, "
-            f"damping_ratio={self.damping_ratio!r}, creep_speed={self.creep_speed!r}, "
-            f"jacobian_interval={self.jacobian_interval!r}, gravity={self.gravity!r}, "
-            f"engine={self.engine!r}, jacobian={self.jacobian!r})"
-        )
 
     # -- running --------------------------------------------------------------------------------
     def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
@@ -216,8 +170,7 @@ class NumpyRover(BaseBackend):
             bad_names = [name for name, bad in zip(invalid, reasons, strict=True) if bad]
             if bad_names:
                 status[i] = "invalid input: " + ", ".join(f"{k} = {values_in[k][i]:g}" for k in bad_names)
-        sample = np.asarray(inputs[SAMPLE].values) if SAMPLE in inputs.coords else np.arange(n)
-        out = trajectory_dataset(trajectory, sample, status, sc, backend=self.name)
+        out = trajectory_dataset(trajectory, self.sample_coordinates(inputs), status, sc, backend=self.name)
         failed = np.array([s.startswith("invalid input") for s in status])
         if failed.any():
             out = out.where(~xr.DataArray(failed, dims=SAMPLE))
@@ -226,8 +179,7 @@ class NumpyRover(BaseBackend):
 
     def build_system(self, sc: RoverScenario, values: Mapping[str, np.ndarray], n: int) -> RoverSystem:
         """The batched rover for ``n`` samples with per-sample parameter ``values``."""
-        soil = sc.soil.replace(**{k: values[k] for k in SOIL_FIELDS if k in values})
-        vehicle = sc.vehicle.replace(**{k: values[k] for k in vehicle_parameters() if k in values})
+        soil, vehicle = self.sample_soil_and_vehicle(sc, values)
         return RoverSystem(
             vehicle=vehicle,
             soil=soil,

@@ -1,0 +1,143 @@
+"""What every rover backend shares: its options, declarations, terrain model, inputs and pickling.
+
+``numpy-rover`` and ``bullet-rover`` run the same rover on the same scenario with the same
+uncertain parameters and outputs; only the way the rover moves differs. :class:`RoverBackend`
+holds everything that follows from the shared part, so a rover backend says only how it moves:
+its own options (validated with :func:`check_number_option`) and ``simulate``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import xarray as xr
+
+from uqmob.backend import BaseBackend, ParameterInfo
+from uqmob.contract import SAMPLE
+from uqmob.errors import UserInputError
+from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
+from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.vehicle import Vehicle, vehicle_parameters
+from uqmob_terramechanics.protocol import TerrainModel
+from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
+from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
+from uqmob_terramechanics.soil import Soil, soil_parameters
+
+#: Options the rover passes to a terrain model unless the user sets them. The Ishigami model's
+#: bulldozing force jumps with sign(slip angle); a ramp over 1 deg keeps a straight run on flat ground
+#: exactly symmetric instead of chattering on round-off (no effect at the 10-40 deg of a side slope).
+#: Six graded Gauss-Legendre nodes per side instead of the model's eight: the wheel forces change by
+#: at most 4e-7 of the largest component on the paper soils (1e-5 at a sinkage exponent of 0.3), a
+#: 60 s traverse's final position by under 0.001 mm (the step-size error is about 1 mm), and a step
+#: costs a fifth less (docs/rover.md).
+DEFAULT_TERRAIN_OPTIONS: dict[str, dict[str, Any]] = {
+    "ishigami-wheel": {"bulldozing_ramp": math.radians(1.0), "nodes": 6}
+}
+
+
+def check_number_option(backend: str, option: str, value: object, positive: bool = False) -> float:
+    """``value`` as a float if it is a finite real number ``>= 0`` (``> 0`` if ``positive``).
+
+    Examples
+    --------
+    >>> check_number_option("numpy-rover", "gravity", 9.81, positive=True)
+    9.81
+    >>> check_number_option("numpy-rover", "creep_speed", -1.0)
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: numpy-rover option creep_speed = -1.0: must be a finite number >= 0
+    """
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+        if value > 0.0 or (value == 0.0 and not positive):
+            return float(value)
+    allowed = "a positive number" if positive else "a finite number >= 0"
+    raise UserInputError(f"{backend} option {option} = {value!r}: must be {allowed}")
+
+
+class RoverBackend(BaseBackend):
+    """The shared part of the rover backends (abstract: subclasses implement ``simulate``).
+
+    Parameters
+    ----------
+    terrain_model : str
+        Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
+    terrain_options : mapping, optional
+        Options of that model (merged over :data:`DEFAULT_TERRAIN_OPTIONS`).
+    damping_ratio : float
+        Damping ratio of the vertical soil damper (default 0.5).
+    creep_speed : float
+        Speed [m/s] below which horizontal wheel forces fade out (default 1 mm/s).
+    gravity : float
+        [m/s^2], default 9.81 (the paper's experiments ran on Earth).
+    """
+
+    SCENARIO_KEYS = SCENARIO_KEYS
+    #: The constructor options, in the order ``repr`` shows them (subclasses add theirs).
+    OPTIONS: tuple[str, ...] = ("terrain_model", "terrain_options", "damping_ratio", "creep_speed", "gravity")
+    #: Attributes holding built terrain models: not pickled, rebuilt on first use from the options.
+    LAZY_MODELS: tuple[str, ...] = ("_model",)
+
+    def __init__(
+        self,
+        terrain_model: str = DEFAULT_TERRAIN_MODEL,
+        terrain_options: Mapping[str, Any] | None = None,
+        damping_ratio: float = 0.5,
+        creep_speed: float = DEFAULT_CREEP_SPEED,
+        gravity: float = 9.81,
+    ) -> None:
+        self.damping_ratio = check_number_option(self.name, "damping_ratio", damping_ratio)
+        self.creep_speed = check_number_option(self.name, "creep_speed", creep_speed)
+        self.gravity = check_number_option(self.name, "gravity", gravity, positive=True)
+        self.terrain_model = str(terrain_model)
+        self.terrain_options = {
+            **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
+            **dict(terrain_options or {}),
+        }
+        self._model: TerrainModel | None = None
+
+    # -- declarations ---------------------------------------------------------------------------
+    def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
+        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle."""
+        sc = parse_scenario(self.resolve_scenario(scenario))
+        return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
+
+    @property
+    def model(self) -> TerrainModel:
+        """The terrain model, loaded on first use."""
+        if self._model is None:
+            self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
+        return self._model
+
+    # -- the pieces of a run --------------------------------------------------------------------
+    @staticmethod
+    def sample_soil_and_vehicle(sc: RoverScenario, values: Mapping[str, Any]) -> tuple[Soil, Vehicle]:
+        """The scenario's soil and vehicle with the uncertain fields set to ``values``.
+
+        ``values`` maps parameter names to numbers or per-sample arrays; names that are neither a
+        soil nor a vehicle field are ignored.
+        """
+        soil = sc.soil.replace(**{k: values[k] for k in SOIL_FIELDS if k in values})
+        vehicle = sc.vehicle.replace(**{k: values[k] for k in vehicle_parameters() if k in values})
+        return soil, vehicle
+
+    @staticmethod
+    def sample_coordinates(inputs: xr.Dataset) -> npt.NDArray[Any]:
+        """The inputs' ``sample`` coordinate, or 0..n-1 when they have none."""
+        if SAMPLE in inputs.coords:
+            return np.asarray(inputs[SAMPLE].values)
+        return np.arange(inputs.sizes[SAMPLE])
+
+    # -- pickling and display -------------------------------------------------------------------
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        for name in self.LAZY_MODELS:  # rebuilt from the name and options after unpickling
+            state[name] = None
+        return state
+
+    def __repr__(self) -> str:
+        options = ", ".join(f"{name}={getattr(self, name)!r}" for name in self.OPTIONS)
+        return f"{type(self).__name__}({options})"
