@@ -318,33 +318,37 @@ def prepare_force_derivatives(
         columns[row] = np.broadcast_to(np.asarray(getattr(soil, name), dtype=np.float64).reshape(-1), (n,))
     params = model._params(wheel, soil)  # the force kernel's constants, in its layout
     nodes, weights = (np.ascontiguousarray(a) for a in graded_gauss_legendre(model.nodes))
-    sample_of = np.repeat(np.arange(n, dtype=np.int64), wheels)
 
-    def derivatives(sinkage: Array, slip_ratio: Array, slip_angle: Array, out: Array, d_out: Array) -> None:
-        # The model's own rule for when numba's thread pool is worth waking.
-        parallel = sinkage.size >= model.parallel_min_states
-        (forces_and_derivatives_parallel if parallel else forces_and_derivatives)(
-            np.ascontiguousarray(sinkage).reshape(-1),
-            np.ascontiguousarray(slip_ratio).reshape(-1),
-            np.ascontiguousarray(slip_angle).reshape(-1),
-            columns,
-            sample_of,
-            params,
-            nodes,
-            weights,
-            out.reshape(-1, 4),
-            d_out.reshape(-1, 4, 3),
-        )
+    def evaluator(per_sample: int) -> ForceDerivatives:
+        sample_of = np.repeat(np.arange(n, dtype=np.int64), per_sample)
 
-    # The check: the model's force values on driving, braking, sliding and deep states.
-    probes = np.resize(
-        np.array([[1e-4, 0.0, 0.0], [1e-3, 0.35, -0.4], [5e-3, -0.4, 0.2], [0.02, 0.9, -1.2]]), (wheels, 3)
-    )
-    h, s, beta = (np.broadcast_to(probes[:, j], shape) for j in range(3))
-    forces, d = np.empty((*shape, 4)), np.empty((*shape, 4, 3))
-    derivatives(h, s, beta, forces, d)
+        def derivatives(h: Array, s: Array, beta: Array, out: Array, d_out: Array) -> None:
+            # The model's own rule for when numba's thread pool is worth waking.
+            parallel = h.size >= model.parallel_min_states
+            (forces_and_derivatives_parallel if parallel else forces_and_derivatives)(
+                np.ascontiguousarray(h).reshape(-1),
+                np.ascontiguousarray(s).reshape(-1),
+                np.ascontiguousarray(beta).reshape(-1),
+                columns,
+                sample_of,
+                params,
+                nodes,
+                weights,
+                out.reshape(-1, 4),
+                d_out.reshape(-1, 4, 3),
+            )
+
+        return derivatives
+
+    # The check, whatever the number of wheels: every sample's soil on driving, braking, sliding and
+    # deep states, where each force component and the bulldozing term are well away from zero.
+    probes = np.array([[1e-4, 0.0, 0.0], [1e-3, 0.35, -0.4], [5e-3, -0.4, 0.2], [0.02, 0.9, -1.2]])
+    h, s, beta = (np.broadcast_to(probes[:, j], (n, len(probes))) for j in range(3))
+    forces, d = np.empty((n, len(probes), 4)), np.empty((n, len(probes), 4, 3))
+    evaluator(len(probes))(h, s, beta, forces, d)
     expected = model.forces(WheelState(h, s, beta), soil, wheel).as_array()
     scale = np.abs(expected).max(axis=(1, 2), keepdims=True)
     if not (np.abs(forces - expected) <= 1e-12 * scale).all() or not np.isfinite(d).all():
         return None
+    derivatives = evaluator(wheels)
     return derivatives

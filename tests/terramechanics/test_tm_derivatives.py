@@ -82,10 +82,20 @@ class _StiffenedModel(IshigamiWheelModel):
         return WheelForces(f.fx, f.fy, 1.001 * f.fz, f.torque)
 
 
+class _SideForceModel(IshigamiWheelModel):
+    """An Ishigami model whose side force alone differs (zero on straight, unslipped states)."""
+
+    def forces(self, state: WheelState, soil: Soil, wheel) -> WheelForces:  # type: ignore[no-untyped-def]
+        f = super().forces(state, soil, wheel)
+        return WheelForces(f.fx, 2.0 * f.fy, f.fz, f.torque)
+
+
 def test_only_a_model_whose_values_they_reproduce_gets_analytic_derivatives() -> None:
     soil = get_soil("lunar-simulant")
     assert exact_force_derivatives(load_terrain_model("bekker-wong"), soil, PAPER_WHEEL, (2, 4)) is None
     assert exact_force_derivatives(_StiffenedModel(), soil, PAPER_WHEEL, (2, 4)) is None
     assert exact_force_derivatives(IshigamiWheelModel(engine="numpy"), soil, PAPER_WHEEL, (2, 4)) is not None
-    # Any number of wheels per sample, not only the rover's four.
+    # Any number of wheels per sample, not only the rover's four; the check does not depend on it.
     assert exact_force_derivatives(IshigamiWheelModel(), soil, PAPER_WHEEL, (3, 6)) is not None
+    for shape in ((3, 1), (3, 2), (1, 4)):
+        assert exact_force_derivatives(_SideForceModel(), soil, PAPER_WHEEL, shape) is None, shape
