@@ -10,12 +10,14 @@
    engine and the exact derivatives) and with the Jacobians refreshed every second step
    (``jacobian_interval=2``, which moves the final position by about 0.8 mm, docs/rover.md).
 2. Steps per second (integration steps x samples per second of wall time), batched and one sample
-   at a time, and their ratio in wall time (target >= 30x) and in CPU time. The one-sample rate is
-   measured on the same 60 s traverse, a few samples run one by one with the same (default,
-   compiled) engine, which is how a non-batched backend would run them: a step of one sample costs
-   the fixed per-call overheads of the kernels and of the terrain model's plug-in call, and cannot
-   use more than one core. The batch splits its samples over numba's threads (two here), so its
-   wall-time rate gains from the second core and its CPU-time rate does not.
+   at a time, and their ratio (target >= 30x) on equal resources: the batch on one thread
+   (``NUMBA_NUM_THREADS=1``) against samples run one by one, also on one thread. The one-sample
+   rate is measured on the same 60 s traverse, a few samples run one by one with the same
+   (default, compiled) engine, which is how a non-batched backend would run them: a step of one
+   sample costs the fixed per-call overheads of the kernels and of the terrain model's plug-in
+   call. Reported too: the ratio in CPU time, and the default batch on numba's two threads against
+   one-by-one on one (information only: one-by-one runs could use the second core as well, as two
+   processes).
 
 Peak memory is the process's peak resident set size (``ru_maxrss``), measured in a fresh process
 that imports uqmob and runs only the Monte Carlo, so it includes the interpreter and the imports.
@@ -124,6 +126,7 @@ def main() -> None:
     single, single_cpu = one_by_one_rate()
     ratio = batched / single
     ratio_cpu = (N_SAMPLES * mc["steps"] / mc["cpu_s"]) / single_cpu
+    ratio_one_core = (N_SAMPLES * mc["steps"] / mc_one_thread["wall_s"]) / single
     wall, rss = mc["wall_s"], mc["peak_rss_mb"]
     rows = [
         row("500-sample Monte Carlo, 60 s traverse (paper Case A)", wall, "s", "<= 30", wall <= 30),
@@ -131,8 +134,9 @@ def main() -> None:
         row("peak memory of that run (process RSS)", rss, "MB", "<= 2048", rss <= 2048),
         row("batched throughput (sample-steps per second)", batched, "1/s", "", None),
         row("one sample at a time (sample-steps per second)", single, "1/s", "", None),
-        row("batched / one-by-one throughput, in wall time", ratio, "x", ">= 30", ratio >= 30),
+        row("batched / one-by-one, both on one thread", ratio_one_core, "x", ">= 30", ratio_one_core >= 30),
         row("batched / one-by-one throughput, in CPU time", ratio_cpu, "x", "", None),
+        row("batched on 2 threads / one-by-one on 1, wall time (not like for like)", ratio, "x", "", None),
         row("same Monte Carlo on one thread (NUMBA_NUM_THREADS=1)", mc_one_thread["wall_s"], "s", "", None),
         row("same Monte Carlo, jacobian_interval=2 (not the default)", mc_reuse["wall_s"], "s", "", None),
         row("same Monte Carlo, engine='numpy' (the reference)", mc_numpy["wall_s"], "s", "", None),

@@ -28,7 +28,7 @@ from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_mo
 
 #: Options changed for the model instance that only linearises the wheel forces (the integrator's
 #: Jacobians; the forces themselves use the force model). Three Gauss-Legendre nodes per side make
-#: the exact derivatives cheaper; a 60 s traverse's final position moves by under 0.01 mm against
+#: the exact derivatives cheaper; a 60 s traverse's final position moves by at most 0.014 mm against
 #: Jacobians of the force model on both paper soils (docs/rover.md).
 DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
 
@@ -54,7 +54,7 @@ class NumpyRover(RoverBackend):
         :data:`~uqmob_numpy_rover.rover_backend.DEFAULT_TERRAIN_OPTIONS`).
     jacobian_options : mapping, optional
         Options changed for the instance that computes the Jacobians (merged over
-        :data:`DEFAULT_JACOBIAN_OPTIONS`; ``{}`` with an empty default uses the full model).
+        :data:`DEFAULT_JACOBIAN_OPTIONS`; with no options at all the force model computes them too).
     damping_ratio : float
         Damping ratio of the vertical soil damper (default 0.5).
     creep_speed : float

@@ -86,7 +86,7 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
     ("scenario", "jacobian_options"),
     [
         ({"slope_deg": 10.0, "steering_deg": [8.0, 8.0, 0.0, 0.0]}, None),
-        ({"soil": "toyoura-sand", "slope_deg": 20.0, "heading_deg": 30.0}, {}),  # full-model Jacobians
+        ({"soil": "toyoura-sand", "slope_deg": 20.0, "heading_deg": 30.0}, {}),  # force-model Jacobians
     ],
 )
 @pytest.mark.parametrize(("method", "jacobian_rtol"), [("analytic", 1e-12), ("finite-difference", 1e-9)])
