@@ -17,11 +17,11 @@ Contenders:
   degree whose term count is at most half the runs;
 - OpenTURNS ``FunctionalChaosAlgorithm`` with ``LeastSquaresMetaModelSelectionFactory(LARS(),
   CorrectedLeaveOneOut())`` on a total-degree candidate basis, fitted at every degree
-  1..``max_degree``. OpenTURNS has no degree search, so it is given uqmob's: the same degrees in
-  the same order and the same stopping rule, on OpenTURNS' own corrected LOO error ("openturns lars
-  search"); its time is the sum of the fits at every degree the search had to try. It is also
-  shown at the *oracle degree*: the degree whose median Sobol error over the 3 designs is smallest
-  *against the analytic answer*, which no user can know.
+  1..``max_degree``. OpenTURNS has no degree search driven by the LOO error, so it is given
+  uqmob's: the same degrees in the same order and the same stopping rule, on OpenTURNS' own
+  corrected LOO error ("openturns lars search"); its time is the sum of the fits at every degree
+  the search had to try. It is also shown at the *oracle degree*: the degree whose median Sobol
+  error over the 3 designs is smallest *against the analytic answer*, which no user can know.
 
 Targets, each like for like:
 
@@ -436,8 +436,9 @@ def main() -> None:
             "every prefix, corrected LOO picks the terms; 'auto' searches degrees 1..14 / 5 / 6 "
             "(stop after 3 degrees without a better corrected LOO) and its time includes building and "
             "evaluating the basis and every degree tried. OpenTURNS 1.27 (LARS + CorrectedLeaveOneOut) "
-            "has no degree search: 'openturns lars search' runs the same degrees with the same stopping "
-            "rule on OpenTURNS' own corrected LOO, timed as the sum of every fit the search needed. "
+            "has no LOO-driven degree search: 'openturns lars search' runs the same degrees with the "
+            "same stopping rule on OpenTURNS' own corrected LOO, timed as the sum of every fit the "
+            "search needed. "
             "Targets: uqmob lars auto vs that search (error no worse, time <= 2x); uqmob lars at degree "
             "q vs OpenTURNS at degree q (same). q is the oracle degree: the one whose median Sobol error "
             "against the analytic answer is smallest, which no user can know; the oracle row is "

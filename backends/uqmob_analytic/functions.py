@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from uqmob.errors import UserInputError
+
 __all__ = [
     "ExactStatistics",
     "exp_linear",
@@ -72,7 +74,7 @@ class ExactStatistics:
 def _coefficients(a: ArrayLike, name: str) -> np.ndarray:
     values = np.asarray(a, dtype=float)
     if values.ndim != 1 or values.size == 0 or not np.isfinite(values).all():
-        raise ValueError(
+        raise UserInputError(
             f"{name}: the coefficients must be a non-empty 1-d array of finite numbers, got {a!r}"
         )
     return values
@@ -81,7 +83,7 @@ def _coefficients(a: ArrayLike, name: str) -> np.ndarray:
 def _stacked(x: ArrayLike, dimension: int, name: str) -> np.ndarray:
     points = np.asarray(x, dtype=float)
     if points.ndim == 0 or points.shape[0] != dimension:
-        raise ValueError(
+        raise UserInputError(
             f"{name}: x must have the {dimension} inputs on its first axis, got shape {points.shape}"
         )
     return points
@@ -156,7 +158,7 @@ def g_function(x: ArrayLike, a: ArrayLike) -> np.ndarray:
     """
     coefficients = _coefficients(a, "g_function")
     if (coefficients <= -1).any():
-        raise ValueError(f"g_function: every a_i must be > -1, got {coefficients.tolist()}")
+        raise UserInputError(f"g_function: every a_i must be > -1, got {coefficients.tolist()}")
     points = _stacked(x, coefficients.size, "g_function")
     a_ = coefficients.reshape((-1,) + (1,) * (points.ndim - 1))
     return np.prod((np.abs(4 * points - 2) + a_) / (1 + a_), axis=0)
