@@ -542,7 +542,10 @@ PARALLEL_MIN_SAMPLES = 16
 
 @numba.njit(cache=True)
 def model_states(*args):  # type: ignore[no-untyped-def]
-    """The terrain model's inputs of every wheel, one thread (:func:`_model_states_rows`)."""
+    """The terrain model's inputs of every wheel, in one thread.
+
+    ``args``: the parameters of :func:`_model_states_rows` after ``lo, hi`` (here all samples).
+    """
     _model_states_rows(0, args[0].shape[0], *args)
 
 
@@ -556,7 +559,10 @@ def model_states_parallel(chunks, *args):  # type: ignore[no-untyped-def]
 
 @numba.njit(cache=True)
 def wheel_loads(*args):  # type: ignore[no-untyped-def]
-    """Forces, mass matrices and linearisation of every sample, one thread (:func:`_wheel_loads_rows`)."""
+    """Forces, mass matrices and linearisation of every sample, in one thread.
+
+    ``args``: the parameters of :func:`_wheel_loads_rows` after ``lo, hi`` (here all samples).
+    """
     _wheel_loads_rows(0, args[0].shape[0], *args)
 
 
@@ -570,7 +576,10 @@ def wheel_loads_parallel(chunks, *args):  # type: ignore[no-untyped-def]
 
 @numba.njit(cache=True)
 def implicit_euler_step(*args):  # type: ignore[no-untyped-def]
-    """One implicit Euler step of every sample, one thread (:func:`_implicit_euler_step_rows`)."""
+    """One implicit Euler step of every sample, in one thread.
+
+    ``args``: the parameters of :func:`_implicit_euler_step_rows` after ``lo, hi`` (here all samples).
+    """
     _implicit_euler_step_rows(0, args[0].shape[0], *args)
 
 

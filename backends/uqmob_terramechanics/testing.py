@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from uqmob.errors import ConformanceError
-from uqmob_terramechanics.protocol import TerrainModel, WheelForces, WheelState
+from uqmob_terramechanics.protocol import DifferentiableTerrainModel, TerrainModel, WheelForces, WheelState
 from uqmob_terramechanics.soil import Soil, get_soil
 from uqmob_terramechanics.wheel import PAPER_WHEEL, Wheel
 
@@ -120,6 +120,41 @@ def check_picklable(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
         raise ConformanceError("a pickled copy of the model gives different forces")
 
 
+def check_exact_derivatives(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """A model offering ``force_derivatives``: its forces are ``forces``', its slopes the differences'.
+
+    Models without the optional method pass. Compared on contact states away from the model's kinks,
+    per sample soil of shape (2, 1), against central differences of ``forces`` (steps 1e-8 m in
+    sinkage, 1e-6 in slip ratio and slip angle) to 1e-5 of each output's largest slope.
+    """
+    if not isinstance(model, DifferentiableTerrainModel):
+        return
+    per_sample = soil.replace(cohesion=float(np.mean(soil.cohesion)) * np.array([[0.8], [1.2]]))
+    shape = (2, 3)
+    evaluate = model.force_derivatives(per_sample, wheel, shape)
+    if evaluate is None:
+        return  # the model declines (its documented right): the caller falls back to differences
+    h = np.broadcast_to([2e-3, 5e-3, 9e-3], shape)
+    s = np.broadcast_to([0.1, 0.3, -0.2], shape)
+    beta = np.broadcast_to(np.deg2rad([-12.0, -25.0, 8.0]), shape)
+    forces, d = np.full((*shape, 4), np.nan), np.full((*shape, 4, 3), np.nan)
+    evaluate(h, s, beta, forces, d)
+
+    def at(dh: float, ds: float, db: float) -> np.ndarray:
+        return _forces(model, WheelState(h + dh, s + ds, beta + db), per_sample, wheel).as_array()
+
+    expected = at(0.0, 0.0, 0.0)
+    if not np.allclose(forces, expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max()):
+        raise ConformanceError("force_derivatives' forces differ from forces()")
+    for axis, (name, step) in enumerate((("sinkage", 1e-8), ("slip ratio", 1e-6), ("slip angle", 1e-6))):
+        delta = np.zeros(3)
+        delta[axis] = step
+        central = (at(*delta) - at(*-delta)) / (2.0 * step)
+        scale = np.abs(central).max(axis=(0, 1)) + 1e-300
+        if not np.all(np.abs(d[..., axis] - central) <= 1e-5 * scale):
+            raise ConformanceError(f"force_derivatives' slopes in {name} differ from central differences")
+
+
 CHECKS: tuple[Check, ...] = (
     check_is_terrain_model,
     check_shapes_broadcast,
@@ -130,6 +165,7 @@ CHECKS: tuple[Check, ...] = (
     check_batch_equals_one_by_one,
     check_inputs_not_mutated,
     check_picklable,
+    check_exact_derivatives,
 )
 
 

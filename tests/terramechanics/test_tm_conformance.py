@@ -40,14 +40,42 @@ class LeaksForceWithoutContact(IshigamiWheelModel):
         return WheelForces(f.fx, f.fy, f.fz + 1e-9, f.torque)
 
 
+class WrongSlopeInSinkage(IshigamiWheelModel):
+    """A model whose exact derivatives claim a normal force twice as stiff as it is."""
+
+    def force_derivatives(self, soil, wheel, shape):
+        evaluate = super().force_derivatives(soil, wheel, shape)
+
+        def doubled(h, s, beta, out, d_out):
+            evaluate(h, s, beta, out, d_out)
+            d_out[..., 2, 0] *= 2.0
+
+        return doubled
+
+
+class OtherForcesInItsDerivatives(IshigamiWheelModel):
+    """A model whose derivative evaluator reports forces other than ``forces`` gives."""
+
+    def force_derivatives(self, soil, wheel, shape):
+        evaluate = super().force_derivatives(soil, wheel, shape)
+
+        def shifted(h, s, beta, out, d_out):
+            evaluate(h, s, beta, out, d_out)
+            out[..., 0] += 0.01
+
+        return shifted
+
+
 @pytest.mark.parametrize(
     ("model", "check"),
     [
         (PushesWithTheSlip(), "check_side_force_resists_slip"),
         (LeaksForceWithoutContact(), "check_no_contact_no_force"),
+        (WrongSlopeInSinkage(), "check_exact_derivatives: .* slopes in sinkage"),
+        (OtherForcesInItsDerivatives(), "check_exact_derivatives: .* forces differ"),
     ],
 )
 def test_wrong_models_fail_the_named_check(model, check):
     with pytest.raises(ConformanceError, match=check):
         check_terrain_model(model)
-    assert check in {c.__name__ for c in CHECKS}
+    assert check.split(":")[0] in {c.__name__ for c in CHECKS}

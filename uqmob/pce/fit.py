@@ -126,6 +126,8 @@ def single_blas_thread() -> AbstractContextManager[object]:
     threads made a 100 x 20 SVD 100x slower on a loaded 2-core machine. The scan of the loaded
     libraries is done once: ``threadpool_limits`` repeats it on every call (2-3 ms, as much as a
     small sparse fit, and 20 % of a degree search whose every fit entered this context again).
+    A BLAS library loaded into the process after that first scan (another package's bundled
+    OpenBLAS, say) is therefore not limited.
 
     Examples
     --------

@@ -17,12 +17,13 @@ BLAS product per chunk of points, measured on 10^6 points x 600 columns x 6 term
 from __future__ import annotations
 
 from collections.abc import Iterator
+from contextlib import AbstractContextManager
 
 import numba
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from uqmob.pce.basis import Basis
+from uqmob.pce.fit import single_blas_thread
 
 #: Default memory budget of one evaluated block, in bytes.
 CHUNK_BYTES = 64 * 2**20
@@ -175,6 +176,6 @@ def quantiles(
     return out
 
 
-def _one_blas_thread() -> threadpool_limits:
+def _one_blas_thread() -> AbstractContextManager[object]:
     """Products with a handful of terms are memory-bound: BLAS threads only add spin-waiting."""
-    return threadpool_limits(limits=1, user_api="blas")
+    return single_blas_thread()
