@@ -136,6 +136,11 @@ def open_choice_table(study_run: StudyRun, quick: bool) -> list[dict[str, Any]]:
             da = out[var]
             row[var] = float(da.sel({WHEEL: WHEEL_NAME}) if WHEEL in da.dims else da)
         row["x"], row["y"] = float(out["x"]), float(out["y"])
+        # The same run at half the step: a choice that makes the dynamics stiffer or more
+        # sensitive can leave the default step unconverged, and the row should say so.
+        dt = float(backend.resolve_scenario(scenario)["dt_s"])
+        fine = backend.simulate(inputs, {**scenario, "dt_s": dt / 2.0}).isel(sample=0, time=-1)
+        row["step_change_mm"] = 1e3 * math.hypot(float(fine["x"]) - row["x"], float(fine["y"]) - row["y"])
         rows.append(row)
     return rows
 
@@ -416,20 +421,25 @@ def discussion(cases: list[CaseResult]) -> list[str]:
         "rerunning the nominal inputs (Table I means) with one choice changed at a time:",
         "",
         "| case | choice | roll [deg] | yaw [deg] | slip ratio (FL) | slip angle (FL) [deg] "
-        "| final x [m] | final y [m] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| final x [m] | final y [m] | halving dt moves it [mm] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for case in cases:
         for row in case.choices:
             if row["status"] != "ok":
                 failed = f"run failed: {row['status']}"
-                lines.append(f"| {case.key.upper()} | {row['choice']} | {failed} | | | | | |")
+                lines.append(f"| {case.key.upper()} | {row['choice']} | {failed} | | | | | | |")
                 continue
             lines.append(
                 f"| {case.key.upper()} | {row['choice']} | {row['roll']:.3g} | {row['yaw']:.3g} | "
-                f"{row['slip_ratio']:.3g} | {row['slip_angle']:.3g} | {row['x']:.3g} | {row['y']:.3g} |"
+                f"{row['slip_ratio']:.3g} | {row['slip_angle']:.3g} | {row['x']:.3g} | {row['y']:.3g} | "
+                f"{row['step_change_mm']:.2g} |"
             )
     lines += [
+        "",
+        "The last column is how far the final position moves when the step is halved: a row where it",
+        "is more than about a millimetre is not converged at the study's step (0.02 s) and shows the",
+        "direction of the change rather than its size; repeat it with a finer `dt_s`.",
         "",
         "Notes:",
         "",

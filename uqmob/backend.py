@@ -8,7 +8,10 @@ A backend
   with dim ``sample`` and one variable per parameter in physical units (parameters left out keep
   their nominal value), ``scenario`` the mapping from the study file. It returns a Dataset with dim
   ``sample`` plus any others, and optionally a per-sample ``status`` variable;
-- is constructed from the options in the study's ``[backend]`` table: ``Backend(**options)``.
+- is constructed from the options in the study's ``[backend]`` table: ``Backend(**options)``;
+- may offer ``effective_options() -> dict``: the options it really uses, its own internal
+  defaults merged in. The run cache keys runs on them (else on the constructor's arguments with the
+  signature's defaults), so a changed internal default is never served runs made under the old one.
 
 Subclass :class:`BaseBackend` for the checks every backend needs, or wrap a plain one-sample
 function with :func:`function_backend`.

@@ -405,7 +405,8 @@ def resolved_options(cls: type, options: Mapping[str, Any]) -> dict[str, Any]:
 
 def study_run_context(study: Study, backend: Any | None = None) -> str:
     """The cache context of ``study``'s runs: backend name and distribution version, and the
-    options and scenario the backend really uses (defaults filled in, ints as floats).
+    options and scenario the backend really uses (defaults filled in, the backend's
+    ``effective_options()`` where it has them, ints as floats).
 
     So ``a = 7``, ``a = 7.0`` and ``a`` left out (default 7) share runs, while a backend
     release that changes a default does not reuse runs made under the old one.
@@ -416,6 +417,9 @@ def study_run_context(study: Study, backend: Any | None = None) -> str:
     resolver = getattr(backend, "resolve_scenario", None)
     scenario = resolver(study.scenario) if resolver else study.scenario
     options = resolved_options(type(backend), study.backend_options)
+    effective = getattr(backend, "effective_options", None)
+    if callable(effective):  # internal defaults too (see the Backend protocol)
+        options = {**options, **effective()}
     return run_context(
         study.backend,
         normalised(options),

@@ -131,6 +131,17 @@ class RoverBackend(BaseBackend):
             return np.asarray(inputs[SAMPLE].values)
         return np.arange(inputs.sizes[SAMPLE])
 
+    def effective_options(self) -> dict[str, Any]:
+        """The options in use, defaults merged in (the run cache keys runs on them).
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> NumpyRover().effective_options()["terrain_options"]["nodes"]
+        6
+        """
+        return {name: getattr(self, name) for name in self.OPTIONS}
+
     # -- pickling and display -------------------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)

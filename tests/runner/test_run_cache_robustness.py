@@ -7,6 +7,7 @@ import os
 import stat
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -180,3 +181,18 @@ def test_one_failing_method_leaves_the_others_and_a_summary(plugins, tmp_path):
     assert "all 3 runs failed" in summary["methods"]["doomed"]["error"]
     assert summary["methods"]["mc"]["runs"] == 40 and "final" in summary["methods"]["mc"]
     assert (tmp_path / "mc.nc").exists() and not (tmp_path / "doomed.nc").exists()
+
+
+def test_a_changed_internal_default_does_not_reuse_old_runs(monkeypatch):
+    """numpy-rover's terrain options merge internal defaults that the constructor signature hides."""
+    from uqmob_numpy_rover import rover_backend
+    from uqmob_numpy_rover.backend import NumpyRover
+
+    path = Path(__file__).parents[2] / "studies" / "demo-lunar-quick.toml"
+    study = parse_study(path.read_text(), path.name)
+    explicit = NumpyRover(terrain_options={"nodes": 6})
+    assert study_run_context(study, NumpyRover()) == study_run_context(study, explicit)  # the same model
+    before = study_run_context(study, NumpyRover())
+    changed = {"ishigami-wheel": {**rover_backend.DEFAULT_TERRAIN_OPTIONS["ishigami-wheel"], "nodes": 8}}
+    monkeypatch.setattr(rover_backend, "DEFAULT_TERRAIN_OPTIONS", changed)
+    assert study_run_context(study, NumpyRover()) != before
