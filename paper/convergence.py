@@ -33,8 +33,8 @@ from uqmob.executors import Executor
 from uqmob.methods import make_method
 from uqmob.pce.basis import number_of_terms
 from uqmob.results import Result
-from uqmob.runner import BOOKKEEPING, BatchTask, analysis_outputs, simulate_batch
-from uqmob.store import RunCache, canonical_json, run_context, run_keys
+from uqmob.runner import BOOKKEEPING, BatchTask, analysis_outputs, simulate_batch, study_run_context
+from uqmob.store import RunCache, canonical_json, run_keys
 from uqmob.study import Study, parse_study
 
 #: Degree of the PCE regression that summarises the reference runs.
@@ -145,7 +145,7 @@ def simulate_pooled(
     gathered back from the cache (so a rerun of ``make paper`` reuses them).
     """
     cache = RunCache(out_dir / "runs")
-    context = run_context(study.backend, study.backend_options, study.scenario)
+    context = study_run_context(study)  # as the runner keys them: options and scenario resolved
     keys = {name: run_keys(context, design) for name, design in designs.items()}
     done = cache.available(k for ks in keys.values() for k in ks)
     todo: dict[str, xr.Dataset] = {}

@@ -86,18 +86,44 @@ WORKER_THREAD_ENVIRON = {
 
 
 def one_thread_per_worker() -> None:
-    """Initializer of worker processes: one thread per numeric library (see above)."""
+    """Initializer of worker processes: one thread per numeric library (see above).
+
+    A limit the user set in the environment (inherited by the workers) is kept.
+    """
     for key, value in WORKER_THREAD_ENVIRON.items():
         os.environ.setdefault(key, value)
-    # The forkserver preloads uqmob.runner, so numba has read NUMBA_NUM_THREADS before this runs.
-    import numba
-
-    numba.set_num_threads(1)
+    _limit_numba_threads()
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - threadpoolctl comes with scikit-learn
         return
     threadpool_limits(1)
+
+
+def _limit_numba_threads() -> None:
+    """numba's threads for the calling thread, as ``NUMBA_NUM_THREADS`` says.
+
+    numba reads the variable once, when it is first imported, and the worker may have imported it
+    before the limit was set (the forkserver preloads :mod:`uqmob.runner`; a spawned Dask worker
+    re-imports the user's main module). ``set_num_threads`` applies to the calling thread only:
+    process-pool tasks run in the thread that ran the initializer, Dask tasks in a worker thread,
+    so :class:`DaskExecutor` calls this in every task (:class:`_OneNumbaThread`).
+    """
+    import numba
+
+    wanted = int(os.environ.get("NUMBA_NUM_THREADS", "1") or 1)
+    numba.set_num_threads(max(1, min(wanted, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
+
+
+class _OneNumbaThread:
+    """``fn`` with :func:`_limit_numba_threads` first (picklable, for Dask workers)."""
+
+    def __init__(self, fn: Callable[[Any], Any]) -> None:
+        self.fn = fn
+
+    def __call__(self, item: Any) -> Any:
+        _limit_numba_threads()
+        return self.fn(item)
 
 
 class ProcessExecutor(Executor):
@@ -207,6 +233,8 @@ class DaskExecutor(Executor):
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         from distributed import as_completed
 
+        if self._cluster is not None:  # our own workers, started with WORKER_THREAD_ENVIRON
+            fn = _OneNumbaThread(fn)
         futures = {self._client.submit(fn, item, pure=False): i for i, item in enumerate(items)}
         try:
             for future in as_completed(futures):

@@ -19,7 +19,7 @@ from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import trajectory_dataset
-from uqmob_numpy_rover.rover_backend import RoverBackend
+from uqmob_numpy_rover.rover_backend import DEFAULT_TERRAIN_OPTIONS, RoverBackend
 from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, Drive, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
@@ -31,6 +31,15 @@ from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_mo
 #: the exact derivatives cheaper; a 60 s traverse's final position moves by at most 0.014 mm against
 #: Jacobians of the force model on both paper soils (docs/rover.md).
 DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
+
+# DEFAULT_TERRAIN_OPTIONS lives in rover_backend (shared with bullet-rover); still importable from here.
+__all__ = [
+    "DEFAULT_JACOBIAN_OPTIONS",
+    "DEFAULT_TERRAIN_OPTIONS",
+    "VALID_RANGES",
+    "NumpyRover",
+    "invalid_samples",
+]
 
 #: (lower, lower inclusive, upper, upper inclusive) of the values a sample may take, per parameter;
 #: every other parameter must be positive (see :func:`invalid_samples`).

@@ -123,20 +123,28 @@ def check_picklable(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
 def check_exact_derivatives(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
     """A model offering ``force_derivatives``: its forces are ``forces``', its slopes the differences'.
 
-    Models without the optional method pass. Compared on contact states away from the model's kinks,
-    per sample soil of shape (2, 1), against central differences of ``forces`` (steps 1e-8 m in
-    sinkage, 1e-6 in slip ratio and slip angle) to 1e-5 of each output's largest slope.
+    Models without the optional method pass, and so does one whose ``force_derivatives`` declines
+    (returns None, the protocol's way of saying "use finite differences"). Otherwise its forces
+    must equal ``forces`` to 1e-10 and its slopes central differences of ``forces`` (steps 1e-8 m in
+    sinkage, 1e-6 in slip ratio and slip angle) to 1e-5 of each output's largest slope along that
+    axis, plus the differences' own round-off (1e3 machine epsilons of the largest force per step),
+    on six contact states at off-grid values (two per-sample soils of shape (2, 1)).
     """
     if not isinstance(model, DifferentiableTerrainModel):
         return
-    per_sample = soil.replace(cohesion=float(np.mean(soil.cohesion)) * np.array([[0.8], [1.2]]))
+    mean_cohesion = float(np.mean(soil.cohesion))
+    mean_phi = float(np.mean(soil.friction_angle))
+    per_sample = soil.replace(
+        cohesion=mean_cohesion * np.array([[0.83], [1.17]]),
+        friction_angle=mean_phi + np.array([[-2.3], [1.9]]),
+    )
     shape = (2, 3)
     evaluate = model.force_derivatives(per_sample, wheel, shape)
     if evaluate is None:
-        return  # the model declines (its documented right): the caller falls back to differences
-    h = np.broadcast_to([2e-3, 5e-3, 9e-3], shape)
-    s = np.broadcast_to([0.1, 0.3, -0.2], shape)
-    beta = np.broadcast_to(np.deg2rad([-12.0, -25.0, 8.0]), shape)
+        return
+    h = np.broadcast_to([2.13e-3, 4.87e-3, 8.71e-3], shape)
+    s = np.broadcast_to([0.113, 0.287, -0.193], shape)
+    beta = np.broadcast_to(np.deg2rad([-11.7, -24.3, 7.9]), shape)
     forces, d = np.full((*shape, 4), np.nan), np.full((*shape, 4, 3), np.nan)
     evaluate(h, s, beta, forces, d)
 
@@ -144,15 +152,26 @@ def check_exact_derivatives(model: TerrainModel, soil: Soil, wheel: Wheel) -> No
         return _forces(model, WheelState(h + dh, s + ds, beta + db), per_sample, wheel).as_array()
 
     expected = at(0.0, 0.0, 0.0)
-    if not np.allclose(forces, expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max()):
-        raise ConformanceError("force_derivatives' forces differ from forces()")
+    largest = float(np.abs(expected).max())
+    bad = np.argwhere(~np.isclose(forces, expected, rtol=1e-10, atol=1e-10 * largest))
+    if bad.size:
+        i, k, a = bad[0]
+        raise ConformanceError(
+            f"force_derivatives' {OUTPUTS[a]} = {forces[i, k, a]!r} differs from forces()' "
+            f"{expected[i, k, a]!r} at sample {i}, state {k}"
+        )
     for axis, (name, step) in enumerate((("sinkage", 1e-8), ("slip ratio", 1e-6), ("slip angle", 1e-6))):
         delta = np.zeros(3)
         delta[axis] = step
         central = (at(*delta) - at(*-delta)) / (2.0 * step)
-        scale = np.abs(central).max(axis=(0, 1)) + 1e-300
-        if not np.all(np.abs(d[..., axis] - central) <= 1e-5 * scale):
-            raise ConformanceError(f"force_derivatives' slopes in {name} differ from central differences")
+        allowed = 1e-5 * np.abs(central).max(axis=(0, 1)) + 1e3 * np.finfo(float).eps * largest / step
+        bad = np.argwhere(np.abs(d[..., axis] - central) > allowed)
+        if bad.size:
+            i, k, a = bad[0]
+            raise ConformanceError(
+                f"force_derivatives' slope of {OUTPUTS[a]} in {name} = {d[i, k, a, axis]!r} differs from "
+                f"the central difference {central[i, k, a]!r} at sample {i}, state {k}"
+            )
 
 
 CHECKS: tuple[Check, ...] = (

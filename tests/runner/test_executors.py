@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import operator
+import os
+import subprocess
+import sys
 
 import numba
 import pytest
@@ -62,3 +65,27 @@ def test_workers_run_numba_kernels_on_one_thread(kind) -> None:
     with make_executor(kind, 2) as executor:
         threads = [t for _, t in executor.map(operator.call, [numba.get_num_threads] * 4)]
     assert threads == [1, 1, 1, 1]
+
+
+SCRIPT_IMPORTING_NUMBA_FIRST = """
+import operator
+
+import numba  # before uqmob: the spawned Dask workers import this module again before their env is set
+
+from uqmob.executors import make_executor
+
+if __name__ == "__main__":
+    with make_executor("{kind}", 2) as executor:
+        print([t for _, t in executor.map(operator.call, [numba.get_num_threads] * 4)])
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["process", "dask"])
+def test_workers_run_numba_on_one_thread_even_when_the_script_imported_it_first(kind, tmp_path) -> None:
+    script = tmp_path / "user_script.py"
+    script.write_text(SCRIPT_IMPORTING_NUMBA_FIRST.format(kind=kind))
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "[1, 1, 1, 1]"

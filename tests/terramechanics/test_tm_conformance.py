@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from uqmob.errors import ConformanceError
@@ -71,11 +72,33 @@ class OtherForcesInItsDerivatives(IshigamiWheelModel):
     [
         (PushesWithTheSlip(), "check_side_force_resists_slip"),
         (LeaksForceWithoutContact(), "check_no_contact_no_force"),
-        (WrongSlopeInSinkage(), "check_exact_derivatives: .* slopes in sinkage"),
-        (OtherForcesInItsDerivatives(), "check_exact_derivatives: .* forces differ"),
+        (WrongSlopeInSinkage(), "check_exact_derivatives: .* slope of fz in sinkage"),
+        (OtherForcesInItsDerivatives(), "check_exact_derivatives: force_derivatives' fx = .* differs"),
     ],
 )
 def test_wrong_models_fail_the_named_check(model, check):
     with pytest.raises(ConformanceError, match=check):
         check_terrain_model(model)
     assert check.split(":")[0] in {c.__name__ for c in CHECKS}
+
+
+class RoundOffInItsForces(IshigamiWheelModel):
+    """Exact derivatives, but forces that carry round-off where the true slope is zero."""
+
+    def forces(self, state, soil, wheel):
+        f = super().forces(state, soil, wheel)
+        beta = np.broadcast_to(state.slip_angle, f.fz.shape)
+        return WheelForces(f.fx, f.fy, f.fz * (np.cos(beta) ** 2 + np.sin(beta) ** 2), f.torque)
+
+
+def test_exact_derivatives_are_checked_and_round_off_is_not_a_failure():
+    """The check really evaluates the derivatives (the per-sample soil is accepted) and tolerates
+    the central differences' round-off on slopes that are exactly zero."""
+    from uqmob_terramechanics.soil import get_soil
+    from uqmob_terramechanics.testing import check_exact_derivatives
+    from uqmob_terramechanics.wheel import PAPER_WHEEL
+
+    soil = get_soil("lunar-simulant")
+    per_sample = soil.replace(cohesion=np.array([[6000.0], [9000.0]]))
+    assert IshigamiWheelModel().force_derivatives(per_sample, PAPER_WHEEL, (2, 3)) is not None
+    check_exact_derivatives(RoundOffInItsForces(), soil, PAPER_WHEEL)

@@ -93,7 +93,8 @@ def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str
             row: dict[str, Any] = {"method": method, "output": str(output)}
             if WHEEL in means[0][output].dims:
                 row["output"] += f" ({wheel or str(means[0][WHEEL].values[0])})"
-            row["units"] = str(means[0][output].attrs.get("units", ""))
+            units = list(dict.fromkeys(str(m[output].attrs.get("units", "")) for m in means))
+            row["units"] = units[0] if len(units) == 1 else " / ".join(units) + " (differ!)"
             for run, mean, std in zip(study_runs, means, stds, strict=True):
                 row[f"{label(run)} mean"] = _final_value(mean[output], wheel)
                 row[f"{label(run)} std"] = _final_value(std[output], wheel)
