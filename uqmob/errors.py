@@ -62,8 +62,12 @@ def did_you_mean(value: str, allowed: Iterable[str]) -> str:
     --------
     >>> did_you_mean("cohesoin", ["cohesion", "friction_angle"])
     " (did you mean 'cohesion'?)"
+    >>> did_you_mean("X3", ["x1", "x2", "x3"])  # a name that differs only in case
+    " (did you mean 'x3'?)"
     """
-    close = difflib.get_close_matches(str(value), list(allowed), n=1, cutoff=0.6)
+    allowed = list(allowed)
+    close = difflib.get_close_matches(str(value), allowed, n=1, cutoff=0.6)
+    close = close or [a for a in allowed if str(a).lower() == str(value).lower()][:1]
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 

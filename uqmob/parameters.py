@@ -77,8 +77,9 @@ def definition_problems(
     --------
     >>> for line in definition_problems("normal", {"mean": 1.0, "sdt": 2.0}):
     ...     print(line)
-    missing 'std' (a normal needs mean, std)
     sdt = 2.0: not a number of a normal (did you mean 'std'?); allowed: mean, std
+    >>> definition_problems("normal", {"mean": 1.0})
+    ["missing 'std' (a normal needs mean, std)"]
     """
     if distribution not in DISTRIBUTIONS:
         return [
@@ -87,15 +88,18 @@ def definition_problems(
         ]
     required = DISTRIBUTIONS[distribution]
     allowed = (*required, *extra_keys)
+    unknown = {key: did_you_mean(key, allowed) for key in numbers if key not in required}
+    # A missing key that a misspelt one stands for is said once, by the misspelling's line.
+    meant = {hint.split("'")[1] for hint in unknown.values() if hint}
     problems = [
         f"missing {key!r} (a {distribution} needs {', '.join(required)})"
         for key in required
-        if key not in numbers
+        if key not in numbers and key not in meant
     ]
     for key, value in numbers.items():
-        if key not in required:
+        if key in unknown:
             problems.append(
-                f"{key} = {value!r}: not a number of a {distribution}{did_you_mean(key, allowed)}"
+                f"{key} = {value!r}: not a number of a {distribution}{unknown[key]}"
                 f"; allowed: {', '.join(allowed)}"
             )
         elif isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
@@ -314,6 +318,15 @@ class ParameterSpace:
             units = definition.pop("units", "")
             description = definition.pop("description", "")
             numbers = definition
+            texts = {"units": units, "description": description}
+            not_text = [
+                f"{key} = {value!r}: must be a string"
+                for key, value in texts.items()
+                if not isinstance(value, str)
+            ]
+            if not_text:
+                problems.extend(at_key(p) for p in not_text)
+                continue
             if not isinstance(distribution, str):
                 problems.append(at_key(f"distribution = {distribution!r}: must be a string"))
                 continue

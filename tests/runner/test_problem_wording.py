@@ -26,3 +26,23 @@ def test_empty_lists_and_wrong_table_types_read_plainly() -> None:
     found = problems("study = 3\n" + PARAMS + '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n')
     assert "w.toml: [study] = 3: must be a table" in found
     assert not any("valid dictionary" in p or "after validation" in p for p in found)
+
+
+def test_parameter_problems_name_the_key_as_written_once_each() -> None:
+    methods = '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n'
+    text = (
+        HEAD
+        + "[parameters]\nx1 = 3.0\n\n"
+        + '[parameters.x2]\ndistribution = "normal"\nmean = 0.0\nstdev = 1.0\n'
+        + '[parameters.x3]\ndistribution = "uniform"\nlower = 0.0\nupper = 1.0\nunits = 5\n'
+        + methods
+    )
+    assert problems(text) == [
+        "w.toml: [parameters].x1 = 3.0: must be a table "
+        "([parameters.x1] with a distribution and its numbers)",
+        "w.toml: [parameters.x2].stdev = 1.0: not a number of a normal (did you mean 'std'?); "
+        "allowed: mean, std, units, description",
+        "w.toml: [parameters.x3].units = 5: must be a string",
+    ]
+    found = problems(HEAD + PARAMS.replace("x1", "X1") + methods)
+    assert any("has no parameter 'X1' (did you mean 'x1'?)" in p for p in found), found

@@ -69,14 +69,14 @@ def test_all_problems_collected_into_one_error_naming_where_parameter_key_and_va
             where="study.toml [parameters]",
         )
     lines = str(info.value).splitlines()
-    assert len(lines) == 6, lines
+    assert len(lines) == 5, lines  # k_phi's misspelt std is one line, not also "missing 'std'"
     assert all(line.startswith("study.toml [parameters]: parameter ") for line in lines)
     text = str(info.value)
     assert "'cohesion': std = 0.0: must be > 0" in text
     assert "'friction_angle': lower = 35.0: must be < upper = 25.0" in text
     assert "'gausian': unknown" in text and "allowed: normal, uniform, lognormal" in text
     assert "sdt = 1.0: not a number of a normal (did you mean 'std'?)" in text
-    assert "missing 'std'" in text
+    assert "missing 'std'" not in text
     assert "'n': missing 'upper' (a beta needs alpha, beta, lower, upper)" in text
 
 

@@ -307,7 +307,7 @@ def _check_backend(
             )
         elif "units" not in definition:
             definition["units"] = declared[pname].units
-        elif definition["units"] != declared[pname].units:
+        elif isinstance(definition["units"], str) and definition["units"] != declared[pname].units:
             problems.append(
                 f"{source}: [parameters.{pname}].units = {definition['units']!r}: backend {name!r} "
                 f"takes {pname} in {declared[pname].units!r}"

@@ -129,6 +129,12 @@ def validation_problems(error: ValidationError, model: type[BaseModel], source: 
                 f"{source}: {path} = {short_repr(value)}: must have at least {least} "
                 f"entr{'y' if least == 1 else 'ies'}"
             )
+        elif kind in _PLAIN_TYPES and len(loc) == 2 and loc[0] == "parameters":
+            # `x1 = 3.0` inside [parameters]: name the key as written, and what a definition is
+            problems.append(
+                f"{source}: [parameters].{loc[1]} = {short_repr(value)}: must be a table "
+                f"([parameters.{loc[1]}] with a distribution and its numbers)"
+            )
         elif kind in _PLAIN_TYPES:
             problems.append(f"{source}: {path} = {short_repr(value)}: must be {_PLAIN_TYPES[kind]}")
         else:
