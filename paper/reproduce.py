@@ -103,7 +103,7 @@ def run_case(key: str, work: Path, docs: Path, executor: Any, quick: bool) -> Ca
     figures.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(out / "figures" / "paths.png", figures / f"case-{key}-paths.png")
     plan = (
-        ConvergencePlan(budgets=(6, 12), replicates=2, orders=(1, 2), reference_samples=24)
+        ConvergencePlan(budgets=(6, 12), replicates=2, orders=(1, 2), reference_samples=60)
         if quick
         else (ConvergencePlan())
     )
@@ -114,6 +114,17 @@ def run_case(key: str, work: Path, docs: Path, executor: Any, quick: bool) -> Ca
     result = CaseResult(key, study_run, summary, convergence)
     result.choices = open_choice_table(study_run, quick)
     return result
+
+
+#: Halving the step may move an open-choice row's final position by less than this [m] ...
+STEP_TOLERANCE_M = 1e-3
+#: ... or the step reaches this fraction of the study's.
+MIN_STEP_FRACTION = 1.0 / 16.0
+
+
+def scenario_dt(backend: Any, scenario: dict[str, Any]) -> float:
+    """The integration step the backend resolves ``scenario`` to [s]."""
+    return float(backend.resolve_scenario(scenario)["dt_s"])
 
 
 def open_choice_table(study_run: StudyRun, quick: bool) -> list[dict[str, Any]]:
@@ -130,17 +141,24 @@ def open_choice_table(study_run: StudyRun, quick: bool) -> list[dict[str, Any]]:
         inputs = nominal_inputs(backend, 1, scenario).assign(
             {name: ("sample", [float(v)]) for name, v in {**means, **params}.items()}
         )
-        out = backend.simulate(inputs, scenario).isel(sample=0, time=-1)
-        row = {"choice": label, "status": str(out["status"].values)}
+        # A choice that makes the dynamics stiffer or more sensitive can leave the study's step
+        # unconverged: halve it until halving moves the final position by under 1 mm (down to a
+        # sixteenth), and report the row at the step reached, with what the last halving changed.
+        dt = scenario_dt(backend, scenario)
+        coarse = backend.simulate(inputs, {**scenario, "dt_s": dt}).isel(sample=0, time=-1)
+        while True:
+            fine = backend.simulate(inputs, {**scenario, "dt_s": dt / 2.0}).isel(sample=0, time=-1)
+            moved = math.hypot(float(fine["x"] - coarse["x"]), float(fine["y"] - coarse["y"]))
+            if moved < STEP_TOLERANCE_M or dt / 2.0 < MIN_STEP_FRACTION * scenario_dt(backend, scenario):
+                break
+            dt, coarse = dt / 2.0, fine
+        out = coarse
+        row = {"choice": label, "status": str(out["status"].values), "dt_s": dt}
+        row["step_change_mm"] = 1e3 * moved
         for var, _, _ in TABLE_IV_ROWS:
             da = out[var]
             row[var] = float(da.sel({WHEEL: WHEEL_NAME}) if WHEEL in da.dims else da)
         row["x"], row["y"] = float(out["x"]), float(out["y"])
-        # The same run at half the step: a choice that makes the dynamics stiffer or more
-        # sensitive can leave the default step unconverged, and the row should say so.
-        dt = float(backend.resolve_scenario(scenario)["dt_s"])
-        fine = backend.simulate(inputs, {**scenario, "dt_s": dt / 2.0}).isel(sample=0, time=-1)
-        row["step_change_mm"] = 1e3 * math.hypot(float(fine["x"]) - row["x"], float(fine["y"]) - row["y"])
         rows.append(row)
     return rows
 
@@ -421,25 +439,29 @@ def discussion(cases: list[CaseResult]) -> list[str]:
         "rerunning the nominal inputs (Table I means) with one choice changed at a time:",
         "",
         "| case | choice | roll [deg] | yaw [deg] | slip ratio (FL) | slip angle (FL) [deg] "
-        "| final x [m] | final y [m] | halving dt moves it [mm] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| final x [m] | final y [m] | dt [s] | halving dt moves it [mm] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for case in cases:
         for row in case.choices:
             if row["status"] != "ok":
                 failed = f"run failed: {row['status']}"
-                lines.append(f"| {case.key.upper()} | {row['choice']} | {failed} | | | | | | |")
+                lines.append(f"| {case.key.upper()} | {row['choice']} | {failed} | | | | | | | |")
                 continue
             lines.append(
                 f"| {case.key.upper()} | {row['choice']} | {row['roll']:.3g} | {row['yaw']:.3g} | "
                 f"{row['slip_ratio']:.3g} | {row['slip_angle']:.3g} | {row['x']:.3g} | {row['y']:.3g} | "
-                f"{row['step_change_mm']:.2g} |"
+                f"{row['dt_s']:.4g} | {row['step_change_mm']:.2g} |"
             )
     lines += [
         "",
-        "The last column is how far the final position moves when the step is halved: a row where it",
-        "is more than about a millimetre is not converged at the study's step (0.02 s) and shows the",
-        "direction of the change rather than its size; repeat it with a finer `dt_s`.",
+        "Each row is computed at the study's step (0.02 s) or, where halving that step moved the final",
+        "position by a millimetre or more, at the step halved until it did not, down to a sixteenth",
+        "(column dt); the last column is what the last halving changed. A choice that needs a finer step",
+        "changes the dynamics' stiffness, and its row at 0.02 s would show the step's error, not the",
+        "choice's effect. Where the last column is still over a millimetre the row has not converged at",
+        "any step tried and shows a trend only: with the exit angle at zero the wheels spin at full slip",
+        "and the rover slides backwards down the slope, a motion that stays sensitive to the step.",
         "",
         "Notes:",
         "",
