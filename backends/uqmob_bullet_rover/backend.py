@@ -40,16 +40,9 @@ class BulletRover(RoverBackend):
 
     Parameters
     ----------
-    terrain_model : str
-        Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
-    terrain_options : mapping, optional
-        Options of that model (merged over ``numpy-rover``'s defaults for it).
-    damping_ratio : float
-        Damping ratio of the vertical soil damper, as in ``numpy-rover`` (default 0.5).
-    creep_speed : float
-        Speed [m/s] below which horizontal wheel forces fade out, as in ``numpy-rover`` (1 mm/s).
-    gravity : float
-        [m/s^2], default 9.81.
+    terrain_model, terrain_options, damping_ratio, creep_speed, gravity
+        As for every rover backend, and with the same defaults as ``numpy-rover``
+        (:class:`~uqmob_numpy_rover.rover_backend.RoverBackend`).
     max_step_s : float
         Longest Bullet step [s] (default 2 ms): each scenario ``dt_s`` is split into equal Bullet
         steps no longer than this, because the explicitly applied wheel forces need short steps.

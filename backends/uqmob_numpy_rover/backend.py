@@ -56,24 +56,15 @@ class NumpyRover(RoverBackend):
 
     Parameters
     ----------
-    terrain_model : str
-        Name of the wheel-soil model in the ``uqmob.terrain_models`` registry.
-    terrain_options : mapping, optional
-        Options of that model (merged over
-        :data:`~uqmob_numpy_rover.rover_backend.DEFAULT_TERRAIN_OPTIONS`).
+    terrain_model, terrain_options, damping_ratio, creep_speed, gravity
+        As for every rover backend (:class:`~uqmob_numpy_rover.rover_backend.RoverBackend`).
     jacobian_options : mapping, optional
         Options changed for the instance that computes the Jacobians (merged over
         :data:`DEFAULT_JACOBIAN_OPTIONS`; with no options at all the force model computes them too).
-    damping_ratio : float
-        Damping ratio of the vertical soil damper (default 0.5).
-    creep_speed : float
-        Speed [m/s] below which horizontal wheel forces fade out (default 1 mm/s).
     jacobian_interval : int
         Integration steps between refreshes of the wheel-force Jacobians (default 1: every step).
         Reusing them saves three of the four terrain-model calls per step, but a stale Jacobian of
         such stiff forces can bias the result (see the step-size study in docs/rover.md).
-    gravity : float
-        [m/s^2], default 9.81 (the paper's experiments ran on Earth).
     engine : {"numba", "numpy"}
         ``"numba"`` (default) steps with the compiled kernels of :mod:`uqmob_numpy_rover.kernels`;
         ``"numpy"`` with the readable numpy reference. They agree at round-off.
