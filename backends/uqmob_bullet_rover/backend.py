@@ -24,13 +24,11 @@ from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse
-from uqmob_numpy_rover.backend import invalid_samples
 from uqmob_numpy_rover.dynamics import RoverState
-from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import trajectory_dataset
-from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option
+from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option, invalid_input_reasons
 from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
-from uqmob_numpy_rover.simulation import Drive, Trajectory
+from uqmob_numpy_rover.simulation import Trajectory
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL
 
@@ -90,14 +88,12 @@ class BulletRover(RoverBackend):
         params = self.parameters(resolved)
         values = self.parameter_values(inputs, resolved)
         n = inputs.sizes[SAMPLE]
-        invalid = invalid_samples(values, params)
+        reasons = invalid_input_reasons(values, params)
         runs = []
         with _one_kernel_thread():
             for i in range(n):
-                bad = [name for name, mask in invalid.items() if mask[i]]
-                if bad:
-                    reason = "invalid input: " + ", ".join(f"{k} = {values[k][i]!r}" for k in bad)
-                    runs.append(_failed(sc, reason))
+                if reasons[i]:
+                    runs.append(_failed(sc, reasons[i]))
                     continue
                 runs.append(self._run_sample(sc, {name: float(v[i]) for name, v in values.items()}))
         trajectory = _concatenate(runs)
@@ -113,8 +109,8 @@ class BulletRover(RoverBackend):
                 vehicle=vehicle,
                 soil=soil,
                 model=self.model,
-                slope=Slope(sc.slope_deg, sc.heading_deg),
-                drive=Drive(sc.wheel_speed_rad_s, np.deg2rad(sc.steering_deg)),
+                slope=sc.slope(),
+                drive=sc.drive(),
                 duration=sc.duration_s,
                 dt=sc.dt_s,
                 output_interval=sc.output_interval_s,

@@ -7,21 +7,24 @@ Every sample of a batch advances in the same array operations (sample x wheel x 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from uqmob.backend import ParameterInfo
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError, unknown_name_message
-from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.outputs import trajectory_dataset
-from uqmob_numpy_rover.rover_backend import DEFAULT_TERRAIN_OPTIONS, RoverBackend
+from uqmob_numpy_rover.rover_backend import (
+    DEFAULT_TERRAIN_OPTIONS,
+    VALID_RANGES,
+    RoverBackend,
+    invalid_input_reasons,
+    invalid_samples,
+)
 from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
-from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, Drive, RoverSystem, run
+from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_terramechanics.protocol import TerrainModel
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
@@ -32,7 +35,7 @@ from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_mo
 #: Jacobians of the force model on both paper soils (docs/rover.md).
 DEFAULT_JACOBIAN_OPTIONS: dict[str, dict[str, Any]] = {"ishigami-wheel": {"nodes": 3}}
 
-# DEFAULT_TERRAIN_OPTIONS lives in rover_backend (shared with bullet-rover); still importable from here.
+# The defaults and input ranges live in rover_backend (shared with bullet-rover); still importable here.
 __all__ = [
     "DEFAULT_JACOBIAN_OPTIONS",
     "DEFAULT_TERRAIN_OPTIONS",
@@ -40,15 +43,6 @@ __all__ = [
     "NumpyRover",
     "invalid_samples",
 ]
-
-#: (lower, lower inclusive, upper, upper inclusive) of the values a sample may take, per parameter;
-#: every other parameter must be positive (see :func:`invalid_samples`).
-VALID_RANGES: dict[str, tuple[float, bool, float, bool]] = {
-    "cohesion": (0.0, True, math.inf, False),
-    "friction_angle": (0.0, True, 90.0, False),
-    "k_c": (0.0, True, math.inf, False),
-    "k_phi": (0.0, True, math.inf, False),
-}
 
 
 class NumpyRover(RoverBackend):
@@ -157,21 +151,16 @@ class NumpyRover(RoverBackend):
         self.check_inputs(inputs, scenario)
         resolved = self.resolve_scenario(scenario)
         sc = parse_scenario(resolved)
+        params = self.parameters(resolved)
         values = self.parameter_values(inputs, resolved)
-        values_in = dict(values)
-        n = inputs.sizes[SAMPLE]
-        invalid = invalid_samples(values, self.parameters(resolved))
-        for name, bad in invalid.items():  # run a harmless stand-in; reported as failed below
-            values[name] = np.where(bad, self.parameters(resolved)[name].nominal, values[name])
-        system = self.build_system(sc, values, n)
+        reasons = invalid_input_reasons(values, params)
+        failed = np.array([bool(reason) for reason in reasons])
+        for name, p in params.items():  # a failed sample runs a harmless stand-in, reported as failed
+            values[name] = np.where(failed, p.nominal, values[name])
+        system = self.build_system(sc, values, inputs.sizes[SAMPLE])
         trajectory = run(system, sc.duration_s, sc.dt_s, sc.output_interval_s, self.jacobian_interval)
-        status = list(trajectory.status)
-        for i, reasons in enumerate(zip(*invalid.values(), strict=True) if invalid else []):
-            bad_names = [name for name, bad in zip(invalid, reasons, strict=True) if bad]
-            if bad_names:
-                status[i] = "invalid input: " + ", ".join(f"{k} = {values_in[k][i]:g}" for k in bad_names)
+        status = [reason or ran for reason, ran in zip(reasons, trajectory.status, strict=True)]
         out = trajectory_dataset(trajectory, self.sample_coordinates(inputs), status, sc, backend=self.name)
-        failed = np.array([s.startswith("invalid input") for s in status])
         if failed.any():
             out = out.where(~xr.DataArray(failed, dims=SAMPLE))
             out["status"] = (SAMPLE, np.asarray(status, dtype=object), out["status"].attrs)
@@ -184,8 +173,8 @@ class NumpyRover(RoverBackend):
             vehicle=vehicle,
             soil=soil,
             model=self.model,
-            slope=Slope(sc.slope_deg, sc.heading_deg),
-            drive=Drive(sc.wheel_speed_rad_s, np.deg2rad(sc.steering_deg)),
+            slope=sc.slope(),
+            drive=sc.drive(),
             n=n,
             gravity=self.gravity,
             damping_ratio=self.damping_ratio,
@@ -194,45 +183,3 @@ class NumpyRover(RoverBackend):
             engine=self.engine,
             jacobian=self.jacobian,
         )
-
-
-def invalid_samples(
-    values: Mapping[str, np.ndarray], params: Mapping[str, ParameterInfo]
-) -> dict[str, np.ndarray]:
-    """Per parameter, which samples hold a value the rover cannot run (non-finite or out of range).
-
-    Parameters
-    ----------
-    values : mapping
-        Every name of ``params`` to its per-sample values, shape (n,).
-    params : mapping
-        The backend's parameters (:meth:`NumpyRover.parameters`).
-
-    Returns
-    -------
-    dict
-        Only the parameters with at least one bad sample, each to a boolean mask (n,).
-        :data:`VALID_RANGES` gives the allowed ranges; any other parameter must be positive.
-
-    Examples
-    --------
-    >>> params = NumpyRover().parameters()
-    >>> values = {k: np.array([p.nominal, p.nominal]) for k, p in params.items()}
-    >>> values["cohesion"] = np.array([0.0, -5.0])
-    >>> values["body_mass"] = np.array([np.nan, 12.0])
-    >>> {k: v.tolist() for k, v in invalid_samples(values, params).items()}
-    {'cohesion': [False, True], 'body_mass': [True, False]}
-    """
-    out = {}
-    for name in params:
-        v = values[name]
-        low, low_inc, high, high_inc = VALID_RANGES.get(name, (0.0, False, math.inf, False))
-        with np.errstate(invalid="ignore"):
-            ok = (
-                np.isfinite(v)
-                & ((v >= low) if low_inc else (v > low))
-                & ((v <= high) if high_inc else (v < high))
-            )
-        if not ok.all():
-            out[name] = ~ok
-    return out

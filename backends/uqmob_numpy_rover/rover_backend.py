@@ -58,6 +58,81 @@ def check_number_option(backend: str, option: str, value: object, positive: bool
     raise UserInputError(f"{backend} option {option} = {value!r}: must be {allowed}")
 
 
+#: (lower, lower inclusive, upper, upper inclusive) of the values a sample may take, per parameter;
+#: every other parameter must be positive (see :func:`invalid_samples`).
+VALID_RANGES: dict[str, tuple[float, bool, float, bool]] = {
+    "cohesion": (0.0, True, math.inf, False),
+    "friction_angle": (0.0, True, 90.0, False),
+    "k_c": (0.0, True, math.inf, False),
+    "k_phi": (0.0, True, math.inf, False),
+}
+
+
+def invalid_samples(
+    values: Mapping[str, np.ndarray], params: Mapping[str, ParameterInfo]
+) -> dict[str, np.ndarray]:
+    """Per parameter, which samples hold a value the rover cannot run (non-finite or out of range).
+
+    Parameters
+    ----------
+    values : mapping
+        Every name of ``params`` to its per-sample values, shape (n,).
+    params : mapping
+        The backend's parameters (:meth:`RoverBackend.parameters`).
+
+    Returns
+    -------
+    dict
+        Only the parameters with at least one bad sample, each to a boolean mask (n,).
+        :data:`VALID_RANGES` gives the allowed ranges; any other parameter must be positive.
+
+    Examples
+    --------
+    >>> from uqmob_numpy_rover.backend import NumpyRover
+    >>> params = NumpyRover().parameters()
+    >>> values = {k: np.array([p.nominal, p.nominal]) for k, p in params.items()}
+    >>> values["cohesion"] = np.array([0.0, -5.0])
+    >>> values["body_mass"] = np.array([np.nan, 12.0])
+    >>> {k: v.tolist() for k, v in invalid_samples(values, params).items()}
+    {'cohesion': [False, True], 'body_mass': [True, False]}
+    """
+    out = {}
+    for name in params:
+        v = values[name]
+        low, low_inc, high, high_inc = VALID_RANGES.get(name, (0.0, False, math.inf, False))
+        with np.errstate(invalid="ignore"):
+            ok = (
+                np.isfinite(v)
+                & ((v >= low) if low_inc else (v > low))
+                & ((v <= high) if high_inc else (v < high))
+            )
+        if not ok.all():
+            out[name] = ~ok
+    return out
+
+
+def invalid_input_reasons(values: Mapping[str, np.ndarray], params: Mapping[str, ParameterInfo]) -> list[str]:
+    """Per sample, why its inputs cannot run (``"invalid input: cohesion = -5"``), or ``""``.
+
+    Examples
+    --------
+    >>> from uqmob_numpy_rover.backend import NumpyRover
+    >>> params = NumpyRover().parameters()
+    >>> values = {k: np.array([p.nominal, p.nominal]) for k, p in params.items()}
+    >>> values["cohesion"] = np.array([8000.0, -5.0])
+    >>> invalid_input_reasons(values, params)
+    ['', 'invalid input: cohesion = -5']
+    """
+    invalid = invalid_samples(values, params)
+    n = len(next(iter(values.values())))
+    return [
+        "invalid input: " + ", ".join(f"{k} = {values[k][i]:g}" for k, bad in invalid.items() if bad[i])
+        if any(bad[i] for bad in invalid.values())
+        else ""
+        for i in range(n)
+    ]
+
+
 class RoverBackend(BaseBackend):
     """The shared part of the rover backends (abstract: subclasses implement ``simulate``).
 

@@ -19,6 +19,8 @@ import numpy.typing as npt
 
 from uqmob.backend import ScenarioKey
 from uqmob.errors import ScenarioError, UserInputError
+from uqmob_numpy_rover.frames import Slope
+from uqmob_numpy_rover.simulation import Drive
 from uqmob_numpy_rover.vehicle import Vehicle, get_vehicle
 from uqmob_terramechanics.soil import Soil, get_soil
 
@@ -75,6 +77,14 @@ class RoverScenario:
     def output_every(self) -> int:
         """Integration steps between outputs."""
         return round(self.output_interval_s / self.dt_s)
+
+    def slope(self) -> Slope:
+        """The terrain plane of this scenario."""
+        return Slope(self.slope_deg, self.heading_deg)
+
+    def drive(self) -> Drive:
+        """The wheels' commands: joint speeds [rad/s] and steering angles [rad]."""
+        return Drive(self.wheel_speed_rad_s, np.deg2rad(self.steering_deg))
 
 
 def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
