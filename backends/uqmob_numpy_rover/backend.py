@@ -27,7 +27,7 @@ from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_terramechanics.protocol import TerrainModel
-from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
+from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL
 
 #: Options changed for the model instance that only linearises the wheel forces (the integrator's
 #: Jacobians; the forces themselves use the force model). Three Gauss-Legendre nodes per side make
@@ -119,6 +119,7 @@ class NumpyRover(RoverBackend):
             **dict(jacobian_options or {}),
         }
         self._jacobian_model: TerrainModel | None = None
+        self._jacobian_model = self.jacobian_model  # built now, so that a bad option fails here
 
     # -- declarations ---------------------------------------------------------------------------
     def example_inputs(self, n: int = 4) -> xr.Dataset:
@@ -142,7 +143,7 @@ class NumpyRover(RoverBackend):
             return None
         if self._jacobian_model is None:
             options = {**self.terrain_options, **self.jacobian_options}
-            self._jacobian_model = load_terrain_model(self.terrain_model, **options)
+            self._jacobian_model = self.build_model("jacobian_options", options)
         return self._jacobian_model
 
     # -- running --------------------------------------------------------------------------------

@@ -173,6 +173,14 @@ class RoverBackend(BaseBackend):
             **dict(terrain_options or {}),
         }
         self._model: TerrainModel | None = None
+        self._model = self.build_model("terrain_options", self.terrain_options)  # a bad option fails here
+
+    def build_model(self, option: str, options: Mapping[str, Any]) -> TerrainModel:
+        """The terrain model with ``options``; a problem with them names the backend's ``option``."""
+        try:
+            return load_terrain_model(self.terrain_model, **options)
+        except UserInputError as exc:
+            raise UserInputError(f"{self.name} option {option}: {exc}") from exc
 
     # -- declarations ---------------------------------------------------------------------------
     def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
@@ -184,7 +192,7 @@ class RoverBackend(BaseBackend):
     def model(self) -> TerrainModel:
         """The terrain model, loaded on first use."""
         if self._model is None:
-            self._model = load_terrain_model(self.terrain_model, **self.terrain_options)
+            self._model = self.build_model("terrain_options", self.terrain_options)
         return self._model
 
     # -- the pieces of a run --------------------------------------------------------------------

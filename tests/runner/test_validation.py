@@ -84,6 +84,22 @@ def test_backend_options_are_checked_by_name_with_a_suggestion(plugins):
     ]
 
 
+def test_a_backends_own_option_checks_read_as_key_paths():
+    """Values the constructor rejects, and a bad option of the terrain model inside an option."""
+    path = Path(__file__).parents[2] / "studies" / "demo-lunar-quick.toml"
+    text = path.read_text() + "\n[backend]\ngravity = -1.0\n"
+    assert _problems(text) == ["s.toml: [backend].gravity = -1.0: must be a positive number"]
+    text = path.read_text() + "\n[backend]\nterrain_options = {nods = 3}\n"
+    (problem,) = _problems(text)
+    assert problem.startswith(
+        "s.toml: [backend].terrain_options: unknown terrain model 'ishigami-wheel' option 'nods' "
+        "(did you mean 'nodes'?)"
+    )
+    text = path.read_text() + "\n[backend]\njacobian_options = {nodes = 0}\n"
+    (problem,) = _problems(text)
+    assert problem.startswith("s.toml: [backend].jacobian_options: ishigami-wheel option nodes = 0")
+
+
 def test_measured_path_needs_x_and_y_columns(tmp_path):
     (tmp_path / "path.csv").write_text("time,xx,y\n0,0,0\n")
     text = ishigami_study() + '\n[analysis]\nmeasured_path = "path.csv"\n'

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -275,7 +276,7 @@ def _check_backend(
     try:
         backend = cls(**options)
     except (UserInputError, ValueError, TypeError) as exc:
-        problems.append(f"{source}: [backend]: {exc}")
+        problems.append(f"{source}: {backend_option_problem(name, str(exc))}")
         return {}
 
     keys = backend.scenario_keys()
@@ -474,3 +475,24 @@ def read_measured_path(path: Path) -> Any:
         row = int(np.flatnonzero(np.diff(table["time"].to_numpy()) <= 0)[0]) + 2
         raise UserInputError(f"row {row}: time does not increase")
     return table[wanted]
+
+
+def backend_option_problem(backend: str, message: str) -> str:
+    """A backend's own complaint about its options, worded with the study's key path.
+
+    Backends word a bad option as ``"<backend> option <key> = <value>: <why>"`` (or
+    ``"<backend> option <key>: <why>"``); that becomes ``"[backend].<key> = <value>: <why>"``, like
+    the other study problems. Anything else is kept, under ``[backend]``.
+
+    Examples
+    --------
+    >>> backend_option_problem("numpy-rover", "numpy-rover option gravity = -1.0: must be a positive number")
+    '[backend].gravity = -1.0: must be a positive number'
+    >>> backend_option_problem("numpy-rover", "something else went wrong")
+    '[backend]: something else went wrong'
+    """
+    match = re.match(rf"{re.escape(backend)} option (\w+)( = |: )(.*)", message, flags=re.DOTALL)
+    if match:
+        key, separator, rest = match.groups()
+        return f"[backend].{key}{separator}{rest}"
+    return f"[backend]: {message}"
