@@ -149,7 +149,9 @@ def open_choice_table(study_run: StudyRun, quick: bool) -> list[dict[str, Any]]:
         while True:
             fine = backend.simulate(inputs, {**scenario, "dt_s": dt / 2.0}).isel(sample=0, time=-1)
             moved = math.hypot(float(fine["x"] - coarse["x"]), float(fine["y"] - coarse["y"]))
-            if moved < STEP_TOLERANCE_M or dt / 2.0 < MIN_STEP_FRACTION * scenario_dt(backend, scenario):
+            failed = any(str(run["status"].values) != "ok" for run in (coarse, fine))
+            smallest = dt / 2.0 < MIN_STEP_FRACTION * scenario_dt(backend, scenario)
+            if failed or moved < STEP_TOLERANCE_M or smallest:  # a failed run: keep the last one that ran
                 break
             dt, coarse = dt / 2.0, fine
         out = coarse

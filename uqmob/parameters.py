@@ -324,9 +324,7 @@ class ParameterSpace:
                 for key, value in texts.items()
                 if not isinstance(value, str)
             ]
-            if not_text:
-                problems.extend(at_key(p) for p in not_text)
-                continue
+            problems.extend(at_key(p) for p in not_text)  # and the definition is still checked
             if not isinstance(distribution, str):
                 problems.append(at_key(f"distribution = {distribution!r}: must be a string"))
                 continue

@@ -14,12 +14,13 @@ import numpy as np
 import xarray as xr
 
 from uqmob.contract import SAMPLE
-from uqmob.errors import UserInputError, unknown_name_message
+from uqmob.errors import UserInputError, did_you_mean
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.rover_backend import (
     DEFAULT_TERRAIN_OPTIONS,
     VALID_RANGES,
     RoverBackend,
+    check_table_option,
     invalid_input_reasons,
     invalid_samples,
 )
@@ -99,24 +100,26 @@ class NumpyRover(RoverBackend):
         engine: str = "numba",
         jacobian: str = "analytic",
     ) -> None:
-        super().__init__(terrain_model, terrain_options, damping_ratio, creep_speed, gravity)
-        if engine not in ENGINES:
-            raise UserInputError(unknown_name_message(f"{self.name} engine", str(engine), ENGINES))
-        if jacobian not in JACOBIAN_METHODS:
-            raise UserInputError(
-                unknown_name_message(f"{self.name} jacobian method", str(jacobian), JACOBIAN_METHODS)
-            )
+        # Its own options first: the base class builds the terrain model, the slowest check.
+        for option, value, allowed in (("engine", engine, ENGINES), ("jacobian", jacobian, JACOBIAN_METHODS)):
+            if value not in allowed:
+                raise UserInputError(
+                    f"{self.name} option {option} = {value!r}: unknown {option}"
+                    f"{did_you_mean(str(value), allowed)}; allowed: {', '.join(allowed)}"
+                )
         integer = isinstance(jacobian_interval, int) and not isinstance(jacobian_interval, bool)
         if not (integer and jacobian_interval >= 1):
             raise UserInputError(
                 f"{self.name} option jacobian_interval = {jacobian_interval!r}: must be an integer >= 1"
             )
+        own_jacobian_options = check_table_option(self.name, "jacobian_options", jacobian_options)
+        super().__init__(terrain_model, terrain_options, damping_ratio, creep_speed, gravity)
         self.jacobian_interval = int(jacobian_interval)
         self.engine = engine
         self.jacobian = jacobian
         self.jacobian_options = {
             **DEFAULT_JACOBIAN_OPTIONS.get(self.terrain_model, {}),
-            **dict(jacobian_options or {}),
+            **own_jacobian_options,
         }
         self._jacobian_model: TerrainModel | None = None
         self._jacobian_model = self.jacobian_model  # built now, so that a bad option fails here

@@ -23,7 +23,7 @@ from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scena
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle, vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
-from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, load_terrain_model
+from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, get_terrain_model_class, load_terrain_model
 from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
 from uqmob_terramechanics.soil import Soil, soil_parameters
 
@@ -133,6 +133,25 @@ def invalid_input_reasons(values: Mapping[str, np.ndarray], params: Mapping[str,
     ]
 
 
+def check_table_option(backend: str, option: str, value: object) -> dict[str, Any]:
+    """``value`` as a dict if it is a mapping (a TOML table) or None (no options).
+
+    Examples
+    --------
+    >>> check_table_option("numpy-rover", "terrain_options", None)
+    {}
+    >>> check_table_option("numpy-rover", "terrain_options", 3)
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: numpy-rover option terrain_options = 3: must be a table of options
+    """
+    if value is None:
+        return {}
+    if isinstance(value, Mapping):
+        return dict(value)
+    raise UserInputError(f"{backend} option {option} = {value!r}: must be a table of options")
+
+
 class RoverBackend(BaseBackend):
     """The shared part of the rover backends (abstract: subclasses implement ``simulate``).
 
@@ -167,10 +186,14 @@ class RoverBackend(BaseBackend):
         self.damping_ratio = check_number_option(self.name, "damping_ratio", damping_ratio)
         self.creep_speed = check_number_option(self.name, "creep_speed", creep_speed)
         self.gravity = check_number_option(self.name, "gravity", gravity, positive=True)
+        try:
+            get_terrain_model_class(str(terrain_model))
+        except UserInputError as exc:
+            raise UserInputError(f"{self.name} option terrain_model = {terrain_model!r}: {exc}") from exc
         self.terrain_model = str(terrain_model)
         self.terrain_options = {
             **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
-            **dict(terrain_options or {}),
+            **check_table_option(self.name, "terrain_options", terrain_options),
         }
         self._model: TerrainModel | None = None
         self._model = self.build_model("terrain_options", self.terrain_options)  # a bad option fails here

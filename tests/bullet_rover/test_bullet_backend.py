@@ -51,7 +51,7 @@ def test_a_bad_sample_fails_alone_in_a_batch() -> None:
     )
     out = BulletRover().simulate(inputs, SHORT)
     assert out["status"].values[0] == "ok" and out["status"].values[2] == "ok"
-    assert out["status"].values[1].startswith("invalid input: cohesion = ")
+    assert out["status"].values[1] == "invalid input: cohesion = -5"
     assert ok_mask(out).values.tolist() == [True, False, True]
     assert np.isnan(out["x"].sel(sample=4)).all()
     # The good samples are exactly what they give when run alone.

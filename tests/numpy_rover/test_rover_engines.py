@@ -216,7 +216,8 @@ def test_traverses_agree_between_engines(slope_deg: float, tolerance: float) -> 
 
 
 def test_unknown_engine_is_rejected_with_a_suggestion() -> None:
-    with pytest.raises(UserInputError, match=r"engine 'numby' \(did you mean"):
+    expected = r"option engine = 'numby': unknown engine \(did you mean 'numpy'\?\)"
+    with pytest.raises(UserInputError, match=expected):
         NumpyRover(engine="numby")
 
 

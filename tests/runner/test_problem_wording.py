@@ -46,3 +46,12 @@ def test_parameter_problems_name_the_key_as_written_once_each() -> None:
     ]
     found = problems(HEAD + PARAMS.replace("x1", "X1") + methods)
     assert any("has no parameter 'X1' (did you mean 'x1'?)" in p for p in found), found
+
+
+def test_a_bad_units_entry_does_not_hide_the_definitions_problems() -> None:
+    methods = '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n'
+    text = HEAD + '[parameters.x1]\ndistribution = "normal"\nmean = 0.0\nunits = 5\n' + methods
+    assert problems(text) == [
+        "w.toml: [parameters.x1].units = 5: must be a string",
+        "w.toml: [parameters.x1]: missing 'std' (a normal needs mean, std)",
+    ]

@@ -98,6 +98,13 @@ def test_a_backends_own_option_checks_read_as_key_paths():
     text = path.read_text() + "\n[backend]\njacobian_options = {nodes = 0}\n"
     (problem,) = _problems(text)
     assert problem.startswith("s.toml: [backend].jacobian_options: ishigami-wheel option nodes = 0")
+    for entry, expected in (
+        ('terrain_model = "ishigami-whel"', "[backend].terrain_model = 'ishigami-whel': unknown terrain"),
+        ('engine = "numbaa"', "[backend].engine = 'numbaa': unknown engine (did you mean 'numba'?)"),
+        ("terrain_options = 3", "[backend].terrain_options = 3: must be a table of options"),
+    ):
+        (problem,) = _problems(path.read_text() + f"\n[backend]\n{entry}\n")
+        assert problem.startswith(f"s.toml: {expected}"), problem
 
 
 def test_measured_path_needs_x_and_y_columns(tmp_path):
