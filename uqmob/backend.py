@@ -12,6 +12,10 @@ A backend
 - may offer ``effective_options() -> dict``: the options it really uses, its own internal
   defaults merged in. The run cache keys runs on them (else on the constructor's arguments with the
   signature's defaults), so a changed internal default is never served runs made under the old one.
+- may declare ``preferred_batch_size: int``, the runs per batch it works best with: a vectorised
+  backend whose cost per batch hardly grows with its size wants large ones. The runner then cuts each
+  method's runs into batches of at most that size, as equal as possible (else about 8 batches of 32 to
+  64 runs); ``--batch-size`` still overrides both.
 
 Subclass :class:`BaseBackend` for the checks every backend needs, or wrap a plain one-sample
 function with :func:`function_backend`.

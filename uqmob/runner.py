@@ -197,8 +197,10 @@ class StudyRun:
     kinds: dict[str, str] = field(default_factory=dict)
 
 
-def default_batch_size(n_runs: int) -> int:
-    """About 8 batches per method, but at least :data:`MIN_BATCH` and at most :data:`MAX_BATCH` runs.
+def default_batch_size(n_runs: int, preferred: int | None = None) -> int:
+    """About 8 batches per method, but at least :data:`MIN_BATCH` and at most :data:`MAX_BATCH` runs;
+    or, for a backend that declares a ``preferred_batch_size``, batches of at most that many runs,
+    as equal as possible.
 
     A vectorised backend (the numpy rover advances all samples of a batch in one array step)
     costs about the same per batch whatever its size, so batches are made large; 8 of them
@@ -211,8 +213,18 @@ def default_batch_size(n_runs: int) -> int:
     --------
     >>> [default_batch_size(n) for n in (12, 100, 500, 2000)]
     [12, 32, 63, 64]
+    >>> [default_batch_size(n, preferred=256) for n in (12, 100, 500, 2000)]
+    [12, 100, 250, 250]
     """
+    if preferred is not None and preferred >= 1:
+        return max(1, math.ceil(n_runs / math.ceil(n_runs / preferred)))
     return max(1, min(n_runs, max(MIN_BATCH, min(MAX_BATCH, math.ceil(n_runs / 8)))))
+
+
+def preferred_batch_size(backend: Any) -> int | None:
+    """The backend's ``preferred_batch_size`` if it declares a positive integer one, else None."""
+    value = getattr(backend, "preferred_batch_size", None)
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 1 else None
 
 
 def run_study(
@@ -283,7 +295,7 @@ def run_study(
             progress.note(f"{spec.name}: {retried} failed runs retried")
         reused = sum(1 for k in keys if k in done)
         todo = _first_of_each_key([i for i, k in enumerate(keys) if k not in done], keys)
-        size = batch_size or default_batch_size(len(keys))
+        size = batch_size or default_batch_size(len(keys), preferred_batch_size(backend))
         tasks = [
             BatchTask(
                 study.backend,

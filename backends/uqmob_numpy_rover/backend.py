@@ -87,6 +87,10 @@ class NumpyRover(RoverBackend):
         "jacobian_interval", "gravity", "engine", "jacobian",
     )  # fmt: skip
     LAZY_MODELS = ("_model", "_jacobian_model")
+    #: Runs per batch for the runner: the paper's 500-run Monte Carlo took 15.8 s of simulation in
+    #: batches of 63, 11.9 s in 125, 9.9 s in 250 and 8.8 s in one of 500 (2 numba threads); 256
+    #: keeps most of that gain and still gives a long study several batches to resume from.
+    preferred_batch_size = 256
 
     def __init__(
         self,
