@@ -4,7 +4,8 @@
   write and read, fit, method file; no report) against one ``backend.simulate`` call on the same
   design, divided by the number of batches;
 - a fully cached re-run of the same study (every run reused);
-- the demo-sized numpy-rover study on 2 local processes against serial.
+- the demo-sized numpy-rover study serial (one thread, and numba's threads) and on 2 local processes
+  (information: numpy-rover parallelises inside its large batches, see the notes).
 
 Run: ``.venv/bin/python benchmarks/bench_runner.py``.
 """
@@ -126,11 +127,7 @@ def main() -> None:
             shutil.rmtree(out)
     speedup = times["serial-1"] / times["process"]
     rows.append(row("numpy-rover 256 runs x 20 s, serial on one thread", times["serial-1"], "s"))
-    rows.append(
-        row(
-            "numpy-rover 256 runs x 20 s, 2 processes vs that: speed-up", speedup, "x", "> 1.3", speedup > 1.3
-        )
-    )
+    rows.append(row("numpy-rover 256 runs x 20 s, 2 processes vs that: speed-up", speedup, "x"))
     rows.append(row(f"numpy-rover 256 runs x 20 s, serial on {threads} numba threads", times["serial"], "s"))
     rows.append(row("2 processes vs serial on numba's threads", times["serial"] / times["process"], "x"))
     write_results(
@@ -139,9 +136,11 @@ def main() -> None:
         notes=(
             "Overhead = (run_study - one direct simulate call) / batches: cache files (classic netCDF), "
             "gather, fit and the method file (netCDF4). The process speed-up includes starting the "
-            "workers (each runs numba on one thread); the target compares it with the serial run on one "
-            "thread, the same cores per worker. The serial executor's batch also uses numba's threads "
-            "by default, and against that the processes have nothing left to add on 2 cores."
+            "workers (each runs numba on one thread). numpy-rover parallelises inside a batch (numba's "
+            "threads) and asks for batches of up to 256 runs (preferred_batch_size), so these 256 runs "
+            "are one batch and a second process has nothing to take: use the serial executor for it. "
+            "The process executor's speed-up is measured where it matters, on bullet-rover (one sample "
+            "at a time; area bullet_rover)."
         ),
     )
 
