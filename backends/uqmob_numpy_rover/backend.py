@@ -126,7 +126,7 @@ class NumpyRover(RoverBackend):
             **own_jacobian_options,
         }
         self._jacobian_model: TerrainModel | None = None
-        self._jacobian_model = self.jacobian_model  # built now, so that a bad option fails here
+        self._jacobian_model = self.jacobian_model  # built now, as the force model is (see the base class)
 
     # -- declarations ---------------------------------------------------------------------------
     def example_inputs(self, n: int = 4) -> xr.Dataset:

@@ -195,8 +195,8 @@ class RoverBackend(BaseBackend):
             **DEFAULT_TERRAIN_OPTIONS.get(self.terrain_model, {}),
             **check_table_option(self.name, "terrain_options", terrain_options),
         }
-        self._model: TerrainModel | None = None
-        self._model = self.build_model("terrain_options", self.terrain_options)  # a bad option fails here
+        # Built now, so that a bad option fails when the study is validated, not when it runs.
+        self._model: TerrainModel | None = self.build_model("terrain_options", self.terrain_options)
 
     def build_model(self, option: str, options: Mapping[str, Any]) -> TerrainModel:
         """The terrain model with ``options``; a problem with them names the backend's ``option``."""
@@ -213,7 +213,7 @@ class RoverBackend(BaseBackend):
 
     @property
     def model(self) -> TerrainModel:
-        """The terrain model, loaded on first use."""
+        """The terrain model (built with the backend, rebuilt on first use after unpickling)."""
         if self._model is None:
             self._model = self.build_model("terrain_options", self.terrain_options)
         return self._model
