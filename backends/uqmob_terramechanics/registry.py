@@ -149,7 +149,7 @@ def construct_terrain_model(cls: type, options: Mapping[str, Any], name: str | N
     >>> construct_terrain_model(BekkerWongWheelModel, {"gravty": 1.62})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    uqmob.errors.UserInputError: unknown terrain model 'BekkerWongWheelModel' option 'gravty' (did you mean...
+    uqmob.errors.UserInputError: unknown BekkerWongWheelModel option 'gravty' (did you mean...
     """
     label = name if name is not None else cls.__name__
     _check_options(label, cls, options)
@@ -172,7 +172,7 @@ def _check_options(name: str, cls: type, options: Mapping[str, Any]) -> None:
         return
     accepted = [p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
     unknown = [
-        unknown_name_message(f"terrain model {name!r} option", k, accepted)
+        unknown_name_message(f"{name} option", k, accepted)
         for k in options
         if k not in accepted
     ]

@@ -38,5 +38,5 @@ def test_default_and_options():
 def test_unknown_name_and_bad_options():
     with pytest.raises(TerrainModelNotFound, match="did you mean 'bekker-wong'"):
         load_terrain_model("bekker-wang")
-    with pytest.raises(UserInputError, match="unknown terrain model 'bekker-wong' option 'nodes'"):
+    with pytest.raises(UserInputError, match="unknown bekker-wong option 'nodes'"):
         load_terrain_model("bekker-wong", nodes=3)
