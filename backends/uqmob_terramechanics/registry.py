@@ -171,11 +171,7 @@ def _check_options(name: str, cls: type, options: Mapping[str, Any]) -> None:
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
         return
     accepted = [p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
-    unknown = [
-        unknown_name_message(f"{name} option", k, accepted)
-        for k in options
-        if k not in accepted
-    ]
+    unknown = [unknown_name_message(f"{name} option", k, accepted) for k in options if k not in accepted]
     if unknown:
         raise UserInputError("; ".join(unknown))
     try:

@@ -92,8 +92,7 @@ def test_a_backends_own_option_checks_read_as_key_paths():
     text = path.read_text() + "\n[backend]\nterrain_options = {nods = 3}\n"
     (problem,) = _problems(text)
     assert problem.startswith(
-        "s.toml: [backend].terrain_options: unknown ishigami-wheel option 'nods' "
-        "(did you mean 'nodes'?)"
+        "s.toml: [backend].terrain_options: unknown ishigami-wheel option 'nods' (did you mean 'nodes'?)"
     )
     text = path.read_text() + "\n[backend]\njacobian_options = {nodes = 0}\n"
     (problem,) = _problems(text)
