@@ -9,6 +9,8 @@ A :class:`SimulationError` is a failure while running; the CLI exits with 1. Bot
 from __future__ import annotations
 
 import difflib
+import json
+import re
 from collections.abc import Iterable
 
 
@@ -83,3 +85,15 @@ def unknown_name_message(kind: str, value: str, allowed: Iterable[str]) -> str:
     return (
         f"unknown {kind} {value!r}{did_you_mean(value, allowed)}; allowed: {', '.join(allowed) or '(none)'}"
     )
+
+
+def toml_key(name: object) -> str:
+    """A key as it must be written in TOML: bare if it can be, else quoted.
+
+    Examples
+    --------
+    >>> toml_key("friction_angle"), toml_key("friction angle")
+    ('friction_angle', '"friction angle"')
+    """
+    text = str(name)
+    return text if re.fullmatch(r"[A-Za-z0-9_-]+", text) else json.dumps(text, ensure_ascii=False)

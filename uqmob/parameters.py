@@ -33,7 +33,7 @@ import numpy as np
 import xarray as xr
 
 from uqmob.contract import SAMPLE, is_snake_case
-from uqmob.errors import ParameterError, UserInputError, did_you_mean
+from uqmob.errors import ParameterError, UserInputError, did_you_mean, toml_key
 
 #: Required numbers of each distribution, in the order they are printed.
 DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
@@ -298,7 +298,7 @@ class ParameterSpace:
         if not isinstance(mapping, Mapping) or not mapping:
             raise ParameterError(f"{prefix}parameters must be a non-empty table of name -> definition")
         for name, definition in mapping.items():
-            here = f"{prefix}[{table}.{name}]" if table else f"{prefix}parameter {name!r}"
+            here = f"{prefix}[{table}.{toml_key(name)}]" if table else f"{prefix}parameter {name!r}"
 
             def at_key(problem: str, here: str = here) -> str:  # "[t.name].std = -1" / "[t.name]: missing"
                 key = problem.split(" = ", 1)[0]

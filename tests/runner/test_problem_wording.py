@@ -44,8 +44,19 @@ def test_parameter_problems_name_the_key_as_written_once_each() -> None:
         "allowed: mean, std, units, description",
         "w.toml: [parameters.x3].units = 5: must be a string",
     ]
-    found = problems(HEAD + PARAMS.replace("x1", "X1") + methods)
-    assert any("has no parameter 'X1' (did you mean 'x1'?)" in p for p in found), found
+    (found,) = problems(HEAD + PARAMS.replace("x1", "X1") + methods)  # one problem, not also "snake_case"
+    assert "w.toml: [parameters.X1]: backend 'ishigami' has no parameter 'X1' (did you mean 'x1'?)" in found
+
+
+def test_a_key_that_needs_quotes_is_quoted_as_the_file_must_write_it() -> None:
+    methods = '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n'
+    (found,) = problems(HEAD + PARAMS.replace("x1", '"x 1"') + methods)
+    expected = "w.toml: [parameters.\"x 1\"]: backend 'ishigami' has no parameter 'x 1'"
+    assert found.startswith(expected), found
+    # without the backend check, the UQ layer's own objection, quoted the same way
+    with pytest.raises(StudyError) as info:
+        parse_study(HEAD + PARAMS.replace("x1", '"x 1"') + methods, source="w.toml", check_backend=False)
+    assert info.value.problems == ['w.toml: [parameters."x 1"]: name must be snake_case']
 
 
 def test_a_bad_units_entry_does_not_hide_the_definitions_problems() -> None:

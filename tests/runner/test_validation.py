@@ -92,11 +92,11 @@ def test_a_backends_own_option_checks_read_as_key_paths():
     text = path.read_text() + "\n[backend]\nterrain_options = {nods = 3}\n"
     (problem,) = _problems(text)
     assert problem.startswith(
-        "s.toml: [backend].terrain_options: unknown ishigami-wheel option 'nods' (did you mean 'nodes'?)"
+        "s.toml: [backend.terrain_options].nods: unknown ishigami-wheel option (did you mean 'nodes'?)"
     )
     text = path.read_text() + "\n[backend]\njacobian_options = {nodes = 0}\n"
     (problem,) = _problems(text)
-    assert problem.startswith("s.toml: [backend].jacobian_options: ishigami-wheel option nodes = 0")
+    assert problem.startswith("s.toml: [backend.jacobian_options].nodes = 0: must be an integer")
     for entry, expected in (
         ('terrain_model = "ishigami-whel"', "[backend].terrain_model = 'ishigami-whel': unknown terrain"),
         ('engine = "numbaa"', "[backend].engine = 'numbaa': unknown engine (did you mean 'numba'?)"),

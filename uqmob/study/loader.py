@@ -23,7 +23,7 @@ from pydantic import ValidationError
 
 from uqmob.backend import Backend
 from uqmob.contract import is_snake_case
-from uqmob.errors import StudyError, UserInputError, did_you_mean, unknown_name_message
+from uqmob.errors import StudyError, UserInputError, did_you_mean, toml_key, unknown_name_message
 from uqmob.study.problems import short_repr, validation_problems
 from uqmob.study.schema import AnalysisSection, MethodSection, StudyFile, StudySection
 
@@ -174,11 +174,15 @@ def parse_study(
 
     resolved: dict[str, Any] = {}
     parameters = sections.parameters
+    not_in_backend: set[str] = set()
     if check_backend and sections.study is not None and sections.backend is not None:
         resolved = _check_backend(
-            sections.study.backend, sections.backend, sections.scenario or {}, parameters, source, problems
-        )
-    problems.extend(_check_uq(sections.methods, parameters, source))
+            sections.study.backend, sections.backend, sections.scenario or {}, parameters, source,
+            problems, not_in_backend,
+        )  # fmt: skip
+    # A name the backend lacks is reported once, with its suggestion; the UQ layer checks the rest.
+    checkable = {k: v for k, v in parameters.items() if k not in not_in_backend}
+    problems.extend(_check_uq(sections.methods, checkable, source))
     analysis = (
         _check_analysis(sections.analysis, Path(base_dir), source, problems, check_files)
         if sections.analysis is not None
@@ -254,8 +258,12 @@ def _check_backend(
     parameters: dict[str, dict[str, Any]],
     source: str,
     problems: list[str],
+    not_in_backend: set[str],
 ) -> dict[str, Any]:
-    """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario."""
+    """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario.
+
+    The names in ``parameters`` that the backend does not declare are added to ``not_in_backend``.
+    """
     from uqmob.registry import backend_names, get_backend_class, option_problems
 
     installed = backend_names()
@@ -302,15 +310,16 @@ def _check_backend(
         return resolved
     for pname, definition in parameters.items():
         if pname not in declared:
+            not_in_backend.add(pname)
             problems.append(
-                f"{source}: [parameters.{pname}]: backend {name!r} has no parameter {pname!r}"
+                f"{source}: [parameters.{toml_key(pname)}]: backend {name!r} has no parameter {pname!r}"
                 f"{did_you_mean(pname, declared)}; parameters: {', '.join(sorted(declared))}"
             )
         elif "units" not in definition:
             definition["units"] = declared[pname].units
         elif isinstance(definition["units"], str) and definition["units"] != declared[pname].units:
             problems.append(
-                f"{source}: [parameters.{pname}].units = {definition['units']!r}: backend {name!r} "
+                f"{source}: [parameters.{toml_key(pname)}].units = {definition['units']!r}: backend {name!r} "
                 f"takes {pname} in {declared[pname].units!r}"
             )
     return resolved
@@ -482,17 +491,34 @@ def backend_option_problem(backend: str, message: str) -> str:
 
     Backends word a bad option as ``"<backend> option <key> = <value>: <why>"`` (or
     ``"<backend> option <key>: <why>"``); that becomes ``"[backend].<key> = <value>: <why>"``, like
-    the other study problems. Anything else is kept, under ``[backend]``.
+    the other study problems. An option that is itself a table of options for a component (a
+    terrain model, say) may carry that component's complaint in the same form, ``"<component>
+    option <inner> = <value>: <why>"`` or ``"unknown <component> option '<inner>'..."``: that
+    becomes ``"[backend.<key>].<inner> ..."``. Anything else is kept, under ``[backend]``.
 
     Examples
     --------
     >>> backend_option_problem("numpy-rover", "numpy-rover option gravity = -1.0: must be a positive number")
     '[backend].gravity = -1.0: must be a positive number'
+    >>> backend_option_problem(
+    ...     "numpy-rover", "numpy-rover option terrain_options: wheel option nodes = 0: must be >= 1")
+    '[backend.terrain_options].nodes = 0: must be >= 1'
+    >>> backend_option_problem(
+    ...     "numpy-rover", "numpy-rover option terrain_options: unknown wheel option 'nods'; allowed: nodes")
+    '[backend.terrain_options].nods: unknown wheel option; allowed: nodes'
     >>> backend_option_problem("numpy-rover", "something else went wrong")
     '[backend]: something else went wrong'
     """
     match = re.match(rf"{re.escape(backend)} option (\w+)( = |: )(.*)", message, flags=re.DOTALL)
-    if match:
-        key, separator, rest = match.groups()
-        return f"[backend].{key}{separator}{rest}"
-    return f"[backend]: {message}"
+    if not match:
+        return f"[backend]: {message}"
+    key, separator, rest = match.groups()
+    if separator == ": ":
+        inner = re.fullmatch(r"\S+ option (\w+)( = .*|: .*)", rest, flags=re.DOTALL)
+        if inner:
+            return f"[backend.{key}].{inner.group(1)}{inner.group(2)}"
+        unknown = re.fullmatch(r"unknown (\S+) option '(\w+)'(.*)", rest, flags=re.DOTALL)
+        if unknown and "unknown " not in unknown.group(3):  # one unknown name, not a list of them
+            component, name, tail = unknown.groups()
+            return f"[backend.{key}].{name}: unknown {component} option{tail}"
+    return f"[backend].{key}{separator}{rest}"

@@ -13,7 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from uqmob.errors import did_you_mean
+from uqmob.errors import did_you_mean, toml_key
 
 
 def key_path(loc: Sequence[str | int]) -> str:
@@ -25,20 +25,22 @@ def key_path(loc: Sequence[str | int]) -> str:
     ('[study].seed', 'methods[1].kind', '[parameters.cohesion]')
     >>> key_path(("parameters", "cohesion", "std")), key_path(("studdy",))
     ('[parameters.cohesion].std', '[studdy]')
+    >>> key_path(("parameters", "friction angle"))  # quoted, as the file must spell it
+    '[parameters."friction angle"]'
     """
     if not loc:
         return "(top level)"
     head, *rest = loc
     if rest and isinstance(rest[0], int):
-        text = f"{head}[{rest[0]}]"
+        text = f"{toml_key(head)}[{rest[0]}]"
         rest = rest[1:]
     elif head == "parameters" and rest:
-        text = f"[parameters.{rest[0]}]"
+        text = f"[parameters.{toml_key(rest[0])}]"
         rest = rest[1:]
     else:
-        text = f"[{head}]"
+        text = f"[{toml_key(head)}]"
     for part in rest:
-        text += f"[{part}]" if isinstance(part, int) else f".{part}"
+        text += f"[{part}]" if isinstance(part, int) else f".{toml_key(part)}"
     return text
 
 
