@@ -237,23 +237,30 @@ class IshigamiWheelModel:
     def _forces_numba(self, state: WheelState, soil: Soil, wheel: Wheel) -> WheelForces:
         from uqmob_terramechanics import _kernel
 
-        inputs = (
-            state.sinkage,
-            state.slip_ratio,
-            state.slip_angle,
-            *(getattr(soil, f) for f in NUMERIC_FIELDS),
-        )
-        shape = _common_shape(state, soil)
-        size = int(np.prod(shape, dtype=np.int64))
+        soil_values = [getattr(soil, f) for f in NUMERIC_FIELDS]
+        uniform_soil = all(isinstance(v, float | int) for v in soil_values)
+        if uniform_soil:  # one soil for every state (a single run): the state alone sets the shape
+            shape = _state_shape(state)
+        else:
+            shape = _common_shape(state, soil)
+        size = math.prod(shape)
         # One packed (rows, states) array: broadcasting assignment, no per-field temporaries.
-        packed = np.empty((len(inputs), *shape))
-        for row, value in enumerate(inputs):
-            packed[row] = value
+        packed = np.empty((3 + len(NUMERIC_FIELDS), *shape))
+        packed[0] = state.sinkage
+        packed[1] = state.slip_ratio
+        packed[2] = state.slip_angle
+        if uniform_soil:  # a few microseconds per call instead of one assignment per field
+            packed[3:] = np.array(soil_values, dtype=np.float64).reshape(-1, *(1,) * len(shape))
+        else:
+            for row, value in enumerate(soil_values, start=3):
+                packed[row] = value
         out = np.empty((4, size))
         x, w = graded_gauss_legendre(self.nodes)
         kernel = _kernel.forces_parallel if size >= self.parallel_min_states else _kernel.forces_serial
-        kernel(packed.reshape(len(inputs), size), self._params(wheel, soil), x, w, out)
-        return WheelForces(*(out[i].reshape(shape) for i in range(4)))
+        kernel(packed.reshape(len(packed), size), self._params(wheel, soil), x, w, out)
+        return WheelForces(
+            out[0].reshape(shape), out[1].reshape(shape), out[2].reshape(shape), out[3].reshape(shape)
+        )
 
     def _params(self, wheel: Wheel, soil: Soil) -> Array:
         """The constants vector of :data:`uqmob_terramechanics._kernel.PARAMS`."""
@@ -325,6 +332,17 @@ def _k_slip_coefficients(values: object) -> tuple[float, float, float, float]:
                 f"got {worst:g} m"
             )
     return a_x, b_x, a_y, b_y
+
+
+def _state_shape(state: WheelState) -> tuple[int, ...]:
+    """The broadcast shape of the state's three fields (the usual case: all three alike)."""
+    shapes = {np.shape(state.sinkage), np.shape(state.slip_ratio), np.shape(state.slip_angle)}
+    if len(shapes) == 1:
+        return shapes.pop()
+    try:
+        return np.broadcast_shapes(*shapes)
+    except ValueError as exc:
+        raise UserInputError(f"wheel state fields of shapes {sorted(shapes)} do not broadcast") from exc
 
 
 def _common_shape(state: WheelState, soil: Soil) -> tuple[int, ...]:

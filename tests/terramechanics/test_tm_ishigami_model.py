@@ -194,6 +194,20 @@ def test_bad_options_are_user_errors(options, fragment):
         IshigamiWheelModel(**options)
 
 
+def test_state_fields_of_different_shapes_broadcast_on_a_uniform_soil():
+    """The one-soil fast path packs the state alone: mixed shapes must still broadcast."""
+    sinkage = np.linspace(1e-3, 8e-3, 12).reshape(3, 4)
+    mixed = WheelState(sinkage, 0.3, np.array([-0.2, 0.0, 0.1, 0.4]))
+    full = WheelState(sinkage, np.full((3, 4), 0.3), np.broadcast_to([-0.2, 0.0, 0.1, 0.4], (3, 4)))
+    soil = get_soil("toyoura-sand")
+    got = IshigamiWheelModel().forces(mixed, soil, PAPER_WHEEL)
+    np.testing.assert_array_equal(
+        got.as_array(), IshigamiWheelModel().forces(full, soil, PAPER_WHEEL).as_array()
+    )
+    reference = IshigamiWheelModel(engine="numpy").forces(mixed, soil, PAPER_WHEEL)
+    assert_forces_close(reference, got, rtol=1e-12)
+
+
 def test_shapes_that_do_not_broadcast_are_a_user_error():
     soil = get_soil("lunar-simulant").replace(cohesion=np.ones(3))
     with pytest.raises(UserInputError, match="broadcast"):
