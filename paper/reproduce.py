@@ -149,7 +149,8 @@ def open_choice_table(study_run: StudyRun, quick: bool) -> list[dict[str, Any]]:
         while True:
             fine = backend.simulate(inputs, {**scenario, "dt_s": dt / 2.0}).isel(sample=0, time=-1)
             moved = math.hypot(float(fine["x"] - coarse["x"]), float(fine["y"] - coarse["y"]))
-            failed = any(str(run["status"].values) != "ok" for run in (coarse, fine))
+            # a run that did not reach the end (a rover marked stuck did: its numbers stand)
+            failed = not all(math.isfinite(float(run["x"])) for run in (coarse, fine))
             smallest = dt / 2.0 < MIN_STEP_FRACTION * scenario_dt(backend, scenario)
             if failed or moved < STEP_TOLERANCE_M or smallest:  # a failed run: keep the last one that ran
                 break
@@ -446,12 +447,13 @@ def discussion(cases: list[CaseResult]) -> list[str]:
     ]
     for case in cases:
         for row in case.choices:
-            if row["status"] != "ok":
+            if not math.isfinite(row["x"]):
                 failed = f"run failed: {row['status']}"
                 lines.append(f"| {case.key.upper()} | {row['choice']} | {failed} | | | | | | | |")
                 continue
+            stuck = " (status: stuck)" if row["status"].startswith("stuck") else ""
             lines.append(
-                f"| {case.key.upper()} | {row['choice']} | {row['roll']:.3g} | {row['yaw']:.3g} | "
+                f"| {case.key.upper()} | {row['choice']}{stuck} | {row['roll']:.3g} | {row['yaw']:.3g} | "
                 f"{row['slip_ratio']:.3g} | {row['slip_angle']:.3g} | {row['x']:.3g} | {row['y']:.3g} | "
                 f"{row['dt_s']:.4g} | {row['step_change_mm']:.2g} |"
             )
@@ -463,7 +465,8 @@ def discussion(cases: list[CaseResult]) -> list[str]:
         "changes the dynamics' stiffness, and its row at 0.02 s would show the step's error, not the",
         "choice's effect. Where the last column is still over a millimetre the row has not converged at",
         "any step tried and shows a trend only: with the exit angle at zero the wheels spin at full slip",
-        "and the rover slides backwards down the slope, a motion that stays sensitive to the step.",
+        "and the rover slides backwards down the slope, a motion that stays sensitive to the step; such a",
+        "run is marked `(status: stuck)`: it ran to the end, but its wheels made no headway.",
         "",
         "Notes:",
         "",

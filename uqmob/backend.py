@@ -141,6 +141,12 @@ class BaseBackend(ABC):
                 raise ParameterError(
                     f"{self.name}: parameter {name!r} must have dims ('sample',), got {inputs[name].dims}"
                 )
+            if not np.issubdtype(inputs[name].dtype, np.number):  # strings, booleans, objects
+                first = inputs[name].values[0].item() if inputs.sizes[SAMPLE] else None
+                raise ParameterError(
+                    f"{self.name}: parameter {name!r} must hold numbers, got dtype "
+                    f"{inputs[name].dtype} (first value {first!r})"
+                )
 
     def parameter_values(
         self, inputs: xr.Dataset, scenario: Mapping[str, Any] | None = None

@@ -28,7 +28,7 @@ from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option, invalid_input_reasons
 from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
-from uqmob_numpy_rover.simulation import Trajectory
+from uqmob_numpy_rover.simulation import Trajectory, output_times
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL
 
@@ -134,7 +134,7 @@ def _failed(sc: RoverScenario, reason: str) -> Trajectory:
 
     nowhere = np.full((1, 3), np.nan)
     return Trajectory(
-        time=np.asarray(np.arange(n_out) * sc.output_every * sc.dt_s, dtype=np.float64),
+        time=output_times(n_out, sc.output_every, sc.dt_s),
         position=nan(3),
         roll_pitch_yaw=nan(3),
         slip_ratio=nan(4),

@@ -47,10 +47,12 @@ from uqmob_numpy_rover.simulation import (
     MAX_SPEED,
     MAX_TILT_DEG,
     OK,
-    STUCK_SPEED_FRACTION,
     Drive,
     RoverSystem,
     Trajectory,
+    failure_status,
+    output_times,
+    stuck_reasons,
 )
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle
@@ -102,7 +104,7 @@ def run_traverse(
     n_steps = round(duration / dt) * parts
     every = max(1, round(output_interval / dt)) * parts
     n_out = n_steps // every + 1
-    time = np.asarray(np.arange(n_out) * (every // parts) * dt, dtype=np.float64)
+    time = output_times(n_out, every // parts, dt)
 
     client = fresh_world((0.0, 0.0, -gravity), step)
     start = system.initial_state()
@@ -118,7 +120,7 @@ def run_traverse(
     for k in range(n_steps + 1):
         wheels = read_wheels(p, rover, body.rotation, normal, radius)
         if wheels.sinkage.max() >= radius:
-            status = f"stuck: a wheel sank deeper than its radius at t = {k * step:.3f} s"
+            status = failure_status("stuck: a wheel sank deeper than its radius", k * step)
             break
         slip_ratio, slip_angle, direction, scale, scale_long = contact_inputs(
             wheels.local_velocity, wheels.rim_speed, creep_speed
@@ -137,10 +139,10 @@ def run_traverse(
         body = read_body(p, rover)
         problem = _failure(body, normal)
         if problem:
-            status = f"{problem} at t = {(k + 1) * step:.3f} s"
+            status = failure_status(problem, (k + 1) * step)
             break
     if status == OK:
-        status = _stuck(record.position, drive, radius, every * step)
+        status = stuck_reasons(record.slip_ratio[None], drive.wheel_speed)[0] or OK
     joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=client)
     final = RoverState(
         body.position[None],
@@ -165,19 +167,6 @@ def _failure(body: BodyState, normal: Array) -> str:
         MAX_TILT_DEG,
     )
     return FAILURES[code]
-
-
-def _stuck(position: Array, drive: Drive, radius: float, interval: float) -> str:
-    """``numpy-rover``'s stuck rule: barely moved over the last quarter of the run while the wheels turned."""
-    rim = radius * float(np.mean(np.abs(drive.wheel_speed)))
-    n_out = position.shape[0]
-    first = (3 * (n_out - 1)) // 4
-    if rim == 0.0 or n_out - 1 - first < 1:
-        return OK
-    speed = float(np.linalg.norm(position[-1] - position[first])) / ((n_out - 1 - first) * interval)
-    if speed < STUCK_SPEED_FRACTION * rim:
-        return f"stuck: {speed:.2g} m/s over the last quarter of the run (rim speed {rim:.3g} m/s)"
-    return OK
 
 
 class _Record:

@@ -10,6 +10,7 @@ allowed.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -34,7 +35,7 @@ SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
     ScenarioKey(
         "heading_deg", "initial heading from the slope's contour line, positive toward uphill [deg]", 0.0
     ),
-    ScenarioKey("duration_s", "simulated time [s]", 60.0),
+    ScenarioKey("duration_s", "simulated time [s], a whole multiple of output_interval_s", 60.0),
     ScenarioKey("wheel_speed_rad_s", "commanded wheel angular velocity [rad/s]: one number or four", 0.3),
     ScenarioKey(
         "steering_deg", "steering angle [deg], positive to the left: one number or four (held constant)", 0.0
@@ -105,9 +106,12 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
     """
     problems: list[str] = []
 
+    def real(value: object) -> bool:  # Python or numpy numbers, not booleans
+        return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
     def number(key: str, low: float = -math.inf, high: float = math.inf, positive: bool = False) -> float:
         value = resolved[key]
-        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        ok = real(value) and math.isfinite(value)
         if ok and positive and not value > 0.0:
             ok = False
         if ok and not low <= value <= high:
@@ -125,11 +129,11 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
 
     def per_wheel(key: str, limit: float) -> npt.NDArray[np.float64]:
         value = resolved[key]
-        items = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else [value]
-        ok = len(items) in (1, 4) and all(
-            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and abs(v) <= limit
-            for v in items
+        listed = (isinstance(value, Sequence) and not isinstance(value, str)) or (
+            isinstance(value, np.ndarray) and value.ndim == 1
         )
+        items = list(value) if listed else [value]
+        ok = len(items) in (1, 4) and all(real(v) and math.isfinite(v) and abs(v) <= limit for v in items)
         if not ok:
             problems.append(
                 f"scenario {key} = {value!r}: must be one number or four (front_left, front_right, "
@@ -161,10 +165,12 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
                 f"scenario output_interval_s = {resolved['output_interval_s']!r}: must be a whole multiple "
                 f"of dt_s = {dt:g}"
             )
-        if duration < interval * (1.0 - 1e-9):
+        outputs = duration / interval
+        if outputs < 1.0 - 1e-9 or abs(outputs - round(outputs)) > 1e-6 * outputs:
+            # else the run would end between two outputs and its last stretch would not be reported
             problems.append(
-                f"scenario duration_s = {resolved['duration_s']!r}: must be at least "
-                f"output_interval_s = {interval:g}"
+                f"scenario duration_s = {resolved['duration_s']!r}: must be a whole multiple of "
+                f"output_interval_s = {interval:g} (the last output is at the end of the run)"
             )
     if problems:
         raise ScenarioError("; ".join(problems))

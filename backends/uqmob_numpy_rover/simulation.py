@@ -41,7 +41,12 @@ OK = "ok"
 MAX_SPEED = 5.0  # m/s, |v| of the centre of mass (the rover drives at about 0.01 m/s)
 MAX_ANGULAR_SPEED = 20.0  # rad/s
 MAX_TILT_DEG = 60.0  # angle between the body's up axis and the terrain normal
-STUCK_SPEED_FRACTION = 0.05  # of the rim speed, over the last quarter of the run
+#: A rover is stuck when its wheels advance at less than this fraction of their rim speed (slip
+#: ratio above 0.95) over most of the last quarter of the run (:func:`stuck_reasons`).
+STUCK_SPEED_FRACTION = 0.05
+#: What the divergence check caught, added to a "diverged at t = ..." status: a numerical blow-up
+#: and a rover sliding away down a slope its wheels cannot hold look alike to it.
+DIVERGED_DETAIL = f"(not finite, or faster than {MAX_SPEED:g} m/s or {MAX_ANGULAR_SPEED:g} rad/s)"
 
 #: The ways to compute a step: compiled kernels (default) or the readable numpy reference.
 ENGINES: tuple[str, ...] = ("numba", "numpy")
@@ -267,8 +272,8 @@ def run(
     status = [OK] * n
     if system.engine == "numba":
         final = _run_compiled(system, n_steps, every, dt, jacobian_interval, state, rec, alive, status)
-        _flag_stuck(status, rec, system, dt * every)
-        return rec.trajectory(np.arange(n_out, dtype=np.float64) * every * dt, status, final)
+        _flag_stuck(status, rec, system)
+        return rec.trajectory(output_times(n_out, every, dt), status, final)
     linear: Linearisation | None = None
     wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
     for step in range(n_steps + 1):
@@ -293,8 +298,8 @@ def run(
         tipped = alive & (_tilt_deg(new, system.slope) > MAX_TILT_DEG)
         _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
         state = new if alive.all() else new.select(alive, state)
-    _flag_stuck(status, rec, system, dt * every)
-    return rec.trajectory(np.arange(n_out, dtype=np.float64) * every * dt, status, state)
+    _flag_stuck(status, rec, system)
+    return rec.trajectory(output_times(n_out, every, dt), status, state)
 
 
 def _run_compiled(
@@ -417,27 +422,85 @@ def _tilt_deg(state: RoverState, slope: Slope) -> Array:
         return np.asarray(np.rad2deg(np.arccos(np.clip(up @ slope.normal, -1.0, 1.0))))
 
 
+def failure_status(reason: str, t: float) -> str:
+    """A failed sample's ``status``: what happened and when.
+
+    Examples
+    --------
+    >>> failure_status("tipped over", 1.4)
+    'tipped over at t = 1.400 s'
+    >>> failure_status("diverged", 5.94)
+    'diverged at t = 5.940 s (not finite, or faster than 5 m/s or 20 rad/s)'
+    """
+    detail = f" {DIVERGED_DETAIL}" if reason == "diverged" else ""
+    return f"{reason} at t = {t:.3f} s{detail}"
+
+
 def _fail(status: list[str], alive: Mask, newly: Mask, reason: str, t: float) -> None:
     for i in np.flatnonzero(newly):
-        status[i] = f"{reason} at t = {t:.3f} s"
+        status[i] = failure_status(reason, t)
     alive &= ~newly
 
 
-def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem, interval: float) -> None:
-    """Mark samples that barely moved over the last quarter of the run while their wheels turned."""
-    rim = system.radius * float(np.mean(np.abs(system.drive.wheel_speed)))
-    n_out = rec.position.shape[1]
+def output_times(n_out: int, every: int, dt: float) -> Array:
+    """The output times [s]: every ``every`` steps of ``dt``, rounded to the nanosecond.
+
+    The rounding makes ``t`` the float a user types: ``3 * 5 * 0.03`` is 0.44999999999999996, but
+    ``.sel(time=0.45)`` should find the output at 0.45 s.
+
+    Examples
+    --------
+    >>> output_times(4, 3, 0.03).tolist()
+    [0.0, 0.09, 0.18, 0.27]
+    """
+    return np.round(np.arange(n_out, dtype=np.float64) * every * dt, 9)
+
+
+def stuck_reasons(slip_ratio: Array, wheel_speed: Array) -> list[str]:
+    """Why each sample counts as stuck ('' if it does not), from its recorded slip ratios.
+
+    A sample is stuck when its turning wheels advance, along their own rolling direction, at less
+    than :data:`STUCK_SPEED_FRACTION` of their rim speed over most of the last quarter of the run:
+    a median slip ratio (over those outputs and wheels) above 0.95, which is also the value of a
+    rover that slides backwards (slip ratio clipped at 1). The median, not the mean, so that one
+    glitch (a wheel's joint speed read at a jolt, in Bullet) does not hide a stuck rover. Judged per
+    wheel, not by the body's motion, so a rover that turns, crabs or spins in place as commanded is
+    not stuck, and one sliding sideways or back is.
+
+    Parameters
+    ----------
+    slip_ratio : (n, t, 4)
+        The recorded slip ratios (NaN after a failure: those samples are not judged).
+    wheel_speed : (4,)
+        The commanded joint speeds [rad/s]; wheels standing still are not judged.
+
+    Examples
+    --------
+    >>> slip = np.stack([np.full((8, 4), 0.3), np.full((8, 4), 1.0)])
+    >>> stuck_reasons(slip, np.full(4, 0.3))
+    ['', 'stuck: the wheels advanced at 0 % of their rim speed over the last quarter of the run']
+    """
+    turning = np.abs(np.asarray(wheel_speed)) > 0.0
+    n_out = slip_ratio.shape[1]
     first = (3 * (n_out - 1)) // 4
-    if rim == 0.0 or n_out - 1 - first < 1:
-        return
-    span = (n_out - 1 - first) * interval
+    if not turning.any() or n_out - 1 - first < 1:
+        return [""] * slip_ratio.shape[0]
     with np.errstate(invalid="ignore"):
-        speed = np.linalg.norm(rec.position[:, -1] - rec.position[:, first], axis=1) / span
-    for i in np.flatnonzero(speed < STUCK_SPEED_FRACTION * rim):
-        if status[i] == OK:
-            status[i] = (
-                f"stuck: {speed[i]:.2g} m/s over the last quarter of the run (rim speed {rim:.3g} m/s)"
-            )
+        advance = 1.0 - np.median(slip_ratio[:, first:, turning].reshape(len(slip_ratio), -1), axis=1)
+    return [
+        f"stuck: the wheels advanced at {100 * max(a, 0.0):.0f} % of their rim speed over the last "
+        "quarter of the run"
+        if a < STUCK_SPEED_FRACTION
+        else ""
+        for a in advance
+    ]
+
+
+def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem) -> None:
+    """Mark the samples that ran without failing but whose wheels made no headway (:func:`stuck_reasons`)."""
+    for i, reason in enumerate(stuck_reasons(rec.slip[..., 0], system.drive.wheel_speed)):
+        if reason and status[i] == OK:
+            status[i] = reason
 
 
 class _Recorder:
