@@ -13,9 +13,18 @@ from uqmob.errors import ParameterError, ScenarioError
 from uqmob.registry import load_backend
 from uqmob.testing import BackendCase, parametrize_with_checks
 from uqmob_numpy_rover.backend import NumpyRover
-from uqmob_numpy_rover.outputs import BODY_OUTPUTS, WHEEL_OUTPUTS
 
 SHORT = {"duration_s": 1.0, "output_interval_s": 0.5}
+#: The units issue #5 fixes for every output (not read from the code's own table, so a changed unit fails).
+CONTRACT_UNITS = {
+    **dict.fromkeys(("x", "y", "z"), "m"),
+    **dict.fromkeys(("roll", "pitch", "yaw"), "deg"),
+    "slip_ratio": "1",
+    "slip_angle": "deg",
+    "sinkage": "m",
+    **dict.fromkeys(("fx", "fy", "fz"), "N"),
+    "torque": "N m",
+}
 
 
 @parametrize_with_checks(
@@ -26,6 +35,12 @@ SHORT = {"duration_s": 1.0, "output_interval_s": 0.5}
     ]
 )
 def test_conformance_on_sand_with_reused_jacobians(case, check) -> None:
+    check(case)
+
+
+@parametrize_with_checks([BackendCase(NumpyRover(), scenario=SHORT)])
+def test_conformance_at_the_defaults(case, check) -> None:
+    """The backend as a study gets it: default options, lunar soil, the 10 deg side slope."""
     check(case)
 
 
@@ -81,8 +96,7 @@ def test_output_contract(rover: NumpyRover) -> None:
     assert out["sample"].values.tolist() == [5, 9]
     assert out["wheel"].values.tolist() == ["front_left", "front_right", "rear_left", "rear_right"]
     assert out["time"].values.tolist() == [0.0, 0.5, 1.0] and out["time"].attrs["units"] == "s"
-    for name, spec in {**BODY_OUTPUTS, **WHEEL_OUTPUTS}.items():
-        assert out[name].attrs["units"] == spec.units
+    assert {name: out[name].attrs["units"] for name in CONTRACT_UNITS} == CONTRACT_UNITS
     assert out["x"].dims == ("sample", "time") and out["fz"].dims == ("sample", "time", "wheel")
     assert {
         "x",
@@ -108,6 +122,25 @@ def test_outputs_every_interval_whatever_the_step(rover: NumpyRover) -> None:
     times = [rover.simulate(inputs, {**SHORT, "dt_s": dt})["time"].values for dt in (0.05, 0.025, 0.01)]
     for t in times:
         assert t == pytest.approx([0.0, 0.5, 1.0], abs=1e-12)
+
+
+@pytest.mark.parametrize(("dt", "every"), [(0.02, 25), (0.025, 4)])
+def test_an_output_is_the_state_at_its_time(rover: NumpyRover, dt: float, every: int) -> None:
+    """Outputs every step, thinned to every k-th, equal the outputs every k steps (all variables)."""
+    inputs = xr.Dataset(
+        {"cohesion": ("sample", [8000.0, 6500.0]), "friction_angle": ("sample", [37.2, 33.0])}
+    )
+    scenario = {**SHORT, "dt_s": dt}
+    each_step = rover.simulate(inputs, {**scenario, "output_interval_s": dt})
+    coarse = rover.simulate(inputs, {**scenario, "output_interval_s": every * dt})
+    thinned = each_step.isel(time=slice(None, None, every))
+    assert thinned.sizes["time"] == coarse.sizes["time"] > 2
+    assert thinned["time"].values == pytest.approx(coarse["time"].values, abs=1e-12)
+    assert set(coarse.data_vars) == set(CONTRACT_UNITS) | {"status"}
+    for name in CONTRACT_UNITS:
+        np.testing.assert_array_equal(thinned[name].values, coarse[name].values, err_msg=name)
+    assert thinned["status"].values.tolist() == coarse["status"].values.tolist() == ["ok", "ok"]
+    assert np.ptp(coarse["x"].values, axis=1).min() > 5e-3  # the rovers moved between outputs
 
 
 def test_invalid_sample_values_fail_only_their_sample(rover: NumpyRover) -> None:

@@ -103,18 +103,48 @@ def test_steeper_slope_and_weaker_soil_drift_more(rover) -> None:
     assert drift(10.0, 8000.0, 32.0) > base
 
 
-def test_rover_at_rest_with_stopped_wheels_stays_at_rest(rover, make_system) -> None:
-    system, _ = make_system({"slope_deg": 0.0, "wheel_speed_rad_s": 0.0}, n=2, cohesion=[8000.0, 800.0])
-    traj = run(system, 3.0, 0.02, 0.5)
+#: Cohesion of the two samples on each paper soil: the preset's and a tenth of it.
+PAPER_COHESIONS = {"lunar-simulant": [8000.0, 800.0], "toyoura-sand": [80.0, 8.0]}
+
+
+@pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
+@pytest.mark.parametrize(
+    "lift", [0.0, 2.5e-3, -0.5e-3], ids=["at-the-static-sinkage", "dropped-from-2.5mm", "pushed-0.5mm-in"]
+)
+def test_rover_at_rest_with_stopped_wheels_stays_at_rest(rover, make_system, soil, lift) -> None:
+    """Started at, above (in the air on the lunar simulant) or below its static sinkage, it settles into it.
+
+    Flat ground and the rover's left-right and front-rear symmetry leave nothing to push it sideways:
+    x, y and the angles stay exactly zero while it falls or rises to the sinkage that carries its weight.
+    """
+    scenario = {"slope_deg": 0.0, "wheel_speed_rad_s": 0.0, "soil": soil}
+    system, _ = make_system(scenario, n=2, cohesion=PAPER_COHESIONS[soil])
+    start = system.initial_state()
+    lifted = start.position + lift * system.slope.normal
+    state = RoverState(lifted, start.rotation, start.velocity, start.angular_velocity, start.wheel_angle)
+    traj = run(system, 3.0, 0.02, 0.5, state=state)
+    weight = 13.4 * rover.gravity
+    static = system.static_sinkage  # (2, 1)
+    assert traj.sinkage[:, 0] == pytest.approx(np.broadcast_to(static - lift, (2, 4)), abs=1e-15)
+    carried = traj.wheel_forces[:, 0, :, 2].sum(axis=1)
+    if lift > 0:  # really dropped: the soil carries less than the weight (nothing, if in the air)
+        assert np.all(carried < 0.5 * weight)
+        assert np.all((traj.wheel_forces[:, 0, :, 2] == 0.0) == (lift > static))
+    elif lift < 0:  # really pushed in: the soil pushes back harder than the weight
+        assert np.all(carried > 1.1 * weight)
     assert traj.status == ["ok", "ok"]
     assert np.all(np.isfinite(traj.position)) and np.all(np.isfinite(traj.wheel_forces))
+    assert np.all(np.isfinite(traj.sinkage)) and np.all(np.isfinite(traj.roll_pitch_yaw))
     assert np.abs(traj.position[..., :2]).max() < 1e-15
     assert np.abs(traj.roll_pitch_yaw).max() < 1e-15
     horizontal = traj.wheel_forces[..., [0, 1, 3]]
     assert np.abs(horizontal).max() < 1e-20  # round-off of the settling motion, no push
-    # Settled into the sinkage that carries a quarter of the weight each.
-    assert traj.wheel_forces[:, -1, :, 2].sum(axis=1) == pytest.approx(13.4 * rover.gravity, rel=1e-9)
+    # Settled into the sinkage that carries a quarter of the weight each, where it started from.
+    assert traj.sinkage[:, -1] == pytest.approx(np.broadcast_to(static, (2, 4)), abs=1e-12)
+    assert traj.position[:, -1, 2] == pytest.approx(start.position[:, 2], abs=1e-12)
+    assert traj.wheel_forces[:, -1, :, 2].sum(axis=1) == pytest.approx(weight, rel=1e-9)
     assert np.linalg.norm(traj.final_state.velocity, axis=1).max() < 1e-12
+    assert np.linalg.norm(traj.final_state.angular_velocity, axis=1).max() < 1e-12
 
 
 def _push(system, state: RoverState, velocity, yaw_rate: float) -> RoverState:
@@ -147,6 +177,70 @@ def test_with_the_drive_off_gravity_and_soil_never_add_energy(rover, make_system
     assert np.linalg.norm(state.velocity, axis=1).max() < 2e-3  # stopped (or creeping, on the slope)
 
 
+def stored_soil_energy(system, sinkage: np.ndarray, nodes: int = 24) -> np.ndarray:
+    """``sum_k U(h_k)``, ``U(h) = int_0^h fz(h', s=0, beta=0) dh'``: the soil's normal force as a spring [J].
+
+    Per sample, shape (n,). ``fz`` grows like ``h^1.5`` (lunar simulant) to ``h^2.2`` (Toyoura sand),
+    so ``h' = h t^2`` with Gauss-Legendre in ``t`` makes the integrand smooth: 24 nodes agree with
+    400 to 5e-16 J on both paper soils.
+    """
+    u, w = np.polynomial.legendre.leggauss(nodes)
+    t = 0.5 * (u + 1.0)
+    fraction, weight = t**2, w * t  # int_0^1 f(x) dx = int_0^1 f(t^2) 2 t dt
+    h = np.maximum(sinkage, 0.0)
+    nodes_h = fraction[:, None, None] * h
+    zero = np.zeros_like(nodes_h)
+    fz = system.contact.soil_forces(nodes_h, zero, zero)[..., 2]
+    return np.einsum("q,qnk,nk->n", weight, fz, h)
+
+
+@pytest.mark.parametrize("slope", [0.0, 10.0])
+@pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
+def test_kinetic_potential_and_soil_spring_energy_never_increase(rover, make_system, soil, slope) -> None:
+    """Wheels locked, rover kicked upward and rolled: K + m g z + soil spring energy only decreases.
+
+    On the paper soils, unmodified. The kick (1 cm/s along the body's up axis, 0.02 rad/s of roll)
+    moves the wheels only sideways and along the terrain normal, below the creep speed: their
+    longitudinal speed stays exactly 0, so the slip ratio the model sees is 0, and the normal force
+    of the model does not depend on the slip angle (checked below). It is then a function of the
+    sinkage alone, ``U`` is its potential, and what is left (the creep-regime side force, the
+    vertical damper, the clip of a pulling normal force) only dissipates. (A wheel sliding
+    lengthwise would not do: the slip ratio it sees, up to -1 for a locked wheel, moves fz by up
+    to 17 % on the lunar simulant and 31 % on Toyoura sand, a force that is no spring.)
+
+    Tolerance: E is about 13.1 J (mostly m g z), whose float64 spacing is 1.8e-15 J; the rises
+    measured are one such step. The quadrature error of U is below 5e-16 J and smooth in the
+    sinkage, so it cancels between neighbouring outputs. 8 steps of E (1.4e-14 J, 1e-11 of the
+    kick's energy) are allowed; leaving U out gives rises of 1-8 mJ, and on flat lunar ground
+    U 10 % too large or too small gives rises of 1e-6 to 1e-4 J.
+    """
+    scenario = {"slope_deg": slope, "wheel_speed_rad_s": 0.0, "soil": soil}
+    system, _ = make_system(scenario, n=2, cohesion=PAPER_COHESIONS[soil])
+    rest = system.initial_state()
+    h = system.static_sinkage * np.linspace(0.0, 3.0, 7)
+    fz_straight = system.contact.soil_forces(h, np.zeros_like(h), np.zeros_like(h))[..., 2]
+    for beta in np.deg2rad([-90.0, -30.0, 5.0, 60.0, 90.0]):
+        fz_skewed = system.contact.soil_forces(h, np.zeros_like(h), np.full_like(h, beta))[..., 2]
+        assert fz_skewed == pytest.approx(fz_straight, rel=1e-12, abs=1e-12)
+
+    up, roll_axis = rest.rotation[:, :, 2], rest.rotation[:, :, 0]
+    state = RoverState(rest.position, rest.rotation, 0.01 * up, 0.02 * roll_axis, rest.wheel_angle)
+    kinetic0 = system.mechanical_energy(state) - system.mechanical_energy(rest)
+    energy, slip = [], []
+    for step in range(51):  # one second at the default step, the state after every step
+        ev = system.evaluate(state)
+        energy.append(system.mechanical_energy(state) + stored_soil_energy(system, ev.sinkage))
+        slip.append(np.abs(ev.contact.slip_ratio).max())
+        if step < 50:
+            state = run(system, 0.02, 0.02, 0.02, state=state).final_state
+    energy = np.array(energy)
+    assert max(slip) < 1e-9  # the premise: the model saw no slip ratio (round-off only)
+    assert np.all(np.diff(energy, axis=0) <= 8 * np.spacing(np.abs(energy).max()))
+    kinetic = system.mechanical_energy(state) - system.props.mass * system.gravity * state.position[:, 2]
+    assert np.all(kinetic < 1e-3 * kinetic0)  # at rest (or creeping downhill below 0.2 mm/s)
+    assert np.all(energy[-1] < energy[0] - 0.99 * kinetic0)  # dissipated, not stored in the soil
+
+
 def test_batch_equals_per_sample_loop(rover) -> None:
     """A batch large enough for numba's thread pool against samples run alone (in one thread)."""
     rng = np.random.default_rng(3)
@@ -162,7 +256,11 @@ def test_batch_equals_per_sample_loop(rover) -> None:
     batch = rover.simulate(inputs, scenario)
     for i in (0, n // 3, n // 2 + 1, n - 1):  # in different threads' chunks
         one = rover.simulate(inputs.isel(sample=[i]), scenario)
-        for name in ("x", "y", "z", "roll", "pitch", "yaw", "slip_ratio", "slip_angle", "fx", "fy", "torque"):
+        assert set(batch.data_vars) == set(one.data_vars)
+        for name in batch.data_vars:  # every output: positions, angles, slip, sinkage, fx, fy, fz, torque
+            if name == "status":
+                assert batch[name].values[i] == one[name].values[0] == "ok"
+                continue
             assert np.allclose(batch[name].values[i], one[name].values[0], rtol=1e-9, atol=1e-12), (i, name)
 
 
