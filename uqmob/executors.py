@@ -76,12 +76,16 @@ class SerialExecutor(Executor):
 
 
 #: Thread-pool sizes each worker process is limited to: the workers are the parallelism, and N
-#: workers each starting N BLAS or numba threads oversubscribe the cores many times over.
+#: workers each starting N BLAS threads oversubscribe the cores many times over. numba is limited
+#: by :func:`_limit_numba_threads` instead: its ``NUMBA_NUM_THREADS`` must not change once numba is
+#: imported (its next compilation re-reads it and fails with "Cannot set NUMBA_NUM_THREADS to a
+#: different value once the threads have been launched"), and a worker may import numba before
+#: any environment of ours applies (the forkserver preloads uqmob.runner; a spawned Dask worker
+#: re-imports the user's main module).
 WORKER_THREAD_ENVIRON = {
     "OMP_NUM_THREADS": "1",
     "OPENBLAS_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
-    "NUMBA_NUM_THREADS": "1",
 }
 
 
@@ -101,13 +105,12 @@ def one_thread_per_worker() -> None:
 
 
 def _limit_numba_threads() -> None:
-    """numba's threads for the calling thread, as ``NUMBA_NUM_THREADS`` says.
+    """One numba thread for the calling thread (or the user's ``NUMBA_NUM_THREADS``, if fewer).
 
-    numba reads the variable once, when it is first imported, and the worker may have imported it
-    before the limit was set (the forkserver preloads :mod:`uqmob.runner`; a spawned Dask worker
-    re-imports the user's main module). ``set_num_threads`` applies to the calling thread only:
-    process-pool tasks run in the thread that ran the initializer, Dask tasks in a worker thread,
-    so :class:`DaskExecutor` calls this in every task (:class:`_OneNumbaThread`).
+    ``set_num_threads`` limits how many of numba's launched threads a parallel kernel uses, without
+    touching its configuration (see :data:`WORKER_THREAD_ENVIRON`). It applies to the calling
+    thread only: process-pool tasks run in the thread that ran the initializer, Dask tasks in a
+    worker thread, so :class:`DaskExecutor` calls this in every task (:class:`_OneNumbaThread`).
     """
     import numba
 

@@ -68,21 +68,38 @@ def test_workers_run_numba_kernels_on_one_thread(kind) -> None:
 
 
 SCRIPT_IMPORTING_NUMBA_FIRST = """
-import operator
-
 import numba  # before uqmob: the spawned Dask workers import this module again before their env is set
+import numpy as np
 
 from uqmob.executors import make_executor
 
+
+def compile_a_kernel_and_count_threads(x):
+    # A fresh compilation re-reads numba's configuration: it failed ("Cannot set NUMBA_NUM_THREADS
+    # to a different value once the threads have been launched") when the workers' environment
+    # changed NUMBA_NUM_THREADS after numba was imported, i.e. for any kernel not yet in the cache.
+    @numba.njit(parallel=True, cache=False)
+    def total(a):
+        s = 0.0
+        for i in numba.prange(a.shape[0]):
+            s += a[i]
+        return s
+
+    assert total(np.full(10, float(x))) == 10.0 * x
+    return numba.get_num_threads()
+
+
 if __name__ == "__main__":
     with make_executor("{kind}", 2) as executor:
-        print([t for _, t in executor.map(operator.call, [numba.get_num_threads] * 4)])
+        print([t for _, t in executor.map(compile_a_kernel_and_count_threads, [1, 2, 3, 4])])
 """
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["process", "dask"])
-def test_workers_run_numba_on_one_thread_even_when_the_script_imported_it_first(kind, tmp_path) -> None:
+def test_workers_compile_and_run_numba_on_one_thread_even_when_the_script_imported_it_first(
+    kind, tmp_path
+) -> None:
     script = tmp_path / "user_script.py"
     script.write_text(SCRIPT_IMPORTING_NUMBA_FIRST.format(kind=kind))
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
