@@ -33,12 +33,16 @@ SUMMARY = "summary.json"
 def final_value(da: xr.DataArray) -> Any:
     """The value at the last time step: a number, or nested mappings by coordinate value.
 
+    Integer data (counts) stay integers; other numbers are floats, ``None`` when not finite.
+
     Examples
     --------
     >>> da = xr.DataArray([[1.0, 2.0], [3.0, 4.0]], dims=("time", "wheel"),
     ...                   coords={"wheel": ["left", "right"]})
     >>> final_value(da)
     {'left': 3.0, 'right': 4.0}
+    >>> final_value(xr.DataArray([True, False, True]).sum())
+    2
     """
     if TIME in da.dims:
         da = da.isel({TIME: -1})
@@ -47,6 +51,8 @@ def final_value(da: xr.DataArray) -> Any:
 
 def _nested(da: xr.DataArray) -> Any:
     if da.ndim == 0:
+        if da.dtype.kind in "biu":
+            return int(da)
         return finite_or_none(float(da))
     dim = da.dims[0]
     labels = da[dim].values if dim in da.coords else range(da.sizes[dim])

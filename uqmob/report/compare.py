@@ -1,13 +1,15 @@
 """Compare finished studies side by side: the same study run on two backends, or two soils, ...
 
 ``uqmob compare DIR_A DIR_B [...] --out DIR`` reads each result store (no backend needed), and for
-every method name the studies share writes
+every method name the studies share writes into ``DIR/compare.md``
 
+- at its top, what differs between the studies (backend, options, scenario, parameters, seed,
+  method settings), so a reader sees at once whether they compare like for like;
 - the mean paths with their confidence ellipses overlaid, one colour per study;
 - the final mean position, its distance from the first study's, and the final ellipses;
-- the final mean and std of every output the studies share.
+- the final mean and std of every output the studies share,
 
-into ``DIR/compare.md`` with ``DIR/figures/compare_paths.png`` and ``DIR/tables/compare_*.csv``.
+with ``DIR/figures/compare_paths.png`` and ``DIR/tables/compare_*.csv``.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from matplotlib.figure import Figure
 from uqmob.contract import TIME, WHEEL
 from uqmob.ellipses import ellipse_patches
 from uqmob.errors import UserInputError
+from uqmob.report import study_record
 from uqmob.report.figures import _save, _steps
 from uqmob.report.markdown import FIGURES_DIR, TABLES_DIR, markdown_table
 from uqmob.report.tables import final_ellipses, has_position
@@ -102,6 +105,38 @@ def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str
     return pd.DataFrame(rows)
 
 
+NOT_SET = "(not set)"
+
+
+def study_differences(study_runs: Sequence[Any], names: Sequence[str]) -> tuple[pd.DataFrame, str]:
+    """What differs between the studies' setups: one row per key whose values are not all equal.
+
+    The setups are :func:`uqmob.report.study_record.setup_items`: backend, its options and the
+    scenario, in effect when every study's backend can be asked (else as given), each parameter's
+    definition, the seed and each method's settings. ``names`` head the study columns. Returns
+    the table (empty when nothing differs) and how the options and scenario were compared.
+    """
+    setups = [study_record.backend_setup(r.study) for r in study_runs]
+    complete = all(s.options is not None and s.scenario is not None for s in setups)
+    items = [
+        study_record.setup_items(run, setup if complete else None)
+        for run, setup in zip(study_runs, setups, strict=True)
+    ]
+    keys = list(dict.fromkeys(key for item in items for key in item))
+    rows = []
+    for what, key in keys:
+        values = [item.get((what, key), NOT_SET) for item in items]
+        if len(set(values)) > 1:
+            rows.append({"what": what, "key": key, **dict(zip(names, values, strict=True))})
+    how = (
+        "backend options and scenario are compared as the backends use them, defaults filled in"
+        if complete
+        else "backend options and scenario are compared as given in the study files: a backend could not "
+        "be asked here, so keys left to their defaults are not compared"
+    )
+    return pd.DataFrame(rows, columns=["what", "key", *names]), how
+
+
 def paths_comparison_figure(study_runs: Sequence[Any], methods: Sequence[str], path: Path) -> Path:
     """One panel per shared method: every study's mean path and ellipses, one colour each."""
     probabilities = sorted(study_runs[0].study.analysis.ellipse_probabilities)
@@ -161,6 +196,25 @@ def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
             f"- `{d}`: study `{run.study.name}` on backend `{run.study.backend}`, seed {run.study.seed}"
         )
     parts += ["", f"Methods in all of them: {', '.join(f'`{m}`' for m in methods)}.", ""]
+    differences, how = study_differences(study_runs, [str(d) for d in dirs])
+    parts += ["## What differs between the studies", ""]
+    if differences.empty:
+        (out / TABLES_DIR / "compare_differences.csv").unlink(missing_ok=True)  # of an earlier comparison
+        parts += [
+            "Same backend, backend options, scenario, parameters, seed and method settings: "
+            f"a like-for-like comparison ({how}).",
+            "",
+        ]
+    else:
+        atomic_write(
+            out / TABLES_DIR / "compare_differences.csv", lambda p: differences.to_csv(p, index=False)
+        )
+        parts += [
+            markdown_table(differences),
+            "",
+            f"Everything not listed is the same; {how}. (CSV: `{TABLES_DIR}/compare_differences.csv`)",
+            "",
+        ]
     if all(has_position(r) for r in study_runs):
         figure = paths_comparison_figure(study_runs, methods, out / FIGURES_DIR / "compare_paths.png")
         position = final_position_comparison(study_runs, methods)

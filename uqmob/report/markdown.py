@@ -8,7 +8,7 @@ from typing import Any
 
 import pandas as pd
 
-from uqmob.report import figures, tables
+from uqmob.report import figures, study_record, tables
 from uqmob.store import atomic_write, atomic_write_text
 
 REPORT = "report.md"
@@ -40,6 +40,13 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
+#: The paper whose table and figure numbers the report's sections carry.
+PAPER = (
+    'Ishigami, Kewlani & Iagnemma, "Statistical Mobility Prediction for Planetary Surface '
+    'Exploration Rovers in Uncertain Terrain"'
+)
+
+
 def write_report(study_run: Any) -> Path:
     """Write ``report.md``, ``figures/*.png`` and ``tables/*.csv`` into the study's folder."""
     out: Path = study_run.out_dir
@@ -49,22 +56,39 @@ def write_report(study_run: Any) -> Path:
     parts = [f"# Study report: {study.name}", ""]
     if study.description:
         parts += [study.description, ""]
-    parts += [
-        f"- backend: `{study.backend}`; seed: {study.seed}; executor: {study_run.executor or 'unknown'}",
-        f"- study file: `{study.source}` (sha256 `{study.sha256[:16]}...`)",
-        f"- uncertain parameters: {', '.join(f'`{n}`' for n in study.parameters)}",
-        "",
-    ]
+    parts += [f"Table and figure numbers refer to {PAPER}.", ""]
+    warnings = tables.surrogate_warnings(study_run)
+    parts += [line for warning in warnings for line in (f"> {warning}", "")]
 
-    def section(title: str, stem: str, table: tables.Table) -> None:
+    def section(title: str, stem: str, table: tables.Table, level: str = "##") -> None:
         df, note = table
-        parts.extend([f"## {title}", ""])
+        parts.extend([f"{level} {title}", ""])
         if df is not None:
             csv = out / TABLES_DIR / f"{stem}.csv"
             atomic_write(csv, lambda tmp: df.to_csv(tmp, index=False))
             parts.extend([markdown_table(df), "", f"{note} (CSV: `{TABLES_DIR}/{csv.name}`)", ""])
         else:
             parts.extend([f"_{note}_", ""])
+
+    parts += ["## Study", "", *study_record.study_lines(study_run, study_record.backend_setup(study)), ""]
+    section(
+        "Uncertain parameters",
+        "parameters",
+        (
+            study_record.parameter_table(study_run),
+            "As given in [parameters]; units as the backend takes them.",
+        ),
+        level="###",
+    )
+    section(
+        "Methods",
+        "methods",
+        (
+            study_record.method_table(study_run),
+            "Settings as given in [[methods]], then the defaults in effect.",
+        ),
+        level="###",
+    )
 
     section("Runs and computation time (Table III)", "timing", tables.timing_table(study_run))
     section("Failed runs", "failures", tables.failures_table(study_run))
@@ -83,6 +107,12 @@ def write_report(study_run: Any) -> Path:
         "Measured path inside the ellipses", "measured_coverage", tables.measured_coverage_table(study_run)
     )
 
+    section(
+        "Surrogate quality (PCE leave-one-out error)",
+        "surrogate_quality",
+        tables.surrogate_quality_table(study_run),
+    )
+    parts += [line for warning in warnings for line in (f"> {warning}", "")]
     section("Sobol indices at the last time step", "sobol", tables.sobol_table(study_run))
     drawn = False
     for name, run in study_run.methods.items():

@@ -256,6 +256,7 @@ def sobol_table(study_run: Any) -> Table:
     for name, run in study_run.methods.items():
         try:
             first, total = run.result.sobol_first(), run.result.sobol_total()
+            loo = run.result.loo_error()
         except UnsupportedQuery:
             continue
         for output in first.data_vars:
@@ -266,6 +267,7 @@ def sobol_table(study_run: Any) -> Table:
             if set(f.dims) != {PARAMETER}:
                 continue
             label = f"{output}[{wheel}]" if wheel else str(output)
+            error = float(_final(loo[output], wheel))
             for parameter in f[PARAMETER].values:
                 rows.append(
                     {
@@ -274,11 +276,15 @@ def sobol_table(study_run: Any) -> Table:
                         "parameter": str(parameter),
                         "first": float(f.sel({PARAMETER: parameter})),
                         "total": float(t.sel({PARAMETER: parameter})),
+                        "LOO error of the PCE": error,
                     }
                 )
     if not rows:
         return None, "Sobol indices omitted: no PCE method in the study."
-    return pd.DataFrame(rows), "At the last time step; NaN for an output that does not vary."
+    return pd.DataFrame(rows), (
+        f"At the last time step; NaN for an output that does not vary. Indices of a PCE whose LOO error "
+        f"exceeds {LOO_LIMIT:g} are unreliable."
+    )
 
 
 def failures_table(study_run: Any) -> Table:
@@ -291,3 +297,103 @@ def failures_table(study_run: Any) -> Table:
     if not rows:
         return None, "Every run succeeded."
     return pd.DataFrame(rows), "Failed runs are left out of the statistics."
+
+
+#: A PCE whose relative leave-one-out error exceeds this misses over 10 % of the output's variance.
+LOO_LIMIT = 0.1
+
+
+def _labelled(da: xr.DataArray) -> list[tuple[str, str | None, xr.DataArray]]:
+    """``(label, wheel, values)`` for the output itself, or for each of its wheels."""
+    if WHEEL not in da.dims:
+        return [("", None, da)]
+    return [(f"[{w}]", str(w), da.sel({WHEEL: w})) for w in da[WHEEL].values]
+
+
+def _worst(da: xr.DataArray) -> float:
+    """The largest finite value of ``da`` (NaN marks a step where the output does not vary)."""
+    values = np.asarray(da.values, dtype=float)
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else math.nan
+
+
+def surrogate_quality(study_run: Any) -> pd.DataFrame | None:
+    """Leave-one-out error of every PCE method and output, with the fitted degree and terms.
+
+    ``LOO error`` is the value ``summary.json`` holds (:meth:`uqmob.results.Result.loo_error`
+    at the last time step, relative to the output's variance); ``worst LOO error`` is the
+    largest over the time steps.
+    """
+    rows = []
+    for name, run in study_run.methods.items():
+        try:
+            loo = run.result.loo_error()
+            kept, degree = run.result.kept_terms(), run.result.degree()
+        except UnsupportedQuery:
+            continue
+        candidates = int(kept.attrs.get("n_candidates", kept.sizes.get("term", 0)))
+        for output in loo.data_vars:
+            n_kept = kept[output].sum("term")
+            for label, wheel, values in _labelled(loo[output]):
+                last = _final(values)
+                if last.ndim:  # other dims: not tabulated
+                    continue
+                terms = _final(n_kept, wheel)
+                rows.append(
+                    {
+                        "method": name,
+                        "output": f"{output}{label}",
+                        "LOO error": float(last),
+                        "worst LOO error": _worst(values),
+                        "degree": int(degree[output]),
+                        "terms kept": int(terms) if terms.ndim == 0 else int(terms.max()),
+                        "candidate terms": candidates,
+                        "successful runs": run.n_runs - run.failed_runs,
+                    }
+                )
+    return pd.DataFrame(rows) if rows else None
+
+
+def surrogate_quality_table(study_run: Any) -> Table:
+    """:func:`surrogate_quality` as a report table, or a note when no method is a PCE."""
+    df = surrogate_quality(study_run)
+    if df is None:
+        return None, "No PCE method in the study: no surrogate to judge."
+    same = (df["LOO error"] == df["worst LOO error"]) | df["worst LOO error"].isna()
+    if same.all():
+        df = df.drop(columns="worst LOO error")
+    note = (
+        "Relative leave-one-out (LOO) error of each PCE: the mean squared error in predicting each run "
+        "from a fit without it, divided by the output's variance, at the last time step"
+        + ("; worst LOO error is the largest over time" if "worst LOO error" in df.columns else "")
+        + f". Below {LOO_LIMIT:g} the surrogate is trustworthy; above 1 it predicts worse than the mean. "
+        "NaN: the output does not vary."
+    )
+    return df, note
+
+
+def surrogate_warnings(study_run: Any) -> list[str]:
+    """One warning line per PCE method with an output whose LOO error exceeds :data:`LOO_LIMIT`."""
+    df = surrogate_quality(study_run)
+    if df is None:
+        return []
+    lines = []
+    worst = df["worst LOO error"].fillna(-np.inf)
+    for name, rows in df[worst > LOO_LIMIT].groupby("method", sort=False):
+        errors = ", ".join(
+            f"{output} {value:.3g}"
+            for output, value in zip(rows["output"], rows["worst LOO error"], strict=True)
+        )
+        largest = float(rows["worst LOO error"].max())
+        meaning = (
+            "above 1: it predicts left-out runs worse than the output's mean does"
+            if largest > 1
+            else f"above {LOO_LIMIT:g}: it misses over {LOO_LIMIT:.0%} of their variance on left-out runs"
+        )
+        run = study_run.methods[name]
+        lines.append(
+            f"**Warning:** the PCE `{name}` (degree {int(rows['degree'].max())}, "
+            f"{run.n_runs - run.failed_runs} runs) fits poorly — LOO error {errors} ({meaning}). "
+            "The statistics and Sobol indices of these outputs are unreliable; raise the order or the runs."
+        )
+    return lines
