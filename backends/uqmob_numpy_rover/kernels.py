@@ -252,6 +252,22 @@ def _contact(raw, slip, h, vz, damping, forces):  # type: ignore[no-untyped-def]
     return in_contact, pulls
 
 
+@numba.njit(cache=True, inline="always")
+def _secant_along_sliding(jac, f, vx, vy):  # type: ignore[no-untyped-def]
+    """A stopped wheel's horizontal Jacobian, made the secant through rest along its sliding velocity.
+
+    :func:`~uqmob_numpy_rover.wheel_contact.secant_along_sliding` for one wheel: ``jac`` (4, 5)
+    over ``(vx, vy, vz, rim, h)``, ``f`` its forces.
+    """
+    v2 = vx * vx + vy * vy
+    if v2 == 0.0 or f[0] * vx + f[1] * vy >= 0.0:
+        return
+    for a in (0, 1, 3):
+        change = (f[a] - (jac[a, 0] * vx + jac[a, 1] * vy)) / v2
+        jac[a, 0] += change * vx
+        jac[a, 1] += change * vy
+
+
 @numba.njit(cache=True)
 def _wheel_loads_rows(
     lo, hi, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
@@ -364,6 +380,8 @@ def _wheel_loads_rows(
             if pulls:
                 for b in range(5):
                     jac[2, b] = 0.0
+            if wheel_speed[k] == 0.0:
+                _secant_along_sliding(jac, f, local[0], local[1])
             # d f / d u = jac[:, :4] @ rows; the sinkage follows the normal row: d h / d x = -normal.
             for a in range(4):
                 for l in range(6):

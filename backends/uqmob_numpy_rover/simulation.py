@@ -126,8 +126,9 @@ class RoverSystem:
         #: The method in use: "analytic" or "finite-difference".
         self.jacobian_method = "finite-difference" if derivatives is None else "analytic"
         self.contact = WheelContact(
-            model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model, derivatives
-        )
+            model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model, derivatives,
+            stopped=np.broadcast_to(drive.wheel_speed, (4,)) == 0.0,
+        )  # fmt: skip
         self.static_sinkage = self._static_sinkage()
         stiffness = self._normal_stiffness(self.static_sinkage)
         quarter_mass = self.props.mass[:, None] / 4.0

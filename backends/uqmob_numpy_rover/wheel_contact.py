@@ -25,6 +25,19 @@ perturbed copies); either way they are chained analytically to ``q``. They may c
 cheaper instance of the model (``jacobian_model``, e.g. fewer quadrature nodes): the linearisation
 only has to be close for the step to be stable, while the forces themselves always come from
 ``model``.
+
+Stopped wheels: the horizontal force of a wheel whose joint stands still (``stopped``) is
+friction-like: it opposes the sliding velocity, has its full size above the creep speed and fades
+to zero at rest over ``creep_speed``. Its tangent derivative along the sliding velocity is zero
+above the creep speed (the slip ratio sits at -1, the slip angle barely changes), so a linearly
+implicit step there is an explicit one, and at the default step it overshoots the 1 mm/s fade by
+centimetres per second: a parked rover chattered sideways and slid 15 cm in 3 s down the 10 deg
+slope, and a gentle push on flat ground gained energy. :func:`secant_along_sliding` replaces that
+derivative by the secant through rest (``J v = f`` along the sliding velocity ``v``; the tangent
+across it is kept), whenever the force dissipates. The step then shrinks the sliding speed toward
+zero without crossing it, as an implicit step of friction should; the forces, and so the fixed
+points of the scheme, are unchanged. A driven wheel's force at rest is its traction, not zero, so
+the secant through rest does not apply to it.
 """
 
 from __future__ import annotations
@@ -84,6 +97,9 @@ class WheelContact:
         Exact forces and derivatives of the Jacobian model for wheel states of shape (n, 4) (see
         :func:`uqmob_terramechanics.protocol.exact_force_derivatives`); default: forward
         differences.
+    stopped : ndarray of bool, optional
+        The wheels whose joints are commanded to stand still, broadcastable to ``(n, 4)``; their
+        Jacobians get :func:`secant_along_sliding`. Default: none.
     """
 
     def __init__(
@@ -95,8 +111,10 @@ class WheelContact:
         creep_speed: float = DEFAULT_CREEP_SPEED,
         jacobian_model: TerrainModel | None = None,
         derivatives: ForceDerivatives | None = None,
+        stopped: npt.ArrayLike = False,
     ) -> None:
         self.model = model
+        self.stopped = np.asarray(stopped, dtype=bool)
         self.jacobian_model = jacobian_model
         self.derivatives = derivatives
         self.soil = soil
@@ -189,4 +207,37 @@ class WheelContact:
             jac[..., 4] = factor * d_h
             jac[..., 2, 2] = np.where(in_contact, -self.damping, 0.0) * np.ones_like(s)
             jac[..., 2, :] = np.where(pulls[..., None], 0.0, jac[..., 2, :])
+            if self.stopped.any():
+                secant_along_sliding(jac, forces, vx, vy, np.broadcast_to(self.stopped, s.shape))
         return ContactResult(forces=forces, jacobian=jac, slip_ratio=s, slip_angle=beta)
+
+
+def secant_along_sliding(jacobian: Array, forces: Array, vx: Array, vy: Array, wheels: Array) -> None:
+    """Make ``jacobian`` the secant through rest along each selected wheel's sliding velocity, in place.
+
+    For the wheels in ``wheels`` (bool, shape (...)) that slide (``v = (vx, vy) != 0``) against a
+    dissipating horizontal force (``fx vx + fy vy < 0``), the derivatives of ``fx``, ``fy`` and the
+    torque along ``v`` become ``f / |v|`` (so that ``J v = f``); across ``v`` they are kept. See the
+    module docstring (stopped wheels) for why.
+
+    Examples
+    --------
+    A wheel sliding at 5 cm/s against a saturated 6 N, whose tangent along the slide is zero:
+
+    >>> jac = np.zeros((1, 4, 5))
+    >>> forces = np.array([[-6.0, 0.0, 30.0, -0.2]])
+    >>> secant_along_sliding(jac, forces, np.array([0.05]), np.array([0.0]), np.array([True]))
+    >>> jac[0, :, 0].round(9).tolist()  # d (fx, fy, fz, torque) / d vx, per m/s
+    [-120.0, 0.0, 0.0, -4.0]
+    """
+    v2 = vx * vx + vy * vy
+    use = wheels & (v2 > 0.0) & (forces[..., 0] * vx + forces[..., 1] * vy < 0.0)
+    if not use.any():
+        return
+    safe = np.where(use, v2, 1.0)
+    for a in (0, 1, 3):
+        change = np.where(
+            use, (forces[..., a] - (jacobian[..., a, 0] * vx + jacobian[..., a, 1] * vy)) / safe, 0.0
+        )
+        jacobian[..., a, 0] += change * vx
+        jacobian[..., a, 1] += change * vy

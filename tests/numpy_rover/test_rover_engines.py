@@ -87,6 +87,7 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
     [
         ({"slope_deg": 10.0, "steering_deg": [8.0, 8.0, 0.0, 0.0]}, None),
         ({"soil": "toyoura-sand", "slope_deg": 20.0, "heading_deg": 30.0}, {}),  # force-model Jacobians
+        ({"slope_deg": 10.0, "wheel_speed_rad_s": [0.0, 0.3, 0.0, 0.3]}, None),  # two stopped wheels
     ],
 )
 @pytest.mark.parametrize(("method", "jacobian_rtol"), [("analytic", 1e-12), ("finite-difference", 1e-9)])
