@@ -37,7 +37,9 @@ import inspect
 import json
 import math
 import platform
+import re
 import time
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -48,7 +50,7 @@ from typing import Any, Protocol
 import numpy as np
 import xarray as xr
 
-from uqmob.contract import SAMPLE, STATUS, WHEEL, contract_problems, failure_reasons
+from uqmob.contract import OK, SAMPLE, STATUS, WHEEL, contract_problems, failure_reasons
 from uqmob.errors import SimulationError, StudyError, UserInputError, did_you_mean
 from uqmob.executors import Executor, SerialExecutor
 from uqmob.store import (
@@ -348,6 +350,25 @@ def run_study(
     return study_run
 
 
+def most_common_failures(reasons: list[str], shown: int = 3) -> str:
+    """``"; why: 'diverged ...' (12 runs), ..."`` for the commonest reasons a run failed, or ``""``.
+
+    Times are left out of the grouping, so that runs failing the same way at different moments
+    count together.
+
+    Examples
+    --------
+    >>> most_common_failures(["ok", "stuck at t = 1.0 s", "stuck at t = 2.5 s", "diverged at t = 3.0 s"])
+    "; why: 'stuck' (2 runs), 'diverged' (1 run)"
+    """
+    failed = [re.sub(r" at t = [^ ]+ s", "", r) for r in reasons if r != OK]
+    if not failed:
+        return ""
+    counts = Counter(failed).most_common(shown)
+    listed = ", ".join(f"{reason!r} ({n} run{'s' if n != 1 else ''})" for reason, n in counts)
+    return f"; why: {listed}"
+
+
 def _analyze_method(
     study: Study, spec: Any, method: Any, design: xr.Dataset, runs: xr.Dataset, reused: int, t0: float
 ) -> MethodRun:
@@ -356,11 +377,12 @@ def _analyze_method(
     if not has_outputs(runs):
         reasons = sorted(set(np.asarray(runs[STATUS].values, dtype=str)))
         raise SimulationError(f"method {spec.name!r}: all {keys_n} runs failed: {'; '.join(reasons[:3])}")
-    runs[STATUS] = (SAMPLE, np.array(failure_reasons(runs.drop_vars(list(BOOKKEEPING))), dtype=object))
+    reasons = failure_reasons(runs.drop_vars(list(BOOKKEEPING)))
+    runs[STATUS] = (SAMPLE, np.array(reasons, dtype=object))
     try:
         result = method.analyze(design, analysis_outputs(study, runs))
     except SimulationError as exc:
-        raise SimulationError(f"method {spec.name!r}: {exc}") from exc
+        raise SimulationError(f"method {spec.name!r}: {exc}{most_common_failures(reasons)}") from exc
     return MethodRun(
         spec.name, spec.kind, spec.settings(), design, runs, result, reused, time.perf_counter() - t0
     )

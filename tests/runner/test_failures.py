@@ -67,3 +67,23 @@ def test_a_method_with_too_few_successes_fails_the_run(plugins, tmp_path):
 
     with pytest.raises(SimulationError, match=r"method .mc.: all 4 runs failed: ValueError: x1 > 2"):
         run_study(study, tmp_path / "out", report=False)
+
+
+def test_a_method_that_cannot_fit_says_why_its_runs_failed(plugins, tmp_path):
+    """Runs that returned outputs but all failed (a status each): the message names the commonest reason."""
+    text = ishigami_study(
+        backend="test-flaky", methods=('\n[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 6\n',)
+    )
+    pi_range = "lower = -3.141592653589793\nupper = 3.141592653589793"
+    text = text.replace(pi_range, "lower = 0.0\nupper = 1.0", 1)  # x1: no ValueError
+    head, x3 = text.split("[parameters.x3]", 1)
+    study = parse_study(
+        head + "[parameters.x3]" + x3.replace(pi_range, "lower = 2.85\nupper = 3.1", 1), "d.toml"
+    )
+    from uqmob.errors import SimulationError
+
+    with pytest.raises(SimulationError) as info:
+        run_study(study, tmp_path / "out", report=False)
+    message = str(info.value)
+    assert "only 0 of 6 runs succeeded" in message and "why: 'diverged' (6 runs)" in message, message
+    assert "why: 'diverged' (6 runs)" in read_summary(tmp_path / "out")["methods"]["mc"]["error"]
