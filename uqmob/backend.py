@@ -16,6 +16,10 @@ A backend
   backend whose cost per batch hardly grows with its size wants large ones. The runner then cuts each
   method's runs into batches of at most that size, as equal as possible (else about 8 batches of 32 to
   64 runs); ``--batch-size`` still overrides both.
+- may offer ``warm_up(scenario)``: a cheap call that gets the backend ready (a compiled backend
+  compiles its kernels, which can take a minute on first use). The runner calls it once, before
+  the first batch it has to run and outside every method's timing, so that the first method's
+  time (the paper's Table III) is not the compiler's.
 
 Subclass :class:`BaseBackend` for the checks every backend needs, or wrap a plain one-sample
 function with :func:`function_backend`.

@@ -38,6 +38,7 @@ import json
 import math
 import platform
 import re
+import threading
 import time
 from collections import Counter
 from collections.abc import Mapping, Sequence
@@ -229,6 +230,34 @@ def preferred_batch_size(backend: Any) -> int | None:
     return value if isinstance(value, int) and not isinstance(value, bool) and value >= 1 else None
 
 
+#: A warm-up that takes longer than this says what is going on.
+WARM_UP_NOTE_AFTER_S = 2.0
+
+
+def warm_up_backend(backend: Any, scenario: Mapping[str, Any], progress: Any | None = None) -> float:
+    """Call the backend's optional ``warm_up(scenario)`` (see :mod:`uqmob.backend`); its wall time [s].
+
+    If it takes more than :data:`WARM_UP_NOTE_AFTER_S`, ``progress.note`` says so while it runs.
+    """
+    warm_up = getattr(backend, "warm_up", None)
+    if not callable(warm_up):
+        return 0.0
+    name = getattr(backend, "name", type(backend).__name__)
+    timer = None
+    if progress is not None and hasattr(progress, "note"):
+        message = f"preparing {name} (compiling its kernels on first use; not counted in the method times)"
+        timer = threading.Timer(WARM_UP_NOTE_AFTER_S, progress.note, args=(message,))
+        timer.daemon = True
+        timer.start()
+    t0 = time.perf_counter()
+    try:
+        warm_up(dict(scenario))
+    finally:
+        if timer is not None:
+            timer.cancel()
+    return time.perf_counter() - t0
+
+
 def run_study(
     study: Study,
     out_dir: str | Path,
@@ -284,6 +313,7 @@ def run_study(
     context = study_run_context(study, backend)
     options_json = canonical_json(dict(study.backend_options))
     outputs_checked = False
+    warmed_up = False
     study_run = StudyRun(study, out, executor=executor.describe())
 
     for spec in study.methods:
@@ -292,6 +322,10 @@ def run_study(
         design = method.design(spec.design_seed(study.seed))
         keys = run_keys(context, design)
         done = cache.available(keys)
+        if not warmed_up and any(k not in done for k in keys):
+            # outside the method's time; process workers then load the kernels numba cached on disk
+            t0 += warm_up_backend(backend, study.scenario, progress)
+            warmed_up = True
         retried = len(cache.failed(keys))
         if retried and progress is not None and hasattr(progress, "note"):
             progress.note(f"{spec.name}: {retried} failed runs retried")

@@ -15,6 +15,7 @@ import xarray as xr
 
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError, did_you_mean
+from uqmob_numpy_rover.kernels import PARALLEL_MIN_SAMPLES
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.rover_backend import (
     DEFAULT_TERRAIN_OPTIONS,
@@ -91,6 +92,8 @@ class NumpyRover(RoverBackend):
     #: batches of 63, 11.9 s in 125, 9.9 s in 250 and 8.8 s in one of 500 (2 numba threads); 256
     #: keeps most of that gain and still gives a long study several batches to resume from.
     preferred_batch_size = 256
+    #: A single sample and a batch large enough for numba's threads run different kernels.
+    WARM_UP_BATCHES = (1, 2 * PARALLEL_MIN_SAMPLES)
 
     def __init__(
         self,

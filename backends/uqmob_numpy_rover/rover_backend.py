@@ -237,6 +237,33 @@ class RoverBackend(BaseBackend):
             return np.asarray(inputs[SAMPLE].values)
         return np.arange(inputs.sizes[SAMPLE])
 
+    #: Batch sizes of :meth:`warm_up`'s runs: each compiles the kernels a batch of that size uses.
+    WARM_UP_BATCHES: tuple[int, ...] = (1,)
+
+    def warm_up(self, scenario: Mapping[str, Any] | None = None) -> None:
+        """Run one step of the scenario so that numba's kernels are compiled before any timing.
+
+        numba compiles them on first use (about a minute after installing) and caches them on
+        disk, so worker processes started later load them instead. A scenario this backend would
+        reject is left for the real run to report.
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> NumpyRover().warm_up({"soil": "toyoura-sand"})
+        """
+        try:
+            dt = parse_scenario(self.resolve_scenario(scenario)).dt_s
+        except UserInputError:
+            return
+        one_step = {**(scenario or {}), "duration_s": dt, "output_interval_s": dt}
+        for n in self.WARM_UP_BATCHES:
+            self.simulate(self.nominal_batch(n), one_step)
+
+    def nominal_batch(self, n: int) -> xr.Dataset:
+        """``n`` samples at the nominal parameters (no uncertain input: every one at its default)."""
+        return xr.Dataset(coords={SAMPLE: np.arange(n)})
+
     def effective_options(self) -> dict[str, Any]:
         """The options in use, defaults merged in (the run cache keys runs on them).
 

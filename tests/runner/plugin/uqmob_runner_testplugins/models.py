@@ -30,6 +30,21 @@ class SlowIshigami(Ishigami):
         return super().simulate(inputs, scenario)
 
 
+class WarmingIshigami(Ishigami):
+    """The Ishigami function with a slow ``warm_up`` that records every call (in ``calls``)."""
+
+    name = "test-warm"
+    description = "Ishigami with a slow warm-up (tests only)"
+    calls: list[dict[str, Any]] = []  # noqa: RUF012 - shared on purpose: the runner builds its own instance
+
+    def __init__(self, warm_up_s: float = 0.5) -> None:
+        self.warm_up_s = float(warm_up_s)
+
+    def warm_up(self, scenario: Mapping[str, Any]) -> None:
+        time.sleep(self.warm_up_s)
+        WarmingIshigami.calls.append(dict(scenario))
+
+
 class FlakyIshigami(Ishigami):
     """The Ishigami function failing in three ways for known regions of the inputs.
 
