@@ -108,18 +108,21 @@ def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str
 NOT_SET = "(not set)"
 
 
-def study_differences(study_runs: Sequence[Any], names: Sequence[str]) -> tuple[pd.DataFrame, str]:
+def study_differences(
+    study_runs: Sequence[Any], names: Sequence[str], methods: Sequence[str] | None = None
+) -> tuple[pd.DataFrame, str]:
     """What differs between the studies' setups: one row per key whose values are not all equal.
 
     The setups are :func:`uqmob.report.study_record.setup_items`: backend, its options and the
     scenario, in effect when every study's backend can be asked (else as given), each parameter's
-    definition, the seed and each method's settings. ``names`` head the study columns. Returns
-    the table (empty when nothing differs) and how the options and scenario were compared.
+    definition, the seed and the settings of each method (of ``methods``: those compared).
+    ``names`` head the study columns. Returns the table (empty when nothing differs) and how the
+    options and scenario were compared.
     """
     setups = [study_record.backend_setup(r.study) for r in study_runs]
     complete = all(s.options is not None and s.scenario is not None for s in setups)
     items = [
-        study_record.setup_items(run, setup if complete else None)
+        study_record.setup_items(run, setup if complete else None, methods)
         for run, setup in zip(study_runs, setups, strict=True)
     ]
     keys = list(dict.fromkeys(key for item in items for key in item))
@@ -196,12 +199,12 @@ def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
             f"- `{d}`: study `{run.study.name}` on backend `{run.study.backend}`, seed {run.study.seed}"
         )
     parts += ["", f"Methods in all of them: {', '.join(f'`{m}`' for m in methods)}.", ""]
-    differences, how = study_differences(study_runs, [str(d) for d in dirs])
+    differences, how = study_differences(study_runs, [str(d) for d in dirs], methods)
     parts += ["## What differs between the studies", ""]
     if differences.empty:
         (out / TABLES_DIR / "compare_differences.csv").unlink(missing_ok=True)  # of an earlier comparison
         parts += [
-            "Same backend, backend options, scenario, parameters, seed and method settings: "
+            "Same backend, backend options, scenario, parameters, seed and settings of the compared methods: "
             f"a like-for-like comparison ({how}).",
             "",
         ]

@@ -9,7 +9,7 @@ installed.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -200,12 +200,17 @@ def parameter_text(definition: Mapping[str, Any], units: str = "") -> str:
     return f"{distribution}({numbers_text(definition)})" + (f" [{units}]" if units else "")
 
 
-def setup_items(study_run: Any, setup: BackendSetup | None = None) -> dict[tuple[str, str], str]:
+def setup_items(
+    study_run: Any, setup: BackendSetup | None = None, methods: Sequence[str] | None = None
+) -> dict[tuple[str, str], str]:
     """Everything that defines what a study simulated, flattened to ``{(what, key): value text}``.
 
     The backend name, its options and the scenario (those in effect when ``setup`` has them,
-    else as given), every parameter's definition, the seed, and each method's kind and settings.
+    else as given), every parameter's definition, the seed, and the kind and settings in effect
+    (defaults filled in) of each method, or of those named in ``methods``.
     """
+    from uqmob.methods import resolve_settings
+
     study = study_run.study
     options = setup.options if setup is not None and setup.options is not None else study.backend_options
     scenario = setup.scenario if setup is not None and setup.scenario is not None else study.scenario
@@ -217,8 +222,11 @@ def setup_items(study_run: Any, setup: BackendSetup | None = None) -> dict[tuple
         items[("parameter", name)] = parameter_text(definition, units.get(name, ""))
     items[("seed", "")] = str(study.seed)
     for spec in study.methods:
+        if methods is not None and spec.name not in methods:
+            continue
+        settings = resolve_settings(spec.kind, spec.settings())
         items[(f"method {spec.name}", "kind")] = spec.kind
-        items.update({(f"method {spec.name}", str(k)): value_text(v) for k, v in spec.settings().items()})
+        items.update({(f"method {spec.name}", str(k)): value_text(v) for k, v in settings.items()})
     return items
 
 
