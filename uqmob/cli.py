@@ -7,6 +7,8 @@ traceback, on stderr), 1 for a failure while running. See ``docs/cli.md``.
 from __future__ import annotations
 
 import argparse
+import inspect
+import json
 import os
 import sys
 import traceback
@@ -15,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from uqmob.errors import SimulationError, UqmobError, UserInputError
+from uqmob.errors import SimulationError, UqmobError, UserInputError, unknown_name_message
 
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
 
@@ -53,7 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
     validate = sub.add_parser("validate", help="check a study file without running anything")
     validate.add_argument("study", type=Path, metavar="STUDY.toml")
 
-    sub.add_parser("backends", help="list installed backends")
+    backends = sub.add_parser(
+        "backends", help="list installed backends, or describe one: its options, scenario keys, parameters"
+    )
+    backends.add_argument("name", nargs="?", metavar="NAME", help="a backend to describe")
 
     report = sub.add_parser("report", help="regenerate DIR/summary.json and DIR/report.md from the store")
     report.add_argument("dir", type=Path, metavar="DIR")
@@ -86,6 +91,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
+    except BrokenPipeError:  # `uqmob backends numpy-rover | head`: the reader had enough
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return EXIT_OK
     except OSError as exc:  # a path the user gave (or the disk) said no: say which, no traceback
         if os.environ.get("UQMOB_DEBUG") == "1":
             traceback.print_exc()
@@ -124,7 +132,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "validate":
         return _validate(args)
     if args.command == "backends":
-        return _backends()
+        return _describe_backend(args.name) if args.name else _backends()
     if args.command == "run":
         return _run(args)
     if args.command == "report":
@@ -162,6 +170,54 @@ def _backends() -> int:
     width = max((len(n) for n in backends), default=0)
     for name, entry in sorted(backends.items()):
         print(f"{name:{width}s}  {entry.description}  [{entry.distribution}]")
+    return EXIT_OK
+
+
+def _as_toml(value: object) -> str:
+    """A default as a study file writes it (``"text"``, ``true``); ``(none)`` where there is none."""
+    if value is None or value is inspect.Parameter.empty:
+        return "(none)"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    return repr(value)
+
+
+def _describe_backend(name: str) -> int:
+    """What a study can set for backend ``name``: ``[backend]`` options, ``[scenario]`` keys, parameters."""
+    from uqmob.registry import backend_names, get_backend_class
+
+    installed = backend_names()
+    if name not in installed:
+        raise UserInputError(unknown_name_message("backend", name, installed))
+    cls = get_backend_class(name)
+    backend = cls()
+    print(f"{name}: {getattr(cls, 'description', '')}".rstrip())
+    keyword = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+    options = [p for p in inspect.signature(cls).parameters.values() if p.kind in keyword]
+    sections = [
+        ("[backend] options (default)", [(p.name, _as_toml(p.default), "") for p in options]),
+        (
+            "[scenario] keys (default)",
+            [(k.name, _as_toml(k.default), k.description) for k in backend.scenario_keys().values()],
+        ),
+        (
+            "[parameters.NAME] (units, nominal)",
+            [
+                (p.name, f"{p.units or '-'}, {p.nominal:g}", p.description)
+                for p in backend.parameters().values()
+            ],
+        ),
+    ]
+    for title, rows in sections:
+        print(f"\n{title}:")
+        if not rows:
+            print("  (none)")
+        width = max((len(r[0]) for r in rows), default=0)
+        value_width = max((len(r[1]) for r in rows), default=0)
+        for key, value, text in rows:
+            print(f"  {key:{width}s}  {value:{value_width}s}  {text}".rstrip())
     return EXIT_OK
 
 
