@@ -66,3 +66,18 @@ def test_a_bad_units_entry_does_not_hide_the_definitions_problems() -> None:
         "w.toml: [parameters.x1].units = 5: must be a string",
         "w.toml: [parameters.x1]: missing 'std' (a normal needs mean, std)",
     ]
+
+
+def test_a_bad_study_key_does_not_hide_the_scenarios_problems() -> None:
+    """All problems at once: before, a misspelt seed stopped the backend's checks of the scenario."""
+    from pathlib import Path
+
+    demo = (Path(__file__).parents[2] / "studies" / "demo-lunar-quick.toml").read_text()
+    text = demo.replace("seed = 7", "sede = 42").replace('soil = "lunar-simulant"', 'soil = "sand"')
+    text = text.replace("slope_deg = 10.0", "slope_deg = 90.0")
+    found = problems(text)
+    assert "w.toml: [study].seed: missing; required: an integer" in found
+    assert any(p.startswith("w.toml: [study].sede = 42: unknown key (did you mean 'seed'?)") for p in found)
+    # each scenario value on its own line, as a key path
+    assert any(p.startswith("w.toml: [scenario].soil = 'sand': unknown soil preset 'sand'") for p in found)
+    assert "w.toml: [scenario].slope_deg = 90.0: must be a number in [0, 45]" in found

@@ -175,9 +175,19 @@ def parse_study(
     resolved: dict[str, Any] = {}
     parameters = sections.parameters
     not_in_backend: set[str] = set()
-    if check_backend and sections.study is not None and sections.backend is not None:
+    # A bad [study] key (a misspelt seed, say) must not hide the scenario's and parameters'
+    # problems: the backend is checked whenever [study].backend itself is a name.
+    raw_study = raw.get("study")
+    backend_name = (
+        sections.study.backend
+        if sections.study is not None
+        else raw_study.get("backend")
+        if isinstance(raw_study, Mapping)
+        else None
+    )
+    if check_backend and isinstance(backend_name, str) and sections.backend is not None:
         resolved = _check_backend(
-            sections.study.backend, sections.backend, sections.scenario or {}, parameters, source,
+            backend_name, sections.backend, sections.scenario or {}, parameters, source,
             problems, not_in_backend,
         )  # fmt: skip
     # A name the backend lacks is reported once, with its suggestion; the UQ layer checks the rest.
@@ -301,12 +311,14 @@ def _check_backend(
         # the known keys alone, so bad values are reported together with unknown keys
         resolved = dict(resolver(known)) if resolver else known
     except (UserInputError, ValueError, TypeError) as exc:
-        problems.extend(f"{source}: [scenario]: {line}" for line in str(exc).splitlines())
+        problems.extend(
+            f"{source}: {problem}" for line in str(exc).splitlines() for problem in scenario_problems(line)
+        )
     try:
         # nominal values may depend on the scenario; with a broken one, ask for the defaults
         declared = backend.parameters(resolved if resolved and not unknown else None)
     except (UserInputError, ValueError, TypeError) as exc:
-        problems.append(f"{source}: [scenario]: {exc}")
+        problems.extend(f"{source}: {problem}" for problem in scenario_problems(str(exc)))
         return resolved
     for pname, definition in parameters.items():
         if pname not in declared:
@@ -484,6 +496,30 @@ def read_measured_path(path: Path) -> Any:
         row = int(np.flatnonzero(np.diff(table["time"].to_numpy()) <= 0)[0]) + 2
         raise UserInputError(f"row {row}: time does not increase")
     return table[wanted]
+
+
+def scenario_problems(message: str) -> list[str]:
+    """A backend's complaint about scenario values, one key path per problem.
+
+    Backends word them ``"scenario <key> = <value>: <why>"``, several joined by ``"; "``; each
+    becomes ``"[scenario].<key> = <value>: <why>"``. Anything else is kept, under ``[scenario]``.
+
+    Examples
+    --------
+    >>> scenario_problems("scenario slope_deg = 90.0: must be a number in [0, 45]")
+    ['[scenario].slope_deg = 90.0: must be a number in [0, 45]']
+    >>> for line in scenario_problems(
+    ...     "scenario soil = 'sand': unknown preset; allowed: a, b; scenario dt_s = 0: must be > 0"):
+    ...     print(line)
+    [scenario].soil = 'sand': unknown preset; allowed: a, b
+    [scenario].dt_s = 0: must be > 0
+    >>> scenario_problems("numpy-rover: unknown scenario key 'slope'")
+    ["[scenario]: numpy-rover: unknown scenario key 'slope'"]
+    """
+    parts = re.split(r"; (?=scenario \w+ = )", message)
+    if not all(re.match(r"scenario \w+ = ", part) for part in parts):
+        return [f"[scenario]: {message}"]
+    return ["[scenario]." + part.removeprefix("scenario ") for part in parts]
 
 
 def backend_option_problem(backend: str, message: str) -> str:
