@@ -16,6 +16,11 @@ A backend
   backend whose cost per batch hardly grows with its size wants large ones. The runner then cuts each
   method's runs into batches of at most that size, as equal as possible (else about 8 batches of 32 to
   64 runs); ``--batch-size`` still overrides both.
+- may offer ``output_template(scenario) -> Dataset``: what ``simulate`` returns, without samples
+  (every variable with its dims and units, the coordinates of the other dims). ``uqmob validate``
+  then checks ``[analysis].outputs`` and ``.wheel`` against it before anything runs (else only
+  once the first batch is back), and the conformance check ``check_output_template`` holds the
+  declaration to what ``simulate`` really returns.
 - may offer ``warm_up(scenario)``: a cheap call that gets the backend ready (a compiled backend
   compiles its kernels, which can take a minute on first use). The runner calls it once, before
   the first batch it has to run and outside every method's timing, so that the first method's

@@ -152,7 +152,8 @@ def _validate(args: argparse.Namespace) -> int:
     listing = ", ".join(f"{name} ({m.kind}, {m.n_runs} runs)" for name, m in methods.items())
     print(f"{args.study}: valid: study {study.name!r} on backend {study.backend!r}; {runs} runs: {listing}")
     named = [k for k in ("outputs", "wheel") if getattr(study.analysis, k) is not None]
-    if named:
+    declared = callable(getattr(study.make_backend(), "output_template", None))  # checked already
+    if named and not declared:
         # a backend's outputs and wheels are known only from its results, so nothing runs here
         print(
             f"note: [analysis].{' and '.join(named)} are checked against the backend's outputs when "

@@ -51,11 +51,10 @@ from typing import Any, Protocol
 import numpy as np
 import xarray as xr
 
-from uqmob.contract import OK, SAMPLE, STATUS, WHEEL, contract_problems, failure_reasons
-from uqmob.errors import SimulationError, StudyError, UserInputError, did_you_mean
+from uqmob.contract import OK, SAMPLE, STATUS, contract_problems, failure_reasons
+from uqmob.errors import SimulationError, StudyError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
 from uqmob.store import (
-    RUN_KEY,
     RUNS_DIR,
     RunCache,
     canonical_json,
@@ -69,12 +68,11 @@ from uqmob.store import (
     write_method_file,
 )
 from uqmob.study import Study, parse_study
+from uqmob.study.analysis_outputs import BOOKKEEPING, analysis_output_problems
 from uqmob.summary import SUMMARY
 
 MIN_BATCH = 32
 MAX_BATCH = 64
-#: Variables the runner adds to a backend's outputs; they are not outputs of the model.
-BOOKKEEPING = (RUN_KEY, "compute_time_s")
 
 
 class Progress(Protocol):
@@ -529,22 +527,7 @@ def analysis_outputs(study: Study, runs: xr.Dataset) -> xr.Dataset:
 
 def check_outputs(study: Study, outputs: xr.Dataset) -> None:
     """Raise :class:`StudyError` if ``[analysis]`` names outputs or a wheel the backend lacks."""
-    available = [str(v) for v in outputs.data_vars if v not in (STATUS, *BOOKKEEPING)]
-    problems = []
-    for i, name in enumerate(study.analysis.outputs or ()):
-        if name not in available:
-            problems.append(
-                f"{study.source}: [analysis].outputs[{i}] = {name!r}: backend {study.backend!r} has no such "
-                f"output{did_you_mean(name, available)}; outputs: {', '.join(available)}"
-            )
-    wheel = study.analysis.wheel
-    if wheel is not None:
-        wheels = [str(w) for w in outputs[WHEEL].values] if WHEEL in outputs.coords else []
-        if wheel not in wheels:
-            problems.append(
-                f"{study.source}: [analysis].wheel = {wheel!r}: not a wheel of backend {study.backend!r}"
-                f"{did_you_mean(wheel, wheels)}; wheels: {', '.join(wheels) or '(no wheel dim)'}"
-            )
+    problems = analysis_output_problems(study.source, study.backend, study.analysis, outputs)
     if problems:
         raise StudyError(problems)
 

@@ -19,9 +19,11 @@ import xarray as xr
 from uqmob.backend import BaseBackend, ParameterInfo
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
+from uqmob_numpy_rover.outputs import BODY_OUTPUTS, WHEEL_OUTPUTS, rover_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
+from uqmob_numpy_rover.simulation import output_times
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
-from uqmob_numpy_rover.vehicle import Vehicle, vehicle_parameters
+from uqmob_numpy_rover.vehicle import WHEEL_NAMES, Vehicle, vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, get_terrain_model_class, load_terrain_model
 from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
@@ -259,6 +261,26 @@ class RoverBackend(BaseBackend):
         one_step = {**(scenario or {}), "duration_s": dt, "output_interval_s": dt}
         for n in self.WARM_UP_BATCHES:
             self.simulate(self.nominal_batch(n), one_step)
+
+    def output_template(self, scenario: Mapping[str, Any] | None = None) -> xr.Dataset:
+        """What :meth:`simulate` returns under ``scenario``, without samples (the names, dims, units).
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> out = NumpyRover().output_template({"duration_s": 2.0})
+        >>> dict(out.sizes), out["wheel"].values.tolist()[:2], out["fz"].attrs["units"]
+        ({'sample': 0, 'time': 5, 'wheel': 4}, ['front_left', 'front_right'], 'N')
+        """
+        sc = parse_scenario(self.resolve_scenario(scenario))
+        n_out = sc.n_steps // sc.output_every + 1
+        return rover_dataset(
+            np.arange(0),
+            output_times(n_out, sc.output_every, sc.dt_s),
+            {name: np.empty((0, n_out)) for name in BODY_OUTPUTS},
+            {name: np.empty((0, n_out, len(WHEEL_NAMES))) for name in WHEEL_OUTPUTS},
+            [],
+        )
 
     def nominal_batch(self, n: int) -> xr.Dataset:
         """``n`` samples at the nominal parameters (no uncertain input: every one at its default)."""

@@ -136,6 +136,32 @@ class TimeDependsOnBatch(Linear):
         return out.assign_coords(time=[0.0, float(inputs.sizes[SAMPLE])])
 
 
+class Declared(Linear):
+    """Declares its outputs (the optional ``output_template``), correctly."""
+
+    def output_template(self, scenario):
+        empty = np.empty(0)
+        return xr.Dataset(
+            {
+                "y": (SAMPLE, empty, {"units": "m"}),
+                "y_t": ((SAMPLE, "time"), np.empty((0, 2)), {"units": "m"}),
+            },
+            coords={SAMPLE: empty},
+        ).assign({STATUS: (SAMPLE, np.empty(0, dtype=object))})
+
+
+class DeclaresOtherUnits(Declared):
+    def output_template(self, scenario):
+        out = super().output_template(scenario)
+        out["y_t"].attrs["units"] = "mm"
+        return out
+
+
+class DeclaresOtherTimes(Declared):
+    def output_template(self, scenario):
+        return super().output_template(scenario).assign_coords(time=[0.0, 0.5])  # it returns none
+
+
 BROKEN = [
     (NoUnits, "check_output_schema", "variable 'y' has no attrs['units']"),
     (CamelCase, "check_output_schema", "'SlipRatio' is not snake_case"),
@@ -151,11 +177,14 @@ BROKEN = [
     (NoDescription, "check_declares_parameters", "description"),
     (NominalNotANumber, "check_declares_parameters", "a finite nominal"),
     (TimeDependsOnBatch, "check_batch_equals_one_by_one", "coordinate 'time' differs"),
+    (DeclaresOtherUnits, "check_output_template", "'y_t': declared dims ('sample', 'time'), units 'mm'"),
+    (DeclaresOtherTimes, "check_output_template", "the 'time' coordinate declared differs"),
 ]
 
 
 def test_the_reference_backend_passes_every_check() -> None:
     check_backend(Linear())
+    check_backend(Declared())  # with a correct output_template
 
 
 @pytest.mark.parametrize(("cls", "check_name", "says"), BROKEN, ids=[c.__name__ for c, _, _ in BROKEN])

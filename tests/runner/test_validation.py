@@ -215,3 +215,19 @@ def test_run_command_shows_progress_and_then_reuses_every_run(tmp_path, capsys):
 def test_ishigami_scenario_values_are_checked(line, message):
     (problem,) = _problems(ishigami_study(extra=f"[scenario]\n{line}"))
     assert problem == f"s.toml: [scenario]: {message}"
+
+
+def test_analysis_names_are_checked_before_anything_runs_where_the_backend_declares_its_outputs():
+    """numpy-rover offers output_template: a misspelt output or wheel fails validate, not a batch."""
+    path = Path(__file__).parents[2] / "studies" / "demo-lunar-quick.toml"
+    text = path.read_text().replace('wheel = "front_left"', 'wheel = "frontleft"')
+    text = text.replace('"slip_angle"]', '"sinkge"]')
+    found = _problems(text)
+    assert any(
+        p.startswith("s.toml: [analysis].outputs[5] = 'sinkge': backend 'numpy-rover' has no such output")
+        and "(did you mean 'sinkage'?)" in p
+        for p in found
+    ), found
+    assert any("[analysis].wheel = 'frontleft': not a wheel" in p and "'front_left'" in p for p in found), (
+        found
+    )

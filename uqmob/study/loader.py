@@ -24,6 +24,7 @@ from pydantic import ValidationError
 from uqmob.backend import Backend
 from uqmob.contract import is_snake_case
 from uqmob.errors import StudyError, UserInputError, did_you_mean, toml_key, unknown_name_message
+from uqmob.study.analysis_outputs import analysis_output_problems
 from uqmob.study.problems import short_repr, validation_problems
 from uqmob.study.schema import AnalysisSection, MethodSection, StudyFile, StudySection
 
@@ -188,7 +189,7 @@ def parse_study(
     if check_backend and isinstance(backend_name, str) and sections.backend is not None:
         resolved = _check_backend(
             backend_name, sections.backend, sections.scenario or {}, parameters, source,
-            problems, not_in_backend,
+            problems, not_in_backend, sections.analysis,
         )  # fmt: skip
     # A name the backend lacks is reported once, with its suggestion; the UQ layer checks the rest.
     checkable = {k: v for k, v in parameters.items() if k not in not_in_backend}
@@ -269,10 +270,13 @@ def _check_backend(
     source: str,
     problems: list[str],
     not_in_backend: set[str],
+    analysis: AnalysisSection | None = None,
 ) -> dict[str, Any]:
     """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario.
 
     The names in ``parameters`` that the backend does not declare are added to ``not_in_backend``.
+    ``analysis``'s outputs and wheel are checked against the backend's ``output_template``, if it
+    offers one (see :mod:`uqmob.backend`) and the scenario is valid.
     """
     from uqmob.registry import backend_names, get_backend_class, option_problems
 
@@ -314,6 +318,14 @@ def _check_backend(
         problems.extend(
             f"{source}: {problem}" for line in str(exc).splitlines() for problem in scenario_problems(line)
         )
+    template = getattr(backend, "output_template", None)
+    if analysis is not None and callable(template) and resolved and not unknown:
+        try:
+            outputs = template(known)
+        except (UserInputError, ValueError, TypeError) as exc:
+            problems.extend(f"{source}: {problem}" for problem in scenario_problems(str(exc)))
+        else:
+            problems.extend(analysis_output_problems(source, name, analysis, outputs))
     try:
         # nominal values may depend on the scenario; with a broken one, ask for the defaults
         declared = backend.parameters(resolved if resolved and not unknown else None)

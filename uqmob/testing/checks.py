@@ -176,6 +176,42 @@ def check_output_schema(case: BackendCase) -> None:
         raise _fail("check_output_schema", case, "the output must carry the inputs' `sample` coordinate")
 
 
+def check_output_template(case: BackendCase) -> None:
+    """A backend's optional ``output_template`` is what ``simulate`` returns, without samples.
+
+    Same variables with the same dims and units, the same coordinates on every other dim (times,
+    wheel names), and a ``sample`` dim of size 0. Skipped (passes) for a backend without one.
+    """
+    name = "check_output_template"
+    template_of = getattr(case.backend, "output_template", None)
+    if not callable(template_of):
+        return
+    template = template_of(case.scenario)
+    if not isinstance(template, xr.Dataset) or template.sizes.get(SAMPLE, -1) != 0:
+        raise _fail(name, case, "output_template() must return a Dataset whose `sample` dim has size 0")
+    out = case.run()
+    if set(template.data_vars) != set(out.data_vars):
+        raise _fail(
+            name,
+            case,
+            f"variables {sorted(map(str, template.data_vars))} declared, "
+            f"{sorted(map(str, out.data_vars))} returned",
+        )
+    for var in out.data_vars:
+        declared, got = template[var], out[var]
+        if declared.dims != got.dims or declared.attrs.get("units") != got.attrs.get("units"):
+            raise _fail(
+                name,
+                case,
+                f"{var!r}: declared dims {declared.dims}, units {declared.attrs.get('units')!r}; "
+                f"returned {got.dims}, {got.attrs.get('units')!r}",
+            )
+    for dim in sorted(map(str, (set(out.dims) | set(template.dims)) - {SAMPLE})):
+        declared, got = dim in template.coords, dim in out.coords
+        if declared != got or (got and not np.array_equal(template[dim].values, out[dim].values)):
+            raise _fail(name, case, f"the {dim!r} coordinate declared differs from the one returned")
+
+
 def check_finite_at_nominal(case: BackendCase) -> None:
     """Runs at (and near) the nominal inputs succeed with finite outputs."""
     out = case.run()
@@ -298,6 +334,7 @@ def check_rejects_unknown_scenario_key(case: BackendCase) -> None:
 ALL_CHECKS: tuple[Callable[[BackendCase], None], ...] = (
     check_declares_parameters,
     check_output_schema,
+    check_output_template,
     check_finite_at_nominal,
     check_deterministic,
     check_inputs_not_mutated,
