@@ -182,6 +182,8 @@ def _as_toml(value: object) -> str:
         return "true" if value else "false"
     if isinstance(value, str):
         return json.dumps(value)
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_as_toml(v)}" for k, v in value.items()) + "}" if value else "{}"
     return repr(value)
 
 
@@ -195,10 +197,16 @@ def _describe_backend(name: str) -> int:
     cls = get_backend_class(name)
     backend = cls()
     print(f"{name}: {getattr(cls, 'description', '')}".rstrip())
+    # the defaults in effect where the backend says (a rover's terrain options), else the signature's
+    effective = getattr(backend, "effective_options", None)
+    in_effect = dict(effective()) if callable(effective) else {}
     keyword = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
     options = [p for p in inspect.signature(cls).parameters.values() if p.kind in keyword]
     sections = [
-        ("[backend] options (default)", [(p.name, _as_toml(p.default), "") for p in options]),
+        (
+            "[backend] options (default)",
+            [(p.name, _as_toml(in_effect.get(p.name, p.default)), "") for p in options],
+        ),
         (
             "[scenario] keys (default)",
             [(k.name, _as_toml(k.default), k.description) for k in backend.scenario_keys().values()],

@@ -15,7 +15,9 @@ def test_describe_a_backend_lists_its_options_scenario_keys_and_parameters(capsy
     lines = text.splitlines()
     assert lines[0].startswith("numpy-rover: ")
     assert any(line.split() == ["terrain_model", '"ishigami-wheel"'] for line in lines)  # as TOML writes it
-    assert any(line.split()[:2] == ["terrain_options", "(none)"] for line in lines)
+    # the defaults in effect (effective_options), not the constructor's None
+    row = next(line for line in lines if line.split()[:1] == ["terrain_options"])
+    assert "nodes = 6" in row and row.strip().endswith("}"), row
     for key in rover.scenario_keys():
         assert any(line.split()[:1] == [key] for line in lines), key
     for name, info in rover.parameters().items():
