@@ -212,13 +212,18 @@ class WheelContact:
         return ContactResult(forces=forces, jacobian=jac, slip_ratio=s, slip_angle=beta)
 
 
-def secant_along_sliding(jacobian: Array, forces: Array, vx: Array, vy: Array, wheels: Array) -> None:
+def secant_along_sliding(
+    jacobian: Array, forces: Array, vx: Array, vy: Array, wheels: npt.NDArray[np.bool_]
+) -> None:
     """Make ``jacobian`` the secant through rest along each selected wheel's sliding velocity, in place.
 
     For the wheels in ``wheels`` (bool, shape (...)) that slide (``v = (vx, vy) != 0``) against a
     dissipating horizontal force (``fx vx + fy vy < 0``), the derivatives of ``fx``, ``fy`` and the
     torque along ``v`` become ``f / |v|`` (so that ``J v = f``); across ``v`` they are kept. See the
-    module docstring (stopped wheels) for why.
+    module docstring (stopped wheels) for why. The line through rest is exact for a joint that
+    stands still on a body that does not turn; a body rotation about the axle gives the rim a
+    little speed, and then the force at ``v = 0`` is small but not zero: the secant is still a
+    stable linearisation there, only not the exact one.
 
     Examples
     --------

@@ -207,8 +207,8 @@ def check_output_template(case: BackendCase) -> None:
                 f"returned {got.dims}, {got.attrs.get('units')!r}",
             )
     for dim in sorted(map(str, (set(out.dims) | set(template.dims)) - {SAMPLE})):
-        declared, got = dim in template.coords, dim in out.coords
-        if declared != got or (got and not np.array_equal(template[dim].values, out[dim].values)):
+        has_declared, has_got = dim in template.coords, dim in out.coords
+        if has_declared != has_got or (has_got and not np.array_equal(template[dim].values, out[dim].values)):
             raise _fail(name, case, f"the {dim!r} coordinate declared differs from the one returned")
 
 
