@@ -142,7 +142,8 @@ def run_traverse(
             status = failure_status(problem, (k + 1) * step)
             break
     if status == OK:
-        status = stuck_reasons(record.slip_ratio[None], drive.wheel_speed)[0] or OK
+        reasons = stuck_reasons(record.position[None], record.angles[None, :, 2], drive, radius, every * step)
+        status = reasons[0] or OK
     joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=client)
     final = RoverState(
         body.position[None],

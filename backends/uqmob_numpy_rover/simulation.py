@@ -41,8 +41,8 @@ OK = "ok"
 MAX_SPEED = 5.0  # m/s, |v| of the centre of mass (the rover drives at about 0.01 m/s)
 MAX_ANGULAR_SPEED = 20.0  # rad/s
 MAX_TILT_DEG = 60.0  # angle between the body's up axis and the terrain normal
-#: A rover is stuck when its wheels advance at less than this fraction of their rim speed (slip
-#: ratio above 0.95) over most of the last quarter of the run (:func:`stuck_reasons`).
+#: A rover is stuck when it makes headway at less than this fraction of its wheels' rim speed
+#: over the last quarter of the run (:func:`stuck_reasons`).
 STUCK_SPEED_FRACTION = 0.05
 #: What the divergence check caught, added to a "diverged at t = ..." status: a numerical blow-up
 #: and a rover sliding away down a slope its wheels cannot hold look alike to it.
@@ -273,7 +273,7 @@ def run(
     status = [OK] * n
     if system.engine == "numba":
         final = _run_compiled(system, n_steps, every, dt, jacobian_interval, state, rec, alive, status)
-        _flag_stuck(status, rec, system)
+        _flag_stuck(status, rec, system, dt * every)
         return rec.trajectory(output_times(n_out, every, dt), status, final)
     linear: Linearisation | None = None
     wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
@@ -299,7 +299,7 @@ def run(
         tipped = alive & (_tilt_deg(new, system.slope) > MAX_TILT_DEG)
         _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
         state = new if alive.all() else new.select(alive, state)
-    _flag_stuck(status, rec, system)
+    _flag_stuck(status, rec, system, dt * every)
     return rec.trajectory(output_times(n_out, every, dt), status, state)
 
 
@@ -457,49 +457,64 @@ def output_times(n_out: int, every: int, dt: float) -> Array:
     return np.round(np.arange(n_out, dtype=np.float64) * every * dt, 9)
 
 
-def stuck_reasons(slip_ratio: Array, wheel_speed: Array) -> list[str]:
-    """Why each sample counts as stuck ('' if it does not), from its recorded slip ratios.
+def stuck_reasons(position: Array, yaw: Array, drive: Drive, radius: float, interval: float) -> list[str]:
+    """Why each sample counts as stuck ('' if it does not), from its recorded path.
 
-    A sample is stuck when its turning wheels advance, along their own rolling direction, at less
-    than :data:`STUCK_SPEED_FRACTION` of their rim speed over most of the last quarter of the run:
-    a median slip ratio (over those outputs and wheels) above 0.95, which is also the value of a
-    rover that slides backwards (slip ratio clipped at 1). The median, not the mean, so that one
-    glitch (a wheel's joint speed read at a jolt, in Bullet) does not hide a stuck rover. Judged per
-    wheel, not by the body's motion, so a rover that turns, crabs or spins in place as commanded is
-    not stuck, and one sliding sideways or back is.
+    A sample is stuck when, over the last quarter of the run, it made headway at less than
+    :data:`STUCK_SPEED_FRACTION` of its wheels' rim speed: headway is the horizontal motion along
+    the direction the wheels drive it, the body's heading (its yaw) turned by the mean steering
+    angle and reversed when the wheels turn backwards. So a rover sliding backwards (at any speed)
+    or only sideways is stuck, and one that turns or crabs as commanded is not; one that spins in
+    place (no mean steering, no headway) is reported stuck.
 
     Parameters
     ----------
-    slip_ratio : (n, t, 4)
-        The recorded slip ratios (NaN after a failure: those samples are not judged).
-    wheel_speed : (4,)
-        The commanded joint speeds [rad/s]; wheels standing still are not judged.
+    position : (n, t, 3)
+        The recorded centre of mass [m] (NaN after a failure: those samples are not judged).
+    yaw : (n, t)
+        The recorded yaw [rad].
+    drive : Drive
+        The wheels' commands; a rover whose wheels stand still is not judged.
+    radius : float
+        Wheel radius [m].
+    interval : float
+        Time between outputs [s].
 
     Examples
     --------
-    >>> slip = np.stack([np.full((8, 4), 0.3), np.full((8, 4), 1.0)])
-    >>> stuck_reasons(slip, np.full(4, 0.3))
-    ['', 'stuck: the wheels advanced at 0 % of their rim speed over the last quarter of the run']
+    >>> t = np.arange(9) * 0.5
+    >>> forward = np.stack([0.01 * t, 0 * t, 0 * t], -1)  # 1 cm/s along the heading
+    >>> path = np.stack([forward, -forward])  # and the same speed backwards
+    >>> drive = Drive(np.full(4, 0.3), np.zeros(4))
+    >>> stuck_reasons(path, np.zeros((2, 9)), drive, 0.055, 0.5)[1]
+    'stuck: headway -61 % of the rim speed over the last quarter of the run'
+    >>> stuck_reasons(path, np.zeros((2, 9)), drive, 0.055, 0.5)[0]
+    ''
     """
-    turning = np.abs(np.asarray(wheel_speed)) > 0.0
-    n_out = slip_ratio.shape[1]
+    n, n_out = position.shape[:2]
+    speeds = np.asarray(drive.wheel_speed, dtype=np.float64)
+    rim = radius * float(np.mean(np.abs(speeds)))
     first = (3 * (n_out - 1)) // 4
-    if not turning.any() or n_out - 1 - first < 1:
-        return [""] * slip_ratio.shape[0]
+    if rim == 0.0 or n_out - 1 - first < 1:
+        return [""] * n
+    sense = 1.0 if np.mean(speeds) >= 0.0 else -1.0
+    direction = yaw[:, first:-1] + float(np.mean(drive.steering))
+    step = np.diff(position[:, first:, :2], axis=1)
+    along = step[..., 0] * np.cos(direction) + step[..., 1] * np.sin(direction)
     with np.errstate(invalid="ignore"):
-        advance = 1.0 - np.median(slip_ratio[:, first:, turning].reshape(len(slip_ratio), -1), axis=1)
+        headway = sense * along.sum(axis=1) / ((n_out - 1 - first) * interval * rim)
     return [
-        f"stuck: the wheels advanced at {100 * max(a, 0.0):.0f} % of their rim speed over the last "
-        "quarter of the run"
-        if a < STUCK_SPEED_FRACTION
+        f"stuck: headway {100 * h:.0f} % of the rim speed over the last quarter of the run"
+        if h < STUCK_SPEED_FRACTION
         else ""
-        for a in advance
+        for h in headway
     ]
 
 
-def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem) -> None:
-    """Mark the samples that ran without failing but whose wheels made no headway (:func:`stuck_reasons`)."""
-    for i, reason in enumerate(stuck_reasons(rec.slip[..., 0], system.drive.wheel_speed)):
+def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem, interval: float) -> None:
+    """Mark the samples that ran without failing but made no headway (:func:`stuck_reasons`)."""
+    reasons = stuck_reasons(rec.position, rec.angles[..., 2], system.drive, system.radius, interval)
+    for i, reason in enumerate(reasons):
         if reason and status[i] == OK:
             status[i] = reason
 

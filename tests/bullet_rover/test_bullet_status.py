@@ -14,12 +14,12 @@ UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0}
 def test_sliding_back_down_the_fall_line_is_stuck_and_a_steep_one_slides_away() -> None:
     """As in numpy-rover (tests/numpy_rover/test_rover_status.py): 3 deg stuck, 10 deg away.
 
-    Bullet's wheel joints jolt at full slip (one output can read a full skid), which the median
-    headway of the stuck rule is robust to.
+    Headway is read from the recorded path, so the jolts of Bullet's wheel joints at full slip
+    (one output can read a full skid) do not matter.
     """
     rover = BulletRover()
     (status,) = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 3.0})["status"].values
-    assert status.startswith("stuck: the wheels advanced at 0 % of their rim speed"), status
+    assert status.startswith("stuck: headway -"), status
     out = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 10.0, "duration_s": 10.0})
     (status,) = out["status"].values
     assert status.startswith("diverged at t = ") and status.endswith(DIVERGED_DETAIL), status

@@ -9,25 +9,34 @@ import xarray as xr
 from uqmob.errors import ParameterError, ScenarioError
 from uqmob_numpy_rover.backend import NumpyRover
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, parse_scenario
-from uqmob_numpy_rover.simulation import DIVERGED_DETAIL, STUCK_SPEED_FRACTION, stuck_reasons
+from uqmob_numpy_rover.simulation import DIVERGED_DETAIL, STUCK_SPEED_FRACTION, Drive, stuck_reasons
 
 NOMINAL = xr.Dataset({"cohesion": ("sample", [8000.0])})
 UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0}
 
 
 def test_a_rover_sliding_back_down_the_fall_line_is_stuck_not_ok(rover: NumpyRover) -> None:
-    """At 3 deg uphill on the lunar simulant the wheels spin (slip 1) and the rover slides back.
+    """Uphill on the lunar simulant the wheels cannot hold 3 deg or more: the rover slides back.
 
     Before, "stuck" asked how far the body moved in any direction, so sliding backwards counted as
-    progress and the run read ``ok``.
+    progress and the run read ``ok``; judged by slip ratio, a slide faster than the rim (slip -1
+    after the mirror) still read ``ok``. Headway along the driven direction catches every case.
     """
-    out = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 3.0})
-    assert out["x"].values[0, -1] < -0.1  # slid back down
-    (status,) = out["status"].values
-    assert status.startswith("stuck: the wheels advanced at 0 % of their rim speed"), status
+    for slope, wheel_speed in ((3.0, 0.3), (5.0, 0.3), (6.0, 0.3), (5.0, 0.05)):
+        out = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": slope, "wheel_speed_rad_s": wheel_speed})
+        assert out["x"].values[0, -1] < -0.1  # slid back down
+        (status,) = out["status"].values
+        assert status.startswith("stuck: headway -"), (slope, wheel_speed, status)
+    # Reversing down the other way round is the mirror image: it slides forward, against its drive.
+    out = rover.simulate(
+        NOMINAL, {**UPHILL, "slope_deg": 5.0, "heading_deg": -90.0, "wheel_speed_rad_s": -0.3}
+    )
+    assert out["x"].values[0, -1] > 0.1 and out["status"].values[0].startswith("stuck: headway -")
     # Across the slope at the same angle it drives on (the paper's case), and so does a gentler climb.
     across = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 3.0, "heading_deg": 0.0})
     assert across["status"].values.tolist() == ["ok"] and across["x"].values[0, -1] > 0.1
+    gentle = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 2.0})
+    assert gentle["status"].values.tolist() == ["ok"] and gentle["x"].values[0, -1] > 0.03
 
 
 def test_sliding_away_down_a_steep_fall_line_reads_as_such(rover: NumpyRover) -> None:
@@ -38,28 +47,48 @@ def test_sliding_away_down_a_steep_fall_line_reads_as_such(rover: NumpyRover) ->
     assert recorded[np.isfinite(recorded)][-1] < -1.0  # it was sliding back, not blowing up in place
 
 
-def test_a_turning_or_crabbing_rover_is_not_stuck(rover: NumpyRover) -> None:
-    """Headway is judged along each wheel's rolling direction, not along the initial heading."""
-    for steering in ([20.0, 20.0, -20.0, -20.0], 25.0):  # a turn; all four wheels steered alike (crab)
-        out = rover.simulate(NOMINAL, {"slope_deg": 0.0, "duration_s": 20.0, "steering_deg": steering})
-        assert out["status"].values.tolist() == ["ok"], (steering, out["status"].values)
+def test_a_turning_crabbing_or_reversing_rover_is_not_stuck(rover: NumpyRover) -> None:
+    """Headway is judged along the driven direction (yaw plus mean steering, reversed with the wheels)."""
+    for steering, speed in (([20.0, 20.0, -20.0, -20.0], 0.3), (25.0, 0.3), (0.0, -0.3)):
+        scenario = {
+            "slope_deg": 0.0,
+            "duration_s": 20.0,
+            "steering_deg": steering,
+            "wheel_speed_rad_s": speed,
+        }
+        out = rover.simulate(NOMINAL, scenario)
+        assert out["status"].values.tolist() == ["ok"], (steering, speed, out["status"].values)
 
 
-def test_stuck_reasons_reads_the_median_headway_of_the_turning_wheels() -> None:
-    speed = np.array([0.3, 0.3, 0.3, 0.3])
-    spinning = np.full((1, 9, 4), 1.0)
-    glitch = spinning.copy()
-    glitch[0, 7] = -1.0  # one output where all four read full skid (a jolt), in the last quarter
-    rolling = np.full((1, 9, 4), 1.0 - 2 * STUCK_SPEED_FRACTION)
-    reasons = stuck_reasons(np.concatenate([spinning, glitch, rolling]), speed)
-    assert [bool(r) for r in reasons] == [True, True, False]
+def test_stuck_reasons_reads_the_headway_of_the_last_quarter() -> None:
+    t = np.arange(9) * 0.5
+    rim = 0.055 * 0.3
+    drive = Drive(np.full(4, 0.3), np.zeros(4))
+
+    def path(vx: float, vy: float = 0.0) -> np.ndarray:
+        return np.stack([vx * t, vy * t, 0.0 * t], -1)
+
+    slow = path(0.5 * STUCK_SPEED_FRACTION * rim)
+    fine = path(2.0 * STUCK_SPEED_FRACTION * rim)
+    sideways = path(0.0, 0.01)  # drifting downhill only
+    back_fast = path(-3.0 * rim)
+    positions = np.stack([slow, fine, sideways, back_fast])
+    reasons = stuck_reasons(positions, np.zeros((4, 9)), drive, 0.055, 0.5)
+    assert [bool(r) for r in reasons] == [True, False, True, True]
+    assert reasons[3] == "stuck: headway -300 % of the rim speed over the last quarter of the run"
+    # The heading counts: the same path is good headway for a rover facing along it (yaw 90 deg).
+    assert stuck_reasons(sideways[None], np.full((1, 9), np.pi / 2), drive, 0.055, 0.5) == [""]
     # Only the last quarter counts: a rover that spun at first and then drove off is not stuck.
-    recovered = spinning.copy()
-    recovered[0, 6:] = 0.3
-    assert stuck_reasons(recovered, speed) == [""]
-    # Wheels that do not turn are not judged, nor is a run too short to have a last quarter.
-    assert stuck_reasons(spinning, np.zeros(4)) == [""]
-    assert stuck_reasons(spinning[:, :1], speed) == [""]
+    recovered = fine.copy()
+    recovered[:6] = 0.0
+    recovered[6:] -= recovered[6]
+    assert stuck_reasons(recovered[None], np.zeros((1, 9)), drive, 0.055, 0.5) == [""]
+    # Wheels that stand still are not judged, nor is a run too short to have a last quarter,
+    # nor a failed sample (NaN record), and no samples give no verdicts.
+    assert stuck_reasons(positions, np.zeros((4, 9)), Drive(np.zeros(4), np.zeros(4)), 0.055, 0.5) == [""] * 4
+    assert stuck_reasons(positions[:, :1], np.zeros((4, 1)), drive, 0.055, 0.5) == [""] * 4
+    assert stuck_reasons(np.full((1, 9, 3), np.nan), np.zeros((1, 9)), drive, 0.055, 0.5) == [""]
+    assert stuck_reasons(np.empty((0, 9, 3)), np.empty((0, 9)), drive, 0.055, 0.5) == []
 
 
 DEFAULTS = {k.name: k.default for k in SCENARIO_KEYS}
