@@ -21,6 +21,9 @@ A backend
   then checks ``[analysis].outputs`` and ``.wheel`` against it before anything runs (else only
   once the first batch is back), and the conformance check ``check_output_template`` holds the
   declaration to what ``simulate`` really returns.
+- may declare ``revision``: a string or number to change whenever the same inputs give other
+  outputs (a fixed bug, a changed output grid) while the package version stays the same (a
+  development version). It enters the run cache's key, so such runs are never mixed with older ones.
 - may offer ``warm_up(scenario)``: a cheap call that gets the backend ready (a compiled backend
   compiles its kernels, which can take a minute on first use). The runner calls it once, before
   the first batch it has to run and outside every method's timing, so that the first method's

@@ -475,7 +475,8 @@ def study_run_context(study: Study, backend: Any | None = None) -> str:
     ``effective_options()`` where it has them, ints as floats).
 
     So ``a = 7``, ``a = 7.0`` and ``a`` left out (default 7) share runs, while a backend
-    release that changes a default does not reuse runs made under the old one.
+    release that changes a default, or a backend ``revision`` that changes its model, does not
+    reuse runs made under the old one.
     """
     from uqmob.registry import backend_distribution
 
@@ -486,11 +487,12 @@ def study_run_context(study: Study, backend: Any | None = None) -> str:
     effective = getattr(backend, "effective_options", None)
     if callable(effective):  # internal defaults too (see the Backend protocol)
         options = {**options, **effective()}
+    distribution = backend_distribution(study.backend)
+    revision = getattr(backend, "revision", None)
+    if revision is not None:  # the backend's own model revision (see the Backend protocol)
+        distribution = f"{distribution}; {study.backend} revision {revision}"
     return run_context(
-        study.backend,
-        normalised(options),
-        normalised(dict(scenario)),
-        distribution=backend_distribution(study.backend),
+        study.backend, normalised(options), normalised(dict(scenario)), distribution=distribution
     )
 
 

@@ -289,6 +289,7 @@ class RunCache:
             pieces.append((piece, [order for order, _ in group]))
         template = next((p for p, _ in pieces if has_outputs(p)), pieces[0][0])
         pieces = [(fill_missing_outputs(p, template), order) for p, order in pieces]
+        self._check_same_coordinates([p for p, _ in pieces])
         combined = xr.concat(
             [p for p, _ in pieces], dim=SAMPLE, join="outer", data_vars="all", coords="minimal"
         )
@@ -296,6 +297,32 @@ class RunCache:
         combined = combined.isel({SAMPLE: np.argsort(order, kind="stable")})
         combined.attrs = {}
         return combined.assign_coords({SAMPLE: np.arange(len(keys))})
+
+    def _check_same_coordinates(self, pieces: Sequence[xr.Dataset]) -> None:
+        """Refuse runs whose non-sample coordinates (output times, wheels) differ.
+
+        Combined, they would be put on the union of the grids with NaN holes, and every run would
+        then look failed. Runs of one study differ so only when they were made by code whose
+        outputs changed without a new version or ``revision`` (see :mod:`uqmob.backend`).
+        """
+        first = pieces[0]
+        for piece in pieces[1:]:
+            for dim in set(first.coords) & set(piece.coords) - {SAMPLE}:
+                a, b = first[dim].values, piece[dim].values
+                if a.shape != b.shape or not np.array_equal(a, b):
+                    raise SimulationError(
+                        f"the runs cached in {self.folder} disagree on their {dim!r} coordinate "
+                        f"({a.size} vs {b.size} values, first difference near "
+                        f"{_first_difference(a, b)}): they were made by different versions of the "
+                        f"backend; delete {self.folder} (or choose another --out) and run again"
+                    )
+
+
+def _first_difference(a: np.ndarray, b: np.ndarray) -> str:
+    for x, y in zip(a.tolist(), b.tolist(), strict=False):
+        if x != y:
+            return f"{x!r} vs {y!r}"
+    return "the end"
 
 
 def _write_batch(ds: xr.Dataset, path: Path) -> None:

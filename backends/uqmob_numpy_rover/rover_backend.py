@@ -239,6 +239,9 @@ class RoverBackend(BaseBackend):
             return np.asarray(inputs[SAMPLE].values)
         return np.arange(inputs.sizes[SAMPLE])
 
+    #: The model's revision for the run cache (see :mod:`uqmob.backend`): 2 since the stopped
+    #: wheels' secant, the headway stuck rule and the rounded output times (2026-12-13).
+    revision = 2
     #: Batch sizes of :meth:`warm_up`'s runs: each compiles the kernels a batch of that size uses.
     WARM_UP_BATCHES: tuple[int, ...] = (1,)
 

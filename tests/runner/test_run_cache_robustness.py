@@ -196,3 +196,32 @@ def test_a_changed_internal_default_does_not_reuse_old_runs(monkeypatch):
     changed = {"ishigami-wheel": {**rover_backend.DEFAULT_TERRAIN_OPTIONS["ishigami-wheel"], "nodes": 8}}
     monkeypatch.setattr(rover_backend, "DEFAULT_TERRAIN_OPTIONS", changed)
     assert study_run_context(study, NumpyRover()) != before
+
+
+def test_runs_on_different_output_grids_are_refused_with_a_clear_message(tmp_path):
+    """Combined, they would sit on the union of the grids with NaN holes: every run would look failed."""
+
+    def batch(times: list[float]) -> xr.Dataset:
+        return xr.Dataset(
+            {"y_t": (("sample", "time"), np.ones((1, len(times))), {"units": "1"})}, coords={"time": times}
+        )
+
+    cache = RunCache(tmp_path)
+    cache.put(["old"], batch([0.0, 0.1, 0.30000000000000004]), compute_time_s=0.1)  # unrounded times
+    cache.put(["new"], batch([0.0, 0.1, 0.3]), compute_time_s=0.1)
+    with pytest.raises(
+        SimulationError, match=r"disagree on their 'time' coordinate .*delete .*and run again"
+    ):
+        cache.gather(["old", "new"])
+    assert cache.gather(["new"])["y_t"].values.tolist() == [[1.0, 1.0, 1.0]]  # each alone is fine
+
+
+def test_a_backend_revision_keys_its_runs(plugins, tmp_path, monkeypatch):
+    """A backend that changes its model without a new version bumps ``revision``: old runs are not reused."""
+    study = _study("")
+    before = study_run_context(study)
+    monkeypatch.setattr(Ishigami, "revision", 2, raising=False)
+    assert study_run_context(study) != before
+    from uqmob_numpy_rover.rover_backend import RoverBackend
+
+    assert RoverBackend.revision >= 2  # the stopped-wheel secant, the stuck rule, the rounded times
