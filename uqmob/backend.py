@@ -48,6 +48,15 @@ from uqmob.contract import SAMPLE, STATUS, is_snake_case
 from uqmob.errors import ParameterError, ScenarioError, unknown_name_message
 
 
+def _all_numbers(values: np.ndarray) -> bool:
+    """Whether an object array holds only real numbers (e.g. floats a pandas column kept as objects)."""
+    import numbers
+
+    return values.dtype == object and all(
+        isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_) for v in values.tolist()
+    )
+
+
 @dataclass(frozen=True)
 class ParameterInfo:
     """An input a backend accepts as uncertain.
@@ -153,8 +162,8 @@ class BaseBackend(ABC):
                 raise ParameterError(
                     f"{self.name}: parameter {name!r} must have dims ('sample',), got {inputs[name].dims}"
                 )
-            if not np.issubdtype(inputs[name].dtype, np.number):  # strings, booleans, objects
-                first = inputs[name].values[0].item() if inputs.sizes[SAMPLE] else None
+            if not np.issubdtype(inputs[name].dtype, np.number) and not _all_numbers(inputs[name].values):
+                first = inputs[name].values.tolist()[0] if inputs.sizes[SAMPLE] else None
                 raise ParameterError(
                     f"{self.name}: parameter {name!r} must hold numbers, got dtype "
                     f"{inputs[name].dtype} (first value {first!r})"

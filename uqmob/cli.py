@@ -91,9 +91,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 130
-    except BrokenPipeError:  # `uqmob backends numpy-rover | head`: the reader had enough
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
-        return EXIT_OK
     except OSError as exc:  # a path the user gave (or the disk) said no: say which, no traceback
         if os.environ.get("UQMOB_DEBUG") == "1":
             traceback.print_exc()
@@ -130,9 +127,9 @@ def _dispatch(args: argparse.Namespace) -> int:
         print(f"uqmob {__version__}")
         return EXIT_OK
     if args.command == "validate":
-        return _validate(args)
+        return _printing(_validate, args)
     if args.command == "backends":
-        return _describe_backend(args.name) if args.name else _backends()
+        return _printing(lambda a: _describe_backend(a.name) if a.name else _backends(), args)
     if args.command == "run":
         return _run(args)
     if args.command == "report":
@@ -141,6 +138,15 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _compare(args)
     build_parser().print_help(sys.stderr)
     return EXIT_USAGE
+
+
+def _printing(command: Any, args: argparse.Namespace) -> int:
+    """Run a command that only prints; a reader that closes the pipe (``| head``) ends it quietly."""
+    try:
+        return int(command(args))
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return EXIT_OK
 
 
 def _validate(args: argparse.Namespace) -> int:

@@ -250,6 +250,9 @@ def warm_up_backend(backend: Any, scenario: Mapping[str, Any], progress: Any | N
     t0 = time.perf_counter()
     try:
         warm_up(dict(scenario))
+    except Exception as exc:  # only the timing is at stake: the real batches report a real fault
+        if progress is not None and hasattr(progress, "note"):
+            progress.note(f"{name}: warm-up failed ({type(exc).__name__}: {exc}); running without it")
     finally:
         if timer is not None:
             timer.cancel()

@@ -134,3 +134,12 @@ def test_non_numeric_inputs_name_the_parameter(rover: NumpyRover) -> None:
             ParameterError, match=f"parameter 'cohesion' must hold numbers, got dtype {dtype}"
         ):
             rover.simulate(xr.Dataset({"cohesion": ("sample", values)}), {"duration_s": 1.0})
+
+
+def test_numbers_held_as_objects_are_numbers_and_other_objects_are_named(rover: NumpyRover) -> None:
+    as_objects = xr.Dataset({"cohesion": ("sample", np.array([8000.0], dtype=object))})
+    assert rover.simulate(as_objects, {"duration_s": 0.5})["status"].values.tolist() == ["ok"]
+    for value in ("a", None):
+        inputs = xr.Dataset({"cohesion": ("sample", np.array([value], dtype=object))})
+        with pytest.raises(ParameterError, match=rf"got dtype object \(first value {value!r}\)"):
+            rover.simulate(inputs, {"duration_s": 0.5})

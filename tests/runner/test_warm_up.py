@@ -52,3 +52,24 @@ def test_a_slow_warm_up_says_what_it_does(plugins):
         "preparing test-warm (compiling its kernels on first use; not counted in the method times)"
     ]
     assert warm_up_backend(object(), {}, Progress()) == 0.0  # no warm_up: nothing to do
+
+
+def test_a_failing_warm_up_is_noted_and_the_study_runs(plugins, tmp_path):
+    notes: list[str] = []
+
+    class Progress:
+        def note(self, text: str) -> None:
+            notes.append(text)
+
+        def start_method(self, name: str, total: int, reused: int) -> None: ...
+
+        def advance(self, runs: int) -> None: ...
+
+        def end_method(self, name: str) -> None: ...
+
+    text = ishigami_study(backend="test-warm", extra="[backend]\nwarm_up_s = -1.0\n")  # sleep(-1) raises
+    run = run_study(parse_study(text, "w.toml"), tmp_path / "out", progress=Progress(), report=False)
+    assert run.methods["mc"].result.n_failed == 0
+    assert notes == [
+        "test-warm: warm-up failed (ValueError: sleep length must be non-negative); running without it"
+    ]
