@@ -106,15 +106,15 @@ def test_loo_errors_in_the_report_are_the_stored_ones(quality_run):
 def test_a_poor_pce_is_warned_about_and_a_good_one_is_not(quality_run):
     report = report_of(quality_run)
     warnings = warning_lines(report)
-    # each warning is printed at the top and again beside the Sobol table
-    assert len(warnings) == 4 and warnings[:2] == warnings[2:]
+    # each warning is printed once, at the top, and judged at the last time step (as the tables)
+    assert len(warnings) == 2
     assert report.index(warnings[0]) < report.index("## Study")
     poor, middling = warnings[:2]
     assert "`poor`" in poor and "`middling`" in middling and not [w for w in warnings if "`good`" in w]
-    worst = {(r["method"], r["output"]): float(r["LOO error"]) for r in quality_rows(quality_run)}
+    last = {(r["method"], r["output"]): float(r["LOO error"]) for r in quality_rows(quality_run)}
     for output in ("y_t", "y"):
-        assert f"{output} {worst[('poor', output)]:.3g}" in poor
-        assert f"{output} {worst[('middling', output)]:.3g}" in middling
+        assert f"{output} {last[('poor', output)]:.3g}" in poor
+        assert f"{output} {last[('middling', output)]:.3g}" in middling
     assert "worse than the output's mean" in poor and "unreliable" in poor
     assert "misses over 10% of their variance" in middling and "unreliable" in middling
     assert "worse than" not in middling

@@ -112,7 +112,6 @@ def write_report(study_run: Any) -> Path:
         "surrogate_quality",
         tables.surrogate_quality_table(study_run),
     )
-    parts += [line for warning in warnings for line in (f"> {warning}", "")]
     section("Sobol indices at the last time step", "sobol", tables.sobol_table(study_run))
     drawn = False
     for name, run in study_run.methods.items():

@@ -373,18 +373,22 @@ def surrogate_quality_table(study_run: Any) -> Table:
 
 
 def surrogate_warnings(study_run: Any) -> list[str]:
-    """One warning line per PCE method with an output whose LOO error exceeds :data:`LOO_LIMIT`."""
+    """One warning line per PCE method with an output whose LOO error exceeds :data:`LOO_LIMIT`.
+
+    Judged at the last time step, where the tables and ``summary.json`` report the statistics:
+    earlier, where an output hardly varies (at the start of a traverse, say), the error relative
+    to its tiny variance can spike without saying anything about the statistics reported.
+    """
     df = surrogate_quality(study_run)
     if df is None:
         return []
     lines = []
-    worst = df["worst LOO error"].fillna(-np.inf)
-    for name, rows in df[worst > LOO_LIMIT].groupby("method", sort=False):
+    last = df["LOO error"].fillna(-np.inf)
+    for name, rows in df[last > LOO_LIMIT].groupby("method", sort=False):
         errors = ", ".join(
-            f"{output} {value:.3g}"
-            for output, value in zip(rows["output"], rows["worst LOO error"], strict=True)
+            f"{output} {value:.3g}" for output, value in zip(rows["output"], rows["LOO error"], strict=True)
         )
-        largest = float(rows["worst LOO error"].max())
+        largest = float(rows["LOO error"].max())
         meaning = (
             "above 1: it predicts left-out runs worse than the output's mean does"
             if largest > 1
@@ -393,7 +397,8 @@ def surrogate_warnings(study_run: Any) -> list[str]:
         run = study_run.methods[name]
         lines.append(
             f"**Warning:** the PCE `{name}` (degree {int(rows['degree'].max())}, "
-            f"{run.n_runs - run.failed_runs} runs) fits poorly — LOO error {errors} ({meaning}). "
+            f"{run.n_runs - run.failed_runs} runs) fits poorly — LOO error at the last time step {errors} "
+            f"({meaning}). "
             "The statistics and Sobol indices of these outputs are unreliable; raise the order or the runs."
         )
     return lines
