@@ -81,3 +81,11 @@ def test_a_bad_study_key_does_not_hide_the_scenarios_problems() -> None:
     # each scenario value on its own line, as a key path
     assert any(p.startswith("w.toml: [scenario].soil = 'sand': unknown soil preset 'sand'") for p in found)
     assert "w.toml: [scenario].slope_deg = 90.0: must be a number in [0, 45]" in found
+
+
+def test_a_misspelt_parameter_still_has_its_definition_checked() -> None:
+    methods = '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 8\n'
+    text = HEAD + '[parameters.x11]\ndistribution = "normal"\nmean = 0.0\nstd = -1.0\n' + methods
+    found = problems(text)
+    assert any("[parameters.x11]: backend 'ishigami' has no parameter 'x11'" in p for p in found), found
+    assert "w.toml: [parameters.x11].std = -1.0: must be > 0" in found

@@ -191,8 +191,9 @@ def parse_study(
             backend_name, sections.backend, sections.scenario or {}, parameters, source,
             problems, not_in_backend, sections.analysis,
         )  # fmt: skip
-    # A name the backend lacks is reported once, with its suggestion; the UQ layer checks the rest.
-    checkable = {k: v for k, v in parameters.items() if k not in not_in_backend}
+    # A name the backend lacks is reported with its suggestion; its definition is still checked,
+    # unless the name is not even snake_case (one problem is enough for "friction angle").
+    checkable = {k: v for k, v in parameters.items() if k not in not_in_backend or is_snake_case(k)}
     problems.extend(_check_uq(sections.methods, checkable, source))
     analysis = (
         _check_analysis(sections.analysis, Path(base_dir), source, problems, check_files)
