@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import inspect
-import json
 import os
 import sys
 import traceback
@@ -182,15 +181,9 @@ def _backends() -> int:
 
 def _as_toml(value: object) -> str:
     """A default as a study file writes it (``"text"``, ``true``); ``(none)`` where there is none."""
-    if value is None or value is inspect.Parameter.empty:
-        return "(none)"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k} = {_as_toml(v)}" for k, v in value.items()) + "}" if value else "{}"
-    return repr(value)
+    from uqmob.report.study_record import value_text
+
+    return "(none)" if value is None or value is inspect.Parameter.empty else value_text(value)
 
 
 def _describe_backend(name: str) -> int:

@@ -472,6 +472,21 @@ def resolved_options(cls: type, options: Mapping[str, Any]) -> dict[str, Any]:
     return arguments
 
 
+def options_and_scenario_in_effect(study: Study, backend: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The backend options and scenario ``study`` really runs with: the backend's defaults filled in.
+
+    Options: the constructor's defaults, then the backend's ``effective_options()`` where it has
+    them (internal defaults too, see the Backend protocol); scenario: ``resolve_scenario``'s.
+    """
+    resolver = getattr(backend, "resolve_scenario", None)
+    scenario = dict(resolver(study.scenario)) if resolver else dict(study.scenario)
+    options = resolved_options(type(backend), study.backend_options)
+    effective = getattr(backend, "effective_options", None)
+    if callable(effective):
+        options = {**options, **effective()}
+    return options, scenario
+
+
 def study_run_context(study: Study, backend: Any | None = None) -> str:
     """The cache context of ``study``'s runs: backend name and distribution version, and the
     options and scenario the backend really uses (defaults filled in, the backend's
@@ -484,12 +499,7 @@ def study_run_context(study: Study, backend: Any | None = None) -> str:
     from uqmob.registry import backend_distribution
 
     backend = backend if backend is not None else study.make_backend()
-    resolver = getattr(backend, "resolve_scenario", None)
-    scenario = resolver(study.scenario) if resolver else study.scenario
-    options = resolved_options(type(backend), study.backend_options)
-    effective = getattr(backend, "effective_options", None)
-    if callable(effective):  # internal defaults too (see the Backend protocol)
-        options = {**options, **effective()}
+    options, scenario = options_and_scenario_in_effect(study, backend)
     distribution = backend_distribution(study.backend)
     revision = getattr(backend, "revision", None)
     if revision is not None:  # the backend's own model revision (see the Backend protocol)

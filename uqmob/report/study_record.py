@@ -8,6 +8,7 @@ installed.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ def value_text(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return f'"{value}"'
+        return json.dumps(value, ensure_ascii=False)  # a TOML basic string: quotes escaped
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else str(value)
     if isinstance(value, Mapping):
@@ -95,16 +96,10 @@ def backend_setup(study: Study) -> BackendSetup:
     >>> backend_setup(parse_study(text, source="s.toml", check_backend=False)).scenario
     {'a': 5.0, 'b': 0.1, 'n_time': 5}
     """
-    from uqmob.runner import resolved_options
+    from uqmob.runner import options_and_scenario_in_effect
 
     try:
-        backend = study.make_backend()
-        resolver = getattr(backend, "resolve_scenario", None)
-        scenario = dict(resolver(study.scenario)) if resolver else dict(study.scenario)
-        options = resolved_options(type(backend), study.backend_options)
-        effective = getattr(backend, "effective_options", None)
-        if callable(effective):
-            options = {**options, **effective()}
+        options, scenario = options_and_scenario_in_effect(study, study.make_backend())
     # Only a description is at stake here: a plugin that is missing or raises anything at all
     # must not stop the report of results that are already computed.
     except Exception as exc:
