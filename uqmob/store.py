@@ -306,8 +306,10 @@ class RunCache:
         outputs changed without a new version or ``revision`` (see :mod:`uqmob.backend`).
         """
         first = pieces[0]
+        # coordinates along `sample` (a per-run label) differ by nature; the others must not
+        shared = [c for c in first.coords if SAMPLE not in first[c].dims]
         for piece in pieces[1:]:
-            for dim in set(first.coords) & set(piece.coords) - {SAMPLE}:
+            for dim in (c for c in shared if c in piece.coords and SAMPLE not in piece[c].dims):
                 a, b = first[dim].values, piece[dim].values
                 if a.shape != b.shape or not np.array_equal(a, b):
                     raise SimulationError(

@@ -80,7 +80,7 @@ def test_a_bad_study_key_does_not_hide_the_scenarios_problems() -> None:
     assert any(p.startswith("w.toml: [study].sede = 42: unknown key (did you mean 'seed'?)") for p in found)
     # each scenario value on its own line, as a key path
     assert any(p.startswith("w.toml: [scenario].soil = 'sand': unknown soil preset 'sand'") for p in found)
-    assert "w.toml: [scenario].slope_deg = 90.0: must be a number in [0, 45]" in found
+    assert found.count("w.toml: [scenario].slope_deg = 90.0: must be a number in [0, 45]") == 1  # once
 
 
 def test_a_misspelt_parameter_still_has_its_definition_checked() -> None:

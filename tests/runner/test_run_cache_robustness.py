@@ -225,3 +225,17 @@ def test_a_backend_revision_keys_its_runs(plugins, tmp_path, monkeypatch):
     from uqmob_numpy_rover.rover_backend import RoverBackend
 
     assert RoverBackend.revision >= 2  # the stopped-wheel secant, the stuck rule, the rounded times
+
+
+def test_coordinates_along_sample_may_differ_between_batches(tmp_path):
+    """A per-run label is not an output grid: batches with different labels combine."""
+
+    def batch(label: str) -> xr.Dataset:
+        return xr.Dataset(
+            {"y": ("sample", [1.0], {"units": "1"})}, coords={"label": ("sample", [label]), "time": [0.0]}
+        )
+
+    cache = RunCache(tmp_path)
+    cache.put(["a"], batch("first"), compute_time_s=0.1)
+    cache.put(["b"], batch("second"), compute_time_s=0.1)
+    assert cache.gather(["a", "b"])["label"].values.tolist() == ["first", "second"]

@@ -312,27 +312,29 @@ def _check_backend(
     resolved: dict[str, Any] = {}
     known = {k: v for k, v in scenario.items() if k in keys}
     resolver = getattr(backend, "resolve_scenario", None)
+    scenario_ok = not unknown
     try:
         # the known keys alone, so bad values are reported together with unknown keys
         resolved = dict(resolver(known)) if resolver else known
     except (UserInputError, ValueError, TypeError) as exc:
+        scenario_ok = False
         problems.extend(
             f"{source}: {problem}" for line in str(exc).splitlines() for problem in scenario_problems(line)
         )
-    template = getattr(backend, "output_template", None)
-    if analysis is not None and callable(template) and resolved and not unknown:
-        try:
-            outputs = template(known)
-        except (UserInputError, ValueError, TypeError) as exc:
-            problems.extend(f"{source}: {problem}" for problem in scenario_problems(str(exc)))
-        else:
-            problems.extend(analysis_output_problems(source, name, analysis, outputs))
     try:
         # nominal values may depend on the scenario; with a broken one, ask for the defaults
-        declared = backend.parameters(resolved if resolved and not unknown else None)
+        declared = backend.parameters(resolved if scenario_ok else None)
     except (UserInputError, ValueError, TypeError) as exc:
         problems.extend(f"{source}: {problem}" for problem in scenario_problems(str(exc)))
         return resolved
+    template = getattr(backend, "output_template", None)
+    if analysis is not None and callable(template) and scenario_ok:
+        try:
+            outputs = template(known)
+        except (UserInputError, ValueError, TypeError) as exc:  # a check the steps above did not make
+            problems.extend(f"{source}: {problem}" for problem in scenario_problems(str(exc)))
+        else:
+            problems.extend(analysis_output_problems(source, name, analysis, outputs))
     for pname, definition in parameters.items():
         if pname not in declared:
             not_in_backend.add(pname)
