@@ -40,7 +40,6 @@ import platform
 import re
 import threading
 import time
-from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -388,19 +387,27 @@ def run_study(
 def most_common_failures(reasons: list[str], shown: int = 3) -> str:
     """``"; why: 'diverged ...' (12 runs), ..."`` for the commonest reasons a run failed, or ``""``.
 
-    Times are left out of the grouping, so that runs failing the same way at different moments
-    count together.
+    Reasons that differ only in their numbers (the time of a failure, a percentage, an input's
+    value) count together, shown by their first example.
 
     Examples
     --------
     >>> most_common_failures(["ok", "stuck at t = 1.0 s", "stuck at t = 2.5 s", "diverged at t = 3.0 s"])
-    "; why: 'stuck' (2 runs), 'diverged' (1 run)"
+    "; why: 'stuck at t = 1.0 s' and alike (2 runs), 'diverged at t = 3.0 s' (1 run)"
     """
-    failed = [re.sub(r" at t = [^ ]+ s", "", r) for r in reasons if r != OK]
+    failed = [r for r in reasons if r != OK]
     if not failed:
         return ""
-    counts = Counter(failed).most_common(shown)
-    listed = ", ".join(f"{reason!r} ({n} run{'s' if n != 1 else ''})" for reason, n in counts)
+    groups: dict[str, list[str]] = {}
+    for reason in failed:
+        groups.setdefault(re.sub(r"-?\d+(\.\d+)?(e[-+]?\d+)?", "#", reason), []).append(reason)
+    commonest = sorted(groups.values(), key=len, reverse=True)[:shown]
+
+    def described(group: list[str]) -> str:
+        alike = " and alike" if len(set(group)) > 1 else ""
+        return f"{group[0]!r}{alike} ({len(group)} run{'s' if len(group) != 1 else ''})"
+
+    listed = ", ".join(described(group) for group in commonest)
     return f"; why: {listed}"
 
 

@@ -142,7 +142,10 @@ def run_traverse(
             status = failure_status(problem, (k + 1) * step)
             break
     if status == OK:
-        reasons = stuck_reasons(record.position[None], record.angles[None, :, 2], drive, radius, every * step)
+        reasons = stuck_reasons(
+            record.position[None], record.angles[None, :, 2], drive, radius, every * step,
+            system.props.wheel_offsets,
+        )  # fmt: skip
         status = reasons[0] or OK
     joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=client)
     final = RoverState(

@@ -457,15 +457,18 @@ def output_times(n_out: int, every: int, dt: float) -> Array:
     return np.round(np.arange(n_out, dtype=np.float64) * every * dt, 9)
 
 
-def stuck_reasons(position: Array, yaw: Array, drive: Drive, radius: float, interval: float) -> list[str]:
+def stuck_reasons(
+    position: Array, yaw: Array, drive: Drive, radius: float, interval: float, wheel_offsets: Array
+) -> list[str]:
     """Why each sample counts as stuck ('' if it does not), from its recorded path.
 
-    A sample is stuck when, over the last quarter of the run, it made headway at less than
-    :data:`STUCK_SPEED_FRACTION` of its wheels' rim speed: headway is the horizontal motion along
-    the direction the wheels drive it, the body's heading (its yaw) turned by the mean steering
-    angle and reversed when the wheels turn backwards. So a rover sliding backwards (at any speed)
-    or only sideways is stuck, and one that turns or crabs as commanded is not; one that spins in
-    place (no mean steering, no headway) is reported stuck.
+    A sample is stuck when, over the last quarter of the run, its turning wheels advanced along
+    their rolling directions at less than :data:`STUCK_SPEED_FRACTION` of their rim speeds (the
+    median over those wheels; negative when a wheel moves against its drive). Each wheel's ground
+    speed comes from the recorded path: the centre of mass's horizontal velocity plus the yaw rate
+    times the wheel's offset, along the body heading turned by the wheel's steering angle. So a
+    rover sliding backwards (at any speed) or only sideways is stuck, and one that turns, crabs,
+    reverses or spins in place as commanded is not.
 
     Parameters
     ----------
@@ -474,11 +477,13 @@ def stuck_reasons(position: Array, yaw: Array, drive: Drive, radius: float, inte
     yaw : (n, t)
         The recorded yaw [rad].
     drive : Drive
-        The wheels' commands; a rover whose wheels stand still is not judged.
+        The wheels' commands; wheels that stand still are not judged.
     radius : float
         Wheel radius [m].
     interval : float
         Time between outputs [s].
+    wheel_offsets : (n, 4, 3) or (4, 3)
+        Each wheel centre from the centre of mass, in the body frame [m].
 
     Examples
     --------
@@ -486,34 +491,46 @@ def stuck_reasons(position: Array, yaw: Array, drive: Drive, radius: float, inte
     >>> forward = np.stack([0.01 * t, 0 * t, 0 * t], -1)  # 1 cm/s along the heading
     >>> path = np.stack([forward, -forward])  # and the same speed backwards
     >>> drive = Drive(np.full(4, 0.3), np.zeros(4))
-    >>> stuck_reasons(path, np.zeros((2, 9)), drive, 0.055, 0.5)[1]
-    'stuck: headway -61 % of the rim speed over the last quarter of the run'
-    >>> stuck_reasons(path, np.zeros((2, 9)), drive, 0.055, 0.5)[0]
+    >>> offsets = np.array([[0.17, 0.12, 0.0], [0.17, -0.12, 0.0], [-0.17, 0.12, 0.0], [-0.17, -0.12, 0.0]])
+    >>> for reason in stuck_reasons(path, np.zeros((2, 9)), drive, 0.055, 0.5, offsets):
+    ...     print(repr(reason))
     ''
+    'stuck: no headway over the last quarter of the run (the wheels advanced at -61 % of their rim speed)'
     """
     n, n_out = position.shape[:2]
     speeds = np.asarray(drive.wheel_speed, dtype=np.float64)
-    rim = radius * float(np.mean(np.abs(speeds)))
+    turning = speeds != 0.0
     first = (3 * (n_out - 1)) // 4
-    if rim == 0.0 or n_out - 1 - first < 1:
+    if n == 0 or not turning.any() or n_out - 1 - first < 1:
         return [""] * n
-    sense = 1.0 if np.mean(speeds) >= 0.0 else -1.0
-    direction = yaw[:, first:-1] + float(np.mean(drive.steering))
-    step = np.diff(position[:, first:, :2], axis=1)
-    along = step[..., 0] * np.cos(direction) + step[..., 1] * np.sin(direction)
+    heading = np.unwrap(yaw[:, first:], axis=1)
+    velocity = np.diff(position[:, first:, :2], axis=1) / interval  # (n, m, 2)
+    yaw_rate = np.diff(heading, axis=1) / interval  # (n, m)
+    mid = 0.5 * (heading[:, 1:] + heading[:, :-1])
+    cos_h, sin_h = np.cos(mid)[..., None], np.sin(mid)[..., None]  # (n, m, 1)
+    offsets = np.broadcast_to(wheel_offsets, (n, 4, 3))[:, None, :, :2]  # (n, 1, 4, 2)
+    off_x = cos_h * offsets[..., 0] - sin_h * offsets[..., 1]  # world frame, (n, m, 4)
+    off_y = sin_h * offsets[..., 0] + cos_h * offsets[..., 1]
+    ground_x = velocity[..., 0, None] - yaw_rate[..., None] * off_y
+    ground_y = velocity[..., 1, None] + yaw_rate[..., None] * off_x
+    rolling = mid[..., None] + np.asarray(drive.steering)[None, None, :]
+    along = ground_x * np.cos(rolling) + ground_y * np.sin(rolling)  # (n, m, 4)
     with np.errstate(invalid="ignore"):
-        headway = sense * along.sum(axis=1) / ((n_out - 1 - first) * interval * rim)
+        advance = np.median(along.mean(axis=1)[:, turning] / (radius * speeds[turning]), axis=1)
     return [
-        f"stuck: headway {100 * h:.0f} % of the rim speed over the last quarter of the run"
-        if h < STUCK_SPEED_FRACTION
+        "stuck: no headway over the last quarter of the run "
+        f"(the wheels advanced at {100 * a:.0f} % of their rim speed)"
+        if a < STUCK_SPEED_FRACTION
         else ""
-        for h in headway
+        for a in advance
     ]
 
 
 def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem, interval: float) -> None:
     """Mark the samples that ran without failing but made no headway (:func:`stuck_reasons`)."""
-    reasons = stuck_reasons(rec.position, rec.angles[..., 2], system.drive, system.radius, interval)
+    reasons = stuck_reasons(
+        rec.position, rec.angles[..., 2], system.drive, system.radius, interval, system.props.wheel_offsets
+    )
     for i, reason in enumerate(reasons):
         if reason and status[i] == OK:
             status[i] = reason

@@ -19,7 +19,9 @@ def test_sliding_back_down_the_fall_line_is_stuck_and_a_steep_one_slides_away() 
     """
     rover = BulletRover()
     (status,) = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 3.0})["status"].values
-    assert status.startswith("stuck: headway -"), status
+    assert status.startswith(
+        "stuck: no headway over the last quarter of the run (the wheels advanced at -"
+    ), status
     out = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 10.0, "duration_s": 10.0})
     (status,) = out["status"].values
     assert status.startswith("diverged at t = ") and status.endswith(DIVERGED_DETAIL), status

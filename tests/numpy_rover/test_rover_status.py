@@ -13,6 +13,7 @@ from uqmob_numpy_rover.simulation import DIVERGED_DETAIL, STUCK_SPEED_FRACTION, 
 
 NOMINAL = xr.Dataset({"cohesion": ("sample", [8000.0])})
 UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0}
+STUCK_BACKWARDS = "stuck: no headway over the last quarter of the run (the wheels advanced at -"
 
 
 def test_a_rover_sliding_back_down_the_fall_line_is_stuck_not_ok(rover: NumpyRover) -> None:
@@ -26,12 +27,12 @@ def test_a_rover_sliding_back_down_the_fall_line_is_stuck_not_ok(rover: NumpyRov
         out = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": slope, "wheel_speed_rad_s": wheel_speed})
         assert out["x"].values[0, -1] < -0.1  # slid back down
         (status,) = out["status"].values
-        assert status.startswith("stuck: headway -"), (slope, wheel_speed, status)
+        assert status.startswith(STUCK_BACKWARDS), (slope, wheel_speed, status)
     # Reversing down the other way round is the mirror image: it slides forward, against its drive.
     out = rover.simulate(
         NOMINAL, {**UPHILL, "slope_deg": 5.0, "heading_deg": -90.0, "wheel_speed_rad_s": -0.3}
     )
-    assert out["x"].values[0, -1] > 0.1 and out["status"].values[0].startswith("stuck: headway -")
+    assert out["x"].values[0, -1] > 0.1 and out["status"].values[0].startswith(STUCK_BACKWARDS)
     # Across the slope at the same angle it drives on (the paper's case), and so does a gentler climb.
     across = rover.simulate(NOMINAL, {**UPHILL, "slope_deg": 3.0, "heading_deg": 0.0})
     assert across["status"].values.tolist() == ["ok"] and across["x"].values[0, -1] > 0.1
@@ -47,9 +48,14 @@ def test_sliding_away_down_a_steep_fall_line_reads_as_such(rover: NumpyRover) ->
     assert recorded[np.isfinite(recorded)][-1] < -1.0  # it was sliding back, not blowing up in place
 
 
-def test_a_turning_crabbing_or_reversing_rover_is_not_stuck(rover: NumpyRover) -> None:
-    """Headway is judged along the driven direction (yaw plus mean steering, reversed with the wheels)."""
-    for steering, speed in (([20.0, 20.0, -20.0, -20.0], 0.3), (25.0, 0.3), (0.0, -0.3)):
+def test_a_turning_crabbing_reversing_or_skid_steering_rover_is_not_stuck(rover: NumpyRover) -> None:
+    """Headway is judged per wheel, along its rolling direction, from the path and the yaw rate."""
+    for steering, speed in (
+        ([20.0, 20.0, -20.0, -20.0], 0.3),  # a turn
+        (25.0, 0.3),  # crabbing
+        (0.0, -0.3),  # reversing
+        (0.0, [-0.3, 0.3, -0.3, 0.3]),  # turning on the spot by wheel speeds
+    ):
         scenario = {
             "slope_deg": 0.0,
             "duration_s": 20.0,
@@ -60,7 +66,10 @@ def test_a_turning_crabbing_or_reversing_rover_is_not_stuck(rover: NumpyRover) -
         assert out["status"].values.tolist() == ["ok"], (steering, speed, out["status"].values)
 
 
-def test_stuck_reasons_reads_the_headway_of_the_last_quarter() -> None:
+OFFSETS = np.array([[0.165, 0.12, 0.0], [0.165, -0.12, 0.0], [-0.165, 0.12, 0.0], [-0.165, -0.12, 0.0]])
+
+
+def test_stuck_reasons_reads_each_wheels_headway_over_the_last_quarter() -> None:
     t = np.arange(9) * 0.5
     rim = 0.055 * 0.3
     drive = Drive(np.full(4, 0.3), np.zeros(4))
@@ -68,27 +77,37 @@ def test_stuck_reasons_reads_the_headway_of_the_last_quarter() -> None:
     def path(vx: float, vy: float = 0.0) -> np.ndarray:
         return np.stack([vx * t, vy * t, 0.0 * t], -1)
 
+    def reasons(positions, yaw=None, drive=drive):
+        yaw = np.zeros(positions.shape[:2]) if yaw is None else yaw
+        return stuck_reasons(positions, yaw, drive, 0.055, 0.5, OFFSETS)
+
     slow = path(0.5 * STUCK_SPEED_FRACTION * rim)
     fine = path(2.0 * STUCK_SPEED_FRACTION * rim)
     sideways = path(0.0, 0.01)  # drifting downhill only
     back_fast = path(-3.0 * rim)
-    positions = np.stack([slow, fine, sideways, back_fast])
-    reasons = stuck_reasons(positions, np.zeros((4, 9)), drive, 0.055, 0.5)
-    assert [bool(r) for r in reasons] == [True, False, True, True]
-    assert reasons[3] == "stuck: headway -300 % of the rim speed over the last quarter of the run"
+    found = reasons(np.stack([slow, fine, sideways, back_fast]))
+    assert [bool(r) for r in found] == [True, False, True, True]
+    assert found[3] == STUCK_BACKWARDS + "300 % of their rim speed)"
     # The heading counts: the same path is good headway for a rover facing along it (yaw 90 deg).
-    assert stuck_reasons(sideways[None], np.full((1, 9), np.pi / 2), drive, 0.055, 0.5) == [""]
+    assert reasons(sideways[None], np.full((1, 9), np.pi / 2)) == [""]
+    # Turning on the spot (left wheels back, right wheels forward at the rim speed): no body motion,
+    # but every wheel rolls where it is driven; yaw rate = rim / half track.
+    spin = Drive(np.array([-0.3, 0.3, -0.3, 0.3]), np.zeros(4))
+    yaw = (rim / 0.12) * t
+    assert reasons(path(0.0)[None], yaw[None], spin) == [""]
+    assert reasons(path(0.0)[None], None, spin) != [""]  # the same command with no yaw: stuck
     # Only the last quarter counts: a rover that spun at first and then drove off is not stuck.
     recovered = fine.copy()
     recovered[:6] = 0.0
     recovered[6:] -= recovered[6]
-    assert stuck_reasons(recovered[None], np.zeros((1, 9)), drive, 0.055, 0.5) == [""]
+    assert reasons(recovered[None]) == [""]
     # Wheels that stand still are not judged, nor is a run too short to have a last quarter,
     # nor a failed sample (NaN record), and no samples give no verdicts.
-    assert stuck_reasons(positions, np.zeros((4, 9)), Drive(np.zeros(4), np.zeros(4)), 0.055, 0.5) == [""] * 4
-    assert stuck_reasons(positions[:, :1], np.zeros((4, 1)), drive, 0.055, 0.5) == [""] * 4
-    assert stuck_reasons(np.full((1, 9, 3), np.nan), np.zeros((1, 9)), drive, 0.055, 0.5) == [""]
-    assert stuck_reasons(np.empty((0, 9, 3)), np.empty((0, 9)), drive, 0.055, 0.5) == []
+    still = Drive(np.zeros(4), np.zeros(4))
+    assert reasons(np.stack([slow, back_fast]), drive=still) == ["", ""]
+    assert reasons(np.stack([slow, back_fast])[:, :1]) == ["", ""]
+    assert reasons(np.full((1, 9, 3), np.nan)) == [""]
+    assert reasons(np.empty((0, 9, 3))) == []
 
 
 DEFAULTS = {k.name: k.default for k in SCENARIO_KEYS}
