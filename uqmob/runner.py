@@ -40,6 +40,7 @@ import platform
 import re
 import threading
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -250,8 +251,11 @@ def warm_up_backend(backend: Any, scenario: Mapping[str, Any], progress: Any | N
     try:
         warm_up(dict(scenario))
     except Exception as exc:  # only the timing is at stake: the real batches report a real fault
+        message = f"{name}: warm-up failed ({type(exc).__name__}: {exc}); running without it"
         if progress is not None and hasattr(progress, "note"):
-            progress.note(f"{name}: warm-up failed ({type(exc).__name__}: {exc}); running without it")
+            progress.note(message)
+        else:
+            warnings.warn(message, stacklevel=2)
     finally:
         if timer is not None:
             timer.cancel()
@@ -509,7 +513,7 @@ def study_run_context(study: Study, backend: Any | None = None) -> str:
     options, scenario = options_and_scenario_in_effect(study, backend)
     distribution = backend_distribution(study.backend)
     revision = getattr(backend, "revision", None)
-    if revision is not None:  # the backend's own model revision (see the Backend protocol)
+    if isinstance(revision, str | int) and not isinstance(revision, bool):  # see the Backend protocol
         distribution = f"{distribution}; {study.backend} revision {revision}"
     return run_context(
         study.backend, normalised(options), normalised(dict(scenario)), distribution=distribution

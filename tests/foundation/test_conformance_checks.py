@@ -157,6 +157,12 @@ class DeclaresOtherUnits(Declared):
         return out
 
 
+class DeclaresOtherSize(Declared):
+    def output_template(self, scenario):
+        out = super().output_template(scenario)
+        return out.assign(y_t=(("sample", "time"), np.empty((0, 3)), {"units": "m"}))  # 2 returned
+
+
 class DeclaresOtherTimes(Declared):
     def output_template(self, scenario):
         return super().output_template(scenario).assign_coords(time=[0.0, 0.5])  # it returns none
@@ -179,6 +185,7 @@ BROKEN = [
     (TimeDependsOnBatch, "check_batch_equals_one_by_one", "coordinate 'time' differs"),
     (DeclaresOtherUnits, "check_output_template", "'y_t': declared dims ('sample', 'time'), units 'mm'"),
     (DeclaresOtherTimes, "check_output_template", "the 'time' coordinate declared differs"),
+    (DeclaresOtherSize, "check_output_template", "dim 'time': size 3 declared, 2 returned"),
 ]
 
 

@@ -275,3 +275,34 @@ def test_compare_of_identical_studies_says_they_match(compared):
     # a = 7 given or left to its default is the same run: the designs and results are identical
     a7, default = (read_summary(outs[n])["methods"]["mc"]["final"] for n in ("a7", "default"))
     np.testing.assert_equal(a7, default)
+
+
+def test_the_warning_reads_the_last_time_step_not_an_early_spike():
+    """Where an output hardly varies (a traverse's start) its relative LOO error can spike: no warning."""
+    from types import SimpleNamespace
+
+    import numpy as np
+    import xarray as xr
+
+    from uqmob.report.tables import surrogate_warnings
+
+    def result(loo_over_time):
+        time = np.arange(len(loo_over_time), dtype=float)
+        return SimpleNamespace(
+            loo_error=lambda: xr.Dataset({"y": ("time", np.asarray(loo_over_time))}, coords={"time": time}),
+            kept_terms=lambda: xr.Dataset(
+                {"y": ("term", np.ones(4, dtype=bool))}, attrs={"n_candidates": 10}
+            ),
+            degree=lambda: {"y": 3},
+        )
+
+    def study_run(**methods):
+        runs = {
+            name: SimpleNamespace(result=result(loo), n_runs=20, failed_runs=0)
+            for name, loo in methods.items()
+        }
+        return SimpleNamespace(methods=runs)
+
+    assert surrogate_warnings(study_run(spiky=[5.0, 0.8, 0.01])) == []
+    (warning,) = surrogate_warnings(study_run(spiky=[5.0, 0.8, 0.01], poor_at_end=[0.01, 0.02, 0.5]))
+    assert "`poor_at_end`" in warning and "at the last time step y 0.5" in warning

@@ -222,9 +222,16 @@ def test_a_backend_revision_keys_its_runs(plugins, tmp_path, monkeypatch):
     before = study_run_context(study)
     monkeypatch.setattr(Ishigami, "revision", 2, raising=False)
     assert study_run_context(study) != before
+    monkeypatch.setattr(Ishigami, "revision", print, raising=False)  # not a revision: ignored
+    assert study_run_context(study) == before
+    # The rover backends declare theirs, so runs of an older rover model are never reused.
+    from uqmob.study import load_study
     from uqmob_numpy_rover.rover_backend import RoverBackend
 
-    assert RoverBackend.revision >= 2  # the stopped-wheel secant, the stuck rule, the rounded times
+    rover_study = load_study(Path(__file__).parents[2] / "studies" / "demo-lunar-quick.toml")
+    now = study_run_context(rover_study)
+    monkeypatch.setattr(RoverBackend, "revision", RoverBackend.revision - 1)
+    assert study_run_context(rover_study) != now
 
 
 def test_coordinates_along_sample_may_differ_between_batches(tmp_path):

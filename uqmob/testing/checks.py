@@ -207,6 +207,12 @@ def check_output_template(case: BackendCase) -> None:
                 f"returned {got.dims}, {got.attrs.get('units')!r}",
             )
     for dim in sorted(map(str, (set(out.dims) | set(template.dims)) - {SAMPLE})):
+        if template.sizes.get(dim) != out.sizes.get(dim):
+            raise _fail(
+                name,
+                case,
+                f"dim {dim!r}: size {template.sizes.get(dim)} declared, {out.sizes.get(dim)} returned",
+            )
         has_declared, has_got = dim in template.coords, dim in out.coords
         if has_declared != has_got or (has_got and not np.array_equal(template[dim].values, out[dim].values)):
             raise _fail(name, case, f"the {dim!r} coordinate declared differs from the one returned")
