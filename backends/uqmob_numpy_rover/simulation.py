@@ -515,7 +515,7 @@ def stuck_reasons(
     ground_y = velocity[..., 1, None] + yaw_rate[..., None] * off_x
     rolling = mid[..., None] + np.asarray(drive.steering)[None, None, :]
     along = ground_x * np.cos(rolling) + ground_y * np.sin(rolling)  # (n, m, 4)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"):  # NaN (a record cut short by a failure) gives no verdict
         advance = np.median(along.mean(axis=1)[:, turning] / (radius * speeds[turning]), axis=1)
     return [
         "stuck: no headway over the last quarter of the run "
