@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 import xarray as xr
 
-from uqmob.backend import BaseBackend, ParameterInfo
+from uqmob.backend import BaseBackend, ParameterInfo, nominal_inputs
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
 from uqmob_numpy_rover.outputs import BODY_OUTPUTS, WHEEL_OUTPUTS, rover_dataset
@@ -263,7 +263,7 @@ class RoverBackend(BaseBackend):
             return
         one_step = {**(scenario or {}), "duration_s": dt, "output_interval_s": dt}
         for n in self.WARM_UP_BATCHES:
-            self.simulate(self.nominal_batch(n), one_step)
+            self.simulate(nominal_inputs(self, n, one_step), one_step)
 
     def output_template(self, scenario: Mapping[str, Any] | None = None) -> xr.Dataset:
         """What :meth:`simulate` returns under ``scenario``, without samples (the names, dims, units).
@@ -284,10 +284,6 @@ class RoverBackend(BaseBackend):
             {name: np.empty((0, n_out, len(WHEEL_NAMES))) for name in WHEEL_OUTPUTS},
             [],
         )
-
-    def nominal_batch(self, n: int) -> xr.Dataset:
-        """``n`` samples at the nominal parameters (no uncertain input: every one at its default)."""
-        return xr.Dataset(coords={SAMPLE: np.arange(n)})
 
     def effective_options(self) -> dict[str, Any]:
         """The options in use, defaults merged in (the run cache keys runs on them).
