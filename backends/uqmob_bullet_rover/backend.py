@@ -127,7 +127,7 @@ class BulletRover(RoverBackend):
 
 def _failed(sc: RoverScenario, reason: str) -> Trajectory:
     """A one-sample trajectory of NaNs at the scenario's output times."""
-    n_out = sc.n_steps // sc.output_every + 1
+    n_out = sc.n_outputs
 
     def nan(*shape: int) -> np.ndarray:
         return np.full((1, n_out, *shape), np.nan)

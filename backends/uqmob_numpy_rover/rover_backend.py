@@ -276,7 +276,7 @@ class RoverBackend(BaseBackend):
         ({'sample': 0, 'time': 5, 'wheel': 4}, ['front_left', 'front_right'], 'N')
         """
         sc = parse_scenario(self.resolve_scenario(scenario))
-        n_out = sc.n_steps // sc.output_every + 1
+        n_out = sc.n_outputs
         return rover_dataset(
             np.arange(0),
             output_times(n_out, sc.output_every, sc.dt_s),

@@ -55,8 +55,8 @@ class RoverScenario:
     Examples
     --------
     >>> sc = parse_scenario({k.name: k.default for k in SCENARIO_KEYS})
-    >>> sc.soil.name, sc.slope_deg, sc.n_steps, sc.output_every
-    ('lunar-simulant', 10.0, 3000, 25)
+    >>> sc.soil.name, sc.slope_deg, sc.n_steps, sc.output_every, sc.n_outputs
+    ('lunar-simulant', 10.0, 3000, 25, 121)
     """
 
     soil: Soil
@@ -78,6 +78,11 @@ class RoverScenario:
     def output_every(self) -> int:
         """Integration steps between outputs."""
         return round(self.output_interval_s / self.dt_s)
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of output times, t = 0 included."""
+        return self.n_steps // self.output_every + 1
 
     def slope(self) -> Slope:
         """The terrain plane of this scenario."""
