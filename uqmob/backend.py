@@ -44,17 +44,13 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 import xarray as xr
 
-from uqmob.contract import SAMPLE, STATUS, is_snake_case
+from uqmob.contract import SAMPLE, STATUS, is_real_number, is_snake_case
 from uqmob.errors import ParameterError, ScenarioError, unknown_name_message
 
 
 def _all_numbers(values: np.ndarray) -> bool:
     """Whether an object array holds only real numbers (e.g. floats a pandas column kept as objects)."""
-    import numbers
-
-    return values.dtype == object and all(
-        isinstance(v, numbers.Real) and not isinstance(v, bool | np.bool_) for v in values.tolist()
-    )
+    return values.dtype == object and all(is_real_number(v) for v in values.tolist())
 
 
 @dataclass(frozen=True)

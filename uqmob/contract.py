@@ -12,8 +12,10 @@ snake_case names, so an output's statistics never collide with another output's 
 
 from __future__ import annotations
 
+import numbers
 import re
 from collections.abc import Iterable
+from typing import TypeGuard
 
 import numpy as np
 import xarray as xr
@@ -37,6 +39,17 @@ def is_snake_case(name: object) -> bool:
     (True, False)
     """
     return isinstance(name, str) and bool(_SNAKE.match(name))
+
+
+def is_real_number(value: object) -> TypeGuard[numbers.Real]:
+    """True for Python and numpy real numbers, but not for booleans (a ``true`` in a study is no 1).
+
+    Examples
+    --------
+    >>> is_real_number(2), is_real_number(np.float32(0.5)), is_real_number(True), is_real_number("1")
+    (True, True, False, False)
+    """
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
 def contract_problems(ds: xr.Dataset, n_samples: int | None = None) -> list[str]:

@@ -10,7 +10,6 @@ allowed.
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -19,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uqmob.backend import ScenarioKey
+from uqmob.contract import is_real_number
 from uqmob.errors import ScenarioError, UserInputError
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.simulation import Drive
@@ -111,12 +111,9 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
     """
     problems: list[str] = []
 
-    def real(value: object) -> bool:  # Python or numpy numbers, not booleans
-        return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-
     def number(key: str, low: float = -math.inf, high: float = math.inf, positive: bool = False) -> float:
         value = resolved[key]
-        ok = real(value) and math.isfinite(value)
+        ok = is_real_number(value) and math.isfinite(value)
         if ok and positive and not value > 0.0:
             ok = False
         if ok and not low <= value <= high:
@@ -138,7 +135,9 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
             isinstance(value, np.ndarray) and value.ndim == 1
         )
         items = list(value) if listed else [value]
-        ok = len(items) in (1, 4) and all(real(v) and math.isfinite(v) and abs(v) <= limit for v in items)
+        ok = len(items) in (1, 4) and all(
+            is_real_number(v) and math.isfinite(v) and abs(float(v)) <= limit for v in items
+        )
         if not ok:
             problems.append(
                 f"scenario {key} = {value!r}: must be one number or four (front_left, front_right, "

@@ -23,6 +23,7 @@ from typing import Literal
 
 import numpy as np
 
+from uqmob.contract import is_real_number
 from uqmob.errors import UserInputError, unknown_name_message
 from uqmob_terramechanics import contact
 from uqmob_terramechanics.protocol import Array, ForceDerivatives, WheelForces, WheelState
@@ -288,7 +289,7 @@ class IshigamiWheelModel:
 
 def _number_option(option: str, value: object, low: float = -math.inf, high: float = math.inf) -> float:
     """``value`` as a float if it is a real number (not a bool) in ``[low, high]``, finite."""
-    if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_):
+    if is_real_number(value):
         number = float(value)
         if math.isfinite(number) and low <= number <= high:
             return number
