@@ -55,18 +55,64 @@ def _all_numbers(values: np.ndarray) -> bool:
 
 @dataclass(frozen=True)
 class ParameterInfo:
-    """An input a backend accepts as uncertain.
+    """An input a backend accepts as uncertain, with the range of values it can run.
+
+    Parameters
+    ----------
+    name, units, description : str
+        The parameter's snake_case name, its units and a one-line meaning.
+    nominal : float
+        The value used when a study leaves the parameter out.
+    lower, upper : float or None
+        The valid range's bounds (``None``: unbounded on that side). ``uqmob validate`` reports
+        the probability mass a study's distribution puts outside them.
+    lower_inclusive, upper_inclusive : bool
+        Whether the bound itself is a valid value (``cohesion >= 0`` but ``friction_angle < 90``).
 
     Examples
     --------
     >>> ParameterInfo("cohesion", "Pa", 800.0, "soil cohesion c").units
     'Pa'
+    >>> phi = ParameterInfo("friction_angle", "deg", 38.0, "phi", 0.0, 90.0, upper_inclusive=False)
+    >>> phi.range_text(), phi.contains(90.0), phi.contains(0.0)
+    ('[0, 90)', False, True)
     """
 
     name: str
     units: str
     nominal: float
     description: str
+    lower: float | None = None
+    upper: float | None = None
+    lower_inclusive: bool = True
+    upper_inclusive: bool = True
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the parameter declares a finite bound on either side."""
+        return _finite_bound(self.lower) is not None or _finite_bound(self.upper) is not None
+
+    def contains(self, value: float) -> bool:
+        """Whether ``value`` is a finite number inside the declared range."""
+        x = float(value)
+        if not math.isfinite(x):
+            return False
+        low, high = _finite_bound(self.lower), _finite_bound(self.upper)
+        if low is not None and (x < low or (x == low and not self.lower_inclusive)):
+            return False
+        return not (high is not None and (x > high or (x == high and not self.upper_inclusive)))
+
+    def range_text(self) -> str:
+        """The range in interval notation, e.g. ``[0, inf)``."""
+        low, high = _finite_bound(self.lower), _finite_bound(self.upper)
+        left = "(-inf" if low is None else ("[" if self.lower_inclusive else "(") + f"{low:g}"
+        right = "inf)" if high is None else f"{high:g}" + ("]" if self.upper_inclusive else ")")
+        return f"{left}, {right}"
+
+
+def _finite_bound(bound: float | None) -> float | None:
+    """A bound as a float, ``None`` for no bound (an infinite bound is no bound)."""
+    return None if bound is None or not math.isfinite(float(bound)) else float(bound)
 
 
 @dataclass(frozen=True)

@@ -159,14 +159,22 @@ def vehicle_parameters(vehicle: Vehicle | None = None) -> dict[str, ParameterInf
     Examples
     --------
     >>> info = vehicle_parameters()["body_mass"]
-    >>> info.units, info.nominal
-    ('kg', 12.2)
+    >>> info.units, info.nominal, info.range_text()
+    ('kg', 12.2, '(0, inf)')
     >>> "wheel_radius" in vehicle_parameters()
     False
     """
     vehicle = vehicle or Vehicle()
     return {
-        f.name: ParameterInfo(f.name, f.units, float(np.mean(getattr(vehicle, f.name))), f.description)
+        # every vehicle field is a mass, inertia or length: positive
+        f.name: ParameterInfo(
+            f.name,
+            f.units,
+            float(np.mean(getattr(vehicle, f.name))),
+            f.description,
+            lower=0.0,
+            lower_inclusive=False,
+        )
         for f in VEHICLE_FIELDS
         if f.name not in SCALAR_FIELDS
     }

@@ -230,11 +230,20 @@ def soil_parameters(soil: Soil) -> dict[str, ParameterInfo]:
     Examples
     --------
     >>> info = soil_parameters(get_soil("lunar-simulant"))["cohesion"]
-    >>> info.units, info.nominal
-    ('Pa', 8000.0)
+    >>> info.units, info.nominal, info.range_text()
+    ('Pa', 8000.0, '[0, inf)')
     """
     return {
-        f.name: ParameterInfo(f.name, f.units, float(np.mean(getattr(soil, f.name))), f.description)
+        f.name: ParameterInfo(
+            f.name,
+            f.units,
+            float(np.mean(getattr(soil, f.name))),
+            f.description,
+            lower=_RANGES[f.name][0],
+            lower_inclusive=_RANGES[f.name][1],
+            upper=None if math.isinf(_RANGES[f.name][2]) else _RANGES[f.name][2],
+            upper_inclusive=False,  # every upper bound of _RANGES is exclusive
+        )
         for f in soil_fields(soil.pressure_sinkage)
     }
 
