@@ -17,7 +17,10 @@
     (default 0). The quantiles :meth:`~uqmob.results.Result.to_dataset` stores are cheaper:
     ``stored_quantile_samples`` (default 10000) surrogate samples at ``stored_quantile_steps``
     (default 101; 0 or ``None`` = every step) evenly spaced steps of the ``time`` dim. See
-    :mod:`uqmob.pce.selection`.
+    :mod:`uqmob.pce.selection`. ``sobol_bootstrap`` (default 200; 0 = none): resamples of the
+    runs, each refitted, behind the 95 % intervals of the Sobol indices at the last time step
+    (:mod:`uqmob.sensitivity.bootstrap`); the result also gives second-order and closed indices
+    (:class:`uqmob.sensitivity.pce_result.PCESensitivityResult`).
 
 ``method.design(seed)`` gives the points to run; ``method.analyze(design, outputs)`` drops the
 failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
@@ -42,7 +45,9 @@ from uqmob.pce.basis import Basis, number_of_terms
 from uqmob.pce.fit import FITS, ColumnLayout
 from uqmob.pce.selection import candidate_columns, fit_expansion
 from uqmob.pce.statistics import deterministic
-from uqmob.results import STORED_QUANTILE_SAMPLES, STORED_QUANTILE_STEPS, PCEResult, Result, SampleResult
+from uqmob.results import STORED_QUANTILE_SAMPLES, STORED_QUANTILE_STEPS, Result, SampleResult
+from uqmob.sensitivity.bootstrap import DEFAULT_PCE_BOOTSTRAP
+from uqmob.sensitivity.pce_result import PCESensitivityResult
 
 
 @dataclass(frozen=True)
@@ -82,6 +87,9 @@ _PCE_SETTINGS = {
         STORED_QUANTILE_STEPS,
         lambda v: v is None or (_is_int(v, 0) and v == 0) or _is_int(v, 2),
         "an integer >= 2, or 0 or None (every step)",
+    ),
+    "sobol_bootstrap": Setting(
+        DEFAULT_PCE_BOOTSTRAP, lambda v: _is_int(v, 0), "an integer >= 0 (0: no Sobol intervals)"
     ),
 }
 SETTINGS: dict[str, dict[str, Setting]] = {
@@ -349,7 +357,7 @@ class PCEMethod(Method):
         used = np.flatnonzero(fit.kept.any(axis=1))
         coefficients = fit.coefficients[used]
         is_deterministic = deterministic(y, layout.slices)
-        return PCEResult(
+        return PCESensitivityResult(
             self.space,
             self.candidates.subset(used),
             layout,
@@ -362,6 +370,8 @@ class PCEMethod(Method):
             kept=fit.kept[used],
             degree=fit.degree,
             n_candidates=self.candidates.n_terms,
+            psi=psi[:, used],  # kept for the bootstrap intervals of the Sobol indices
+            y=y,
         )
 
 

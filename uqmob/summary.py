@@ -93,6 +93,8 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
             }
             for p in ellipses["probability"].values
         ]
+    # sobol_interval_95, sobol_second, ... of the methods that have them (uqmob.sensitivity, uqmob.kriging)
+    entry.update(getattr(result, "summary_extras", dict)())
     try:
         first, total, loo = result.sobol_first(), result.sobol_total(), result.loo_error()
     except UnsupportedQuery:
@@ -104,7 +106,10 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
     entry["loo_error"] = {str(name): final_value(loo[name]) for name in loo.data_vars}
     # The structure the data supports: the degree each output was fitted with and how many of the
     # candidate terms it kept (all of them for least squares at a fixed degree).
-    kept, degree = result.kept_terms(), result.degree()
+    try:
+        kept, degree = result.kept_terms(), result.degree()
+    except UnsupportedQuery:  # a surrogate without expansion terms (kriging)
+        return entry
     entry["degree"] = {str(name): int(degree[name]) for name in degree.data_vars}
     entry["kept_terms"] = {str(name): final_value(kept[name].sum(TERM)) for name in kept.data_vars}
     entry["candidate_terms"] = int(kept.attrs.get("n_candidates", kept.sizes[TERM]))
