@@ -147,3 +147,42 @@ def ellipse_patches(ds: xr.Dataset, **patch_kwargs: Any) -> list[Any]:
             strict=True,
         )
     ]
+
+
+def ellipse_intervals(estimate: xr.Dataset, replicates: xr.Dataset, level: float = 0.95) -> xr.Dataset:
+    """Percentile-bootstrap intervals of every ellipse variable, dim ``bound`` (``lower``, ``upper``).
+
+    Parameters
+    ----------
+    estimate
+        :func:`confidence_ellipses` of the runs.
+    replicates
+        :func:`confidence_ellipses` of bootstrap replicates of the moments, with a leading
+        ``replicate`` dim (see :func:`uqmob.sample_statistics.bootstrap_moments`).
+    level
+        Coverage of the intervals.
+
+    The inclination is an axis, defined modulo 180°: its replicates are taken as offsets from the
+    estimate wrapped into [-90°, 90°), so an ellipse near vertical does not get an interval
+    spanning every angle because some replicates read -89° and others 89°.
+
+    Examples
+    --------
+    >>> var_x = xr.DataArray([3.6, 4.0, 4.4], dims="replicate")
+    >>> reps = confidence_ellipses(0.0, 0.0, var_x, 1.0, 0.0, [0.95])
+    >>> est = confidence_ellipses(0.0, 0.0, 4.0, 1.0, 0.0, [0.95])
+    >>> iv = ellipse_intervals(est, reps, level=0.5)  # quartiles of 2.4477 x (1.897, 2, 2.098)
+    >>> [round(v, 3) for v in iv.semi_major.values.ravel().tolist()]
+    [4.77, 5.015]
+    """
+    half = level / 2
+    wrapped = (replicates["angle_deg"] - estimate["angle_deg"] + 90.0) % 180.0 - 90.0
+    variables = {}
+    for name in ("center_x", "center_y", "semi_major", "semi_minor", "angle_deg"):
+        values = wrapped if name == "angle_deg" else replicates[name]
+        bounds = values.quantile([0.5 - half, 0.5 + half], dim="replicate").rename(quantile="bound")
+        if name == "angle_deg":
+            bounds = bounds + estimate["angle_deg"]
+        variables[name] = bounds.assign_attrs(estimate[name].attrs)
+    out = xr.Dataset(variables).assign_coords(bound=["lower", "upper"])
+    return out.transpose("bound", PROBABILITY, ...).assign_attrs(level=level)

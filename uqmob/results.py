@@ -12,6 +12,12 @@ query               Monte Carlo / LHS            PCE
 ``probability_above`` fraction of the runs       fraction of surrogate samples
 ``ellipses``        eqs. (9)-(15) from the moments above
 ``standard_error``  ``s / sqrt(n)``              unsupported
+``mean_interval``   ``mean ± t s / sqrt(n)``     unsupported
+``std_standard_error`` fourth-moment formula     unsupported
+``std_interval``    ``s ± 1.96 se(s)``           unsupported
+``quantile_interval`` bootstrap (1000, seeded)   unsupported
+``ellipse_intervals`` bootstrap (1000, seeded)   unsupported
+``final_samples``   the runs at the last step    surrogate samples at the last step
 ``sobol_first``,    unsupported                  from the coefficients (NaN if deterministic)
 ``sobol_total``
 ``loo_error``       unsupported                  analytic leave-one-out (hat matrix); corrected
@@ -22,7 +28,10 @@ query               Monte Carlo / LHS            PCE
 ``coefficients``    unsupported                  Dataset with a ``term`` dim
 =================== =========================== =================================================
 
-A query a method cannot answer raises :class:`UnsupportedQuery`.
+A query a method cannot answer raises :class:`UnsupportedQuery`. The intervals (dim ``bound``
+with ``lower`` and ``upper``) are 95 % by default and measure the sampling error of a Monte Carlo
+or LHS statistic (for LHS the i.i.d. formulas are conservative: stratification only lowers the
+variance of a mean). A PCE's moments have no sampling error, only the surrogate's (its LOO error).
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ import xarray as xr
 
 from uqmob import sample_statistics as ss
 from uqmob.contract import SAMPLE, TERM, TIME
-from uqmob.ellipses import confidence_ellipses
+from uqmob.ellipses import confidence_ellipses, ellipse_intervals
 from uqmob.errors import UqmobError, UserInputError, unknown_name_message
 from uqmob.parameters import ParameterSpace
 from uqmob.pce import statistics as pstats
@@ -182,6 +191,36 @@ class Result(ABC):
         """Standard error of the mean (sampling methods)."""
         raise self._unsupported("standard_error")
 
+    def mean_interval(self, level: float = ss.LEVEL) -> xr.Dataset:
+        """Confidence interval of the mean (sampling methods), dim ``bound``."""
+        raise self._unsupported("mean_interval")
+
+    def std_standard_error(self) -> xr.Dataset:
+        """Standard error of the standard deviation (sampling methods)."""
+        raise self._unsupported("std_standard_error")
+
+    def std_interval(self, level: float = ss.LEVEL) -> xr.Dataset:
+        """Confidence interval of the standard deviation (sampling methods), dim ``bound``."""
+        raise self._unsupported("std_interval")
+
+    def quantile_interval(self, q: float | Sequence[float], level: float = ss.LEVEL) -> xr.Dataset:
+        """Bootstrap interval of each quantile (sampling methods), dims ``bound, quantile``."""
+        raise self._unsupported("quantile_interval")
+
+    def ellipse_intervals(
+        self,
+        x: str = "x",
+        y: str = "y",
+        probabilities: float | Sequence[float] = (0.68, 0.95),
+        level: float = ss.LEVEL,
+    ) -> xr.Dataset:
+        """Bootstrap intervals of the ellipses' centre, axes and angle (sampling methods), dim ``bound``."""
+        raise self._unsupported("ellipse_intervals")
+
+    def final_samples(self, n_samples: int | None = None, seed: int | None = None) -> xr.Dataset:
+        """Samples of every output at the last time step (dim ``sample``): the runs, or surrogate draws."""
+        raise self._unsupported("final_samples")
+
     def sobol_first(self) -> xr.Dataset:
         """First-order Sobol indices, with a ``parameter`` dim."""
         raise self._unsupported("sobol_first")
@@ -237,7 +276,14 @@ class Result(ABC):
         parts: dict[str, xr.Dataset] = {"mean": self.mean(), "std": self.std()}
         if len(quantiles):
             parts["quantile"] = self._stored_quantiles(quantiles)
-        queries = ("standard_error", "sobol_first", "sobol_total", "loo_error", "deterministic")
+        queries = (
+            "standard_error",
+            "std_standard_error",
+            "sobol_first",
+            "sobol_total",
+            "loo_error",
+            "deterministic",
+        )
         for query in (*queries, "kept_terms", "degree"):
             try:
                 parts[query] = getattr(self, query)()
@@ -314,6 +360,53 @@ class SampleResult(Result):
 
     def standard_error(self) -> xr.Dataset:
         return ss.standard_error(self.samples)
+
+    def mean_interval(self, level: float = ss.LEVEL) -> xr.Dataset:
+        return ss.mean_interval(self.samples, level)
+
+    def std_standard_error(self) -> xr.Dataset:
+        return ss.std_standard_error(self.samples)
+
+    def std_interval(self, level: float = ss.LEVEL) -> xr.Dataset:
+        return ss.std_interval(self.samples, level)
+
+    def quantile_interval(self, q: float | Sequence[float], level: float = ss.LEVEL) -> xr.Dataset:
+        return ss.quantile_interval(self.samples, quantile_levels(q).tolist(), level)
+
+    def ellipse_intervals(
+        self,
+        x: str = "x",
+        y: str = "y",
+        probabilities: float | Sequence[float] = (0.68, 0.95),
+        level: float = ss.LEVEL,
+    ) -> xr.Dataset:
+        """Percentile-bootstrap intervals of the ellipses (:func:`uqmob.ellipses.ellipse_intervals`).
+
+        Examples
+        --------
+        >>> rng = np.random.default_rng(2)
+        >>> ds = xr.Dataset({"x": ("sample", rng.normal(0, 2, 400)), "y": ("sample", rng.normal(0, 1, 400))})
+        >>> r = SampleResult("monte-carlo", ds, n_runs=400, n_failed=0, settings={})
+        >>> iv = r.ellipse_intervals(probabilities=[0.95]).semi_major.values.ravel()
+        >>> bool(iv[0] < 2 * 2.4477 < iv[1])  # the true semi-major axis, C sigma_x
+        True
+        """
+        self._check_output(x)
+        self._check_output(y)
+        moments = ss.bootstrap_moments(self.samples[x], self.samples[y])
+        replicates = confidence_ellipses(
+            moments["mean_a"],
+            moments["mean_b"],
+            moments["var_a"],
+            moments["var_b"],
+            moments["cov_ab"],
+            probabilities,
+        )
+        return ellipse_intervals(self.ellipses(x, y, probabilities), replicates, level)
+
+    def final_samples(self, n_samples: int | None = None, seed: int | None = None) -> xr.Dataset:
+        """The successful runs at the last time step (``n_samples`` and ``seed`` are ignored)."""
+        return self.samples.isel({TIME: -1}) if TIME in self.samples.dims else self.samples
 
     def quantile(self, q: float | Sequence[float]) -> xr.Dataset:
         return ss.sample_quantile(self.samples, quantile_levels(q).tolist())
@@ -516,6 +609,41 @@ class PCEResult(Result):
         for name in ds.data_vars:
             ds[name].attrs["quantiles_from"] = how
         return ds
+
+    def final_samples(self, n_samples: int | None = None, seed: int | None = None) -> xr.Dataset:
+        """``n_samples`` surrogate draws (default ``stored_quantile_samples``, seed ``quantile_seed``)
+        of every output at the last time step: only those columns are evaluated, so it is cheap
+        whatever the series' length.
+
+        Examples
+        --------
+        >>> from uqmob.methods import make_method
+        >>> space = ParameterSpace.from_mapping({"a": {"distribution": "uniform", "lower": 0, "upper": 1}})
+        >>> method = make_method("pce", space, order=1)
+        >>> design = method.design(seed=0)
+        >>> t = xr.DataArray([0.0, 1.0], dims="time")
+        >>> runs = xr.Dataset({"y": (2 * design["a"] * t).assign_attrs(units="m")})
+        >>> draws = method.analyze(design, runs).final_samples(1000)["y"]  # y(t = 1) = 2 a
+        >>> draws.dims, bool(draws.min() >= 0) and bool(draws.max() <= 2), round(float(draws.mean()), 1)
+        (('sample',), True, 1.0)
+        """
+        n = self.stored_quantile_samples if n_samples is None else int(n_samples)
+        finals = []  # per output: its template at the last step, and those columns' indices
+        for sl, template in zip(self.layout.slices, self.layout.templates, strict=True):
+            index = xr.DataArray(np.arange(sl.start, sl.stop).reshape(template.shape), dims=template.dims)
+            index = index.assign_coords(template.coords)
+            finals.append(index.isel({TIME: -1}) if TIME in index.dims else index)
+        columns = np.concatenate([f.values.ravel() for f in finals])
+        xi = self._surrogate_points(n, self.quantile_seed if seed is None else seed)
+        values = psur.evaluate(self.basis, self._c[:, columns], xi)  # (n, selected columns)
+        variables, start = {}, 0
+        for name, final, template in zip(self.layout.names, finals, self.layout.templates, strict=True):
+            block = values[:, start : start + final.size].reshape(n, *final.shape)
+            start += final.size
+            variables[name] = xr.DataArray(
+                block, dims=(SAMPLE, *final.dims), coords=final.coords, attrs=dict(template.attrs)
+            )
+        return xr.Dataset(variables)
 
     def probability_above(
         self, name: str, threshold: float, n_samples: int | None = None, seed: int | None = None

@@ -12,7 +12,7 @@ from scipy import stats
 from uqmob.errors import SimulationError, UserInputError
 from uqmob.methods import make_method
 from uqmob.parameters import ParameterSpace
-from uqmob.results import UnsupportedQuery
+from uqmob.results import SampleResult, UnsupportedQuery
 
 SPACE = ParameterSpace.from_mapping(
     {
@@ -343,3 +343,120 @@ def test_statistics_memory_is_linear_in_the_number_of_time_steps() -> None:
     # Linear: doubling the steps at most about doubles the peak (a 2x2 covariance per step, not T x T).
     assert 1.5 < large / small < 2.3, (small, large)
     assert large < 200 * 10_000 * 8 * 3  # a few hundred doubles per step and output
+
+
+# -- the sampling uncertainty of Monte Carlo statistics ----------------------------------------------
+# Many independent Monte Carlo studies at once: the extra ``repeat`` dim rides along every
+# reduction over ``sample``, as ``time`` would. Expected values come from the analytic moments
+# (Ishigami: mean a / 2, variance from uqmob_analytic) or from the normal distribution, never from
+# the code under test. With R repeats a 95 % interval's coverage has a binomial sd of
+# sqrt(0.95 * 0.05 / R): 0.011 at R = 400, so the bounds below are about 3 sd wide.
+REPEATS = 400
+
+
+def _ishigami_repeats(n: int, seed: int) -> SampleResult:
+    from uqmob_analytic.functions import ishigami
+
+    x = np.random.default_rng(seed).uniform(-np.pi, np.pi, size=(3, n, REPEATS))
+    ds = xr.Dataset({"y": (("sample", "repeat"), ishigami(x))})
+    return SampleResult("monte-carlo", ds, n_runs=n, n_failed=0, settings={})
+
+
+def _normal_repeats(n: int, seed: int, rho: float = 0.6) -> SampleResult:
+    rng = np.random.default_rng(seed)
+    a, b = rng.normal(size=(2, n, REPEATS))
+    ds = xr.Dataset(
+        {
+            "x": (("sample", "repeat"), 2.0 * a),
+            "y": (("sample", "repeat"), rho * a + np.sqrt(1 - rho**2) * b),
+        }
+    )
+    return SampleResult("monte-carlo", ds, n_runs=n, n_failed=0, settings={})
+
+
+def _covered(interval: xr.DataArray, truth: float) -> float:
+    lower, upper = interval.sel(bound="lower"), interval.sel(bound="upper")
+    return float(((lower <= truth) & (truth <= upper)).mean())
+
+
+def test_the_mean_interval_covers_the_true_mean_at_the_nominal_rate() -> None:
+    from uqmob_analytic.functions import ishigami_statistics
+
+    exact = ishigami_statistics()
+    result = _ishigami_repeats(60, seed=11)
+    assert 0.915 <= _covered(result.mean_interval()["y"], exact.mean) <= 0.985
+    # the standard error is the spread of the means across the repeats (to ~ 1 / sqrt(2 R) = 3.5 %)
+    spread = float(result.mean()["y"].std(ddof=1))
+    assert float(result.standard_error()["y"].mean()) == pytest.approx(spread, rel=0.12)
+    assert spread == pytest.approx(exact.std / np.sqrt(60), rel=0.12)
+
+
+def test_the_std_standard_error_is_the_spread_of_stds_and_its_interval_covers() -> None:
+    from uqmob_analytic.functions import ishigami_statistics
+
+    exact = ishigami_statistics()
+    result = _ishigami_repeats(200, seed=12)
+    spread = float(result.std()["y"].std(ddof=1))
+    assert float(result.std_standard_error()["y"].mean()) == pytest.approx(spread, rel=0.12)
+    # Ishigami's output is far from normal (kurtosis ~ 3.6): the normal formula sigma / sqrt(2 (n - 1))
+    # would be off, which the fourth-moment formula is not
+    assert 0.915 <= _covered(result.std_interval()["y"], exact.std) <= 0.985
+    normal = _normal_repeats(200, seed=13)
+    se = float(normal.std_standard_error()["x"].mean())
+    assert se == pytest.approx(2.0 / np.sqrt(2 * 199), rel=0.05)
+
+
+def test_the_bootstrap_quantile_interval_covers_the_normal_quantiles() -> None:
+    result = _normal_repeats(200, seed=14)
+    levels = [0.05, 0.5, 0.95]
+    interval = result.quantile_interval(levels)["x"]
+    assert interval.dims == ("bound", "quantile", "repeat")
+    for q in levels:
+        truth = 2.0 * stats.norm.ppf(q)
+        assert 0.9 <= _covered(interval.sel(quantile=q), truth) <= 0.99, q
+    # every interval holds its estimate, and is reproducible (seeded)
+    estimate = result.quantile(levels)["x"]
+    assert bool(
+        (interval.sel(bound="lower") <= estimate).all() & (estimate <= interval.sel(bound="upper")).all()
+    )
+    np.testing.assert_array_equal(interval.values, result.quantile_interval(levels)["x"].values)
+
+
+def test_the_bootstrap_ellipse_intervals_cover_the_true_axes_and_angle() -> None:
+    rho = 0.6
+    result = _normal_repeats(200, seed=15, rho=rho)
+    cov = np.array([[4.0, 2.0 * rho], [2.0 * rho, 1.0]])
+    eigenvalues, vectors = np.linalg.eigh(cov)
+    c = np.sqrt(-2 * np.log(1 - 0.95))
+    major = vectors[:, 1]
+    truth = {
+        "semi_major": c * np.sqrt(eigenvalues[1]),
+        "semi_minor": c * np.sqrt(eigenvalues[0]),
+        "angle_deg": np.degrees(np.arctan(major[1] / major[0])),
+        "center_x": 0.0,
+    }
+    intervals = result.ellipse_intervals(probabilities=[0.95]).sel(probability=0.95)
+    for name, value in truth.items():
+        assert 0.9 <= _covered(intervals[name], value) <= 0.99, name
+
+
+def test_an_axis_near_vertical_gets_a_narrow_angle_interval() -> None:
+    """Replicates at -89 and 89 deg are the same axis: the interval must not span every angle."""
+    rng = np.random.default_rng(3)
+    ds = xr.Dataset({"x": ("sample", rng.normal(0, 0.1, 300)), "y": ("sample", rng.normal(0, 3, 300))})
+    interval = SampleResult("monte-carlo", ds, 300, 0, {}).ellipse_intervals(probabilities=[0.68])
+    lower, upper = interval.angle_deg.values.ravel()
+    assert upper - lower < 5.0 and (lower <= 90.0 <= upper or lower <= -90.0 <= upper)
+
+
+def test_pce_final_samples_are_the_surrogate_at_the_last_step() -> None:
+    method = make_method("pce", SPACE, order=1)
+    design = method.design(seed=0)
+    result = method.analyze(design, _rover_like(design, n_time=4))
+    draws = result.final_samples(20_000, seed=1)
+    assert draws["x"].dims == ("sample",) and draws["x"].attrs["units"] == "m"
+    # x(t = 5) = 5 (1 + 0.1 c + 0.05 phi) with c, phi standard normal: mean 5, std 5 sqrt(0.0125)
+    assert float(draws["x"].mean()) == pytest.approx(5.0, abs=0.02)
+    assert float(draws["x"].std()) == pytest.approx(5 * np.sqrt(0.0125), rel=0.03)
+    with pytest.raises(UnsupportedQuery, match="pce method cannot answer quantile_interval"):
+        result.quantile_interval(0.5)
