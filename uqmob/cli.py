@@ -49,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--batch-size", type=int, default=None, metavar="N", help="runs per batch (default: auto)"
     )
     run.add_argument("--no-report", action="store_true", help="skip report.md and its figures")
+    run.add_argument(
+        "--fresh", action="store_true", help="ignore the run cache in DIR/runs: run everything again"
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar")
 
     validate = sub.add_parser("validate", help="check a study file without running anything")
@@ -250,6 +253,7 @@ def _run(args: argparse.Namespace) -> int:
                 batch_size=args.batch_size,
                 progress=progress,
                 report=not args.no_report,
+                fresh=args.fresh,
             )
         finally:
             progress.stop()

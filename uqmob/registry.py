@@ -215,3 +215,27 @@ def backend_distribution(name: str) -> str:
     """
     entry = _discover(GROUP).get(name)
     return entry.distribution if entry is not None else "unknown distribution"
+
+
+def backend_identity(name: str) -> str:
+    """The identity of the code of backend ``name``, for run-cache keys.
+
+    Its distribution's name and version, and for a distribution installed from a local directory
+    (editable or not) a hash of its source files (:func:`uqmob.identity.distribution_identity`);
+    without a distribution, the hash of the module its entry point names.
+
+    Examples
+    --------
+    >>> backend_identity("ishigami").startswith("uqmob ")
+    True
+    """
+    from uqmob.identity import distribution_identity, source_hash
+
+    entry = _discover(GROUP).get(name)
+    if entry is None:
+        return "unknown distribution"
+    dist = getattr(entry._entry_point, "dist", None)
+    if dist is not None:
+        return distribution_identity(dist)
+    top = entry.value.split(":")[0].split(".")[0]
+    return f"module {top} source {source_hash([top])}"

@@ -270,6 +270,7 @@ def run_study(
     batch_size: int | None = None,
     progress: Progress | None = None,
     report: bool = True,
+    fresh: bool = False,
 ) -> StudyRun:
     """Run every method of ``study``, store everything in ``out_dir`` and summarise it.
 
@@ -287,6 +288,8 @@ def run_study(
         Told about every finished batch.
     report
         Also write ``report.md`` with its figures and tables.
+    fresh
+        Ignore the runs stored in ``out_dir/runs`` and run everything again (``uqmob run --fresh``).
 
     Raises
     ------
@@ -316,6 +319,8 @@ def run_study(
     cache = RunCache(out / RUNS_DIR)
     context = study_run_context(study, backend)
     options_json = canonical_json(dict(study.backend_options))
+    if fresh and isinstance(cache, RunCache):
+        cache.ignore_stored()  # every run is made again; its batch files replace the old ones
     outputs_checked = False
     warmed_up = False
     study_run = StudyRun(study, out, executor=executor.describe())
@@ -499,25 +504,52 @@ def options_and_scenario_in_effect(study: Study, backend: Any) -> tuple[dict[str
 
 
 def study_run_context(study: Study, backend: Any | None = None) -> str:
-    """The cache context of ``study``'s runs: backend name and distribution version, and the
-    options and scenario the backend really uses (defaults filled in, the backend's
-    ``effective_options()`` where it has them, ints as floats).
+    """The cache context of ``study``'s runs: the backend's name and code, and the options and
+    scenario it really uses (defaults filled in, the backend's ``effective_options()`` where it
+    has them, ints as floats).
 
-    So ``a = 7``, ``a = 7.0`` and ``a`` left out (default 7) share runs, while a backend
-    release that changes a default, or a backend ``revision`` that changes its model, does not
-    reuse runs made under the old one.
+    The code is the backend's :func:`~uqmob.registry.backend_identity` (distribution and version,
+    and a hash of the source files of a package installed from a local directory), its
+    ``revision``, and whatever its optional ``code_identity()`` names (a plugged-in terrain model,
+    see :mod:`uqmob.backend`). So ``a = 7``, ``a = 7.0`` and ``a`` left out (default 7) share
+    runs, while a changed default, an edited plugin or a new ``revision`` never reuses runs made
+    under the old code.
     """
-    from uqmob.registry import backend_distribution
+    name, options, scenario, code = study_run_identity(study, backend)
+    return run_context(name, options, scenario, distribution=code)
+
+
+def study_run_identity(study: Study, backend: Any | None = None) -> tuple[str, Any, Any, str]:
+    """``(backend name, options, scenario, code)``: what :func:`study_run_context` hashes."""
+    from uqmob.registry import backend_identity
 
     backend = backend if backend is not None else study.make_backend()
     options, scenario = options_and_scenario_in_effect(study, backend)
-    distribution = backend_distribution(study.backend)
+    code = backend_identity(study.backend)
     revision = getattr(backend, "revision", None)
     if isinstance(revision, str | int) and not isinstance(revision, bool):  # see the Backend protocol
-        distribution = f"{distribution}; {study.backend} revision {revision}"
-    return run_context(
-        study.backend, normalised(options), normalised(dict(scenario)), distribution=distribution
-    )
+        code = f"{code}; {study.backend} revision {revision}"
+    for part in backend_code_identity(backend):
+        code = f"{code}; {part}"
+    return study.backend, normalised(options), normalised(dict(scenario)), code
+
+
+def backend_code_identity(backend: Any) -> list[str]:
+    """The strings of the backend's optional ``code_identity()`` (the code it runs besides its own).
+
+    Anything else than a string or a sequence of strings is a bug in the backend.
+    """
+    method = getattr(backend, "code_identity", None)
+    if not callable(method):
+        return []
+    value = method()
+    parts = [value] if isinstance(value, str) else list(value)
+    if not all(isinstance(part, str) for part in parts):
+        raise SimulationError(
+            f"backend {getattr(backend, 'name', type(backend).__name__)!r}: code_identity() must "
+            f"return strings, got {value!r}"
+        )
+    return parts
 
 
 def _first_of_each_key(indices: list[int], keys: Sequence[str]) -> list[int]:
@@ -560,7 +592,7 @@ def check_outputs(study: Study, outputs: xr.Dataset) -> None:
 
 def package_versions(backend: str) -> dict[str, str]:
     """Versions of uqmob, its main dependencies and the backend's distribution."""
-    from uqmob.registry import backend_distribution
+    from uqmob.registry import backend_identity
 
     versions = {"python": platform.python_version()}
     for package in ("uqmob", "numpy", "scipy", "xarray", "chaospy", "h5netcdf"):
@@ -568,7 +600,7 @@ def package_versions(backend: str) -> dict[str, str]:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:
             versions[package] = "not installed"
-    versions[f"backend {backend}"] = backend_distribution(backend)
+    versions[f"backend {backend}"] = backend_identity(backend)
     return versions
 
 

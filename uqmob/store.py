@@ -195,6 +195,14 @@ class RunCache:
         self._index: dict[str, tuple[Path, int, bool]] | None = None
         self._loaded: dict[Path, xr.Dataset] = {}
 
+    def ignore_stored(self) -> None:
+        """Forget the runs stored before (``uqmob run --fresh``): only runs put from now on are found.
+
+        A batch run again overwrites its old file; the other old files stay on disk.
+        """
+        self._index = {}
+        self._loaded.clear()
+
     def _scan(self) -> dict[str, tuple[Path, int, bool]]:
         if self._index is None:
             self._index = {}

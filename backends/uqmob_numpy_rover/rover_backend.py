@@ -296,6 +296,19 @@ class RoverBackend(BaseBackend):
         """
         return {name: getattr(self, name) for name in self.OPTIONS}
 
+    def code_identity(self) -> list[str]:
+        """The terrain model's code (distribution, version, source hash, revision) for the run cache.
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> NumpyRover().code_identity()[0].startswith("terrain model ishigami-wheel: uqmob ")
+        True
+        """
+        from uqmob.identity import code_identity
+
+        return [f"terrain model {self.terrain_model}: {code_identity(type(self.model))}"]
+
     # -- pickling and display -------------------------------------------------------------------
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
