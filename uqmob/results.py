@@ -18,6 +18,7 @@ query               Monte Carlo / LHS            PCE
 ``quantile_interval`` bootstrap (1000, seeded)   unsupported
 ``ellipse_intervals`` bootstrap (1000, seeded)   unsupported
 ``final_samples``   the runs at the last step    surrogate samples at the last step
+``final_quantiles`` of ``final_samples`` (5, 25, 50, 75, 95 % by default)
 ``sobol_first``,    unsupported                  from the coefficients (NaN if deterministic)
 ``sobol_total``
 ``loo_error``       unsupported                  analytic leave-one-out (hat matrix); corrected
@@ -56,6 +57,10 @@ from uqmob.pce.fit import ColumnLayout, coefficient_dataset
 
 PARAMETER = "parameter"
 QUANTILE = "quantile"
+
+
+#: The quantile levels the report and ``summary.json`` give of every output at the last time step.
+FINAL_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
 class UnsupportedQuery(UqmobError):
@@ -220,6 +225,17 @@ class Result(ABC):
     def final_samples(self, n_samples: int | None = None, seed: int | None = None) -> xr.Dataset:
         """Samples of every output at the last time step (dim ``sample``): the runs, or surrogate draws."""
         raise self._unsupported("final_samples")
+
+    def final_quantiles(self, q: float | Sequence[float] = FINAL_QUANTILES) -> xr.Dataset:
+        """Quantiles at the last time step, of :meth:`final_samples` (dim ``quantile``).
+
+        Examples
+        --------
+        >>> ds = xr.Dataset({"y": (("sample", "time"), np.arange(10.0).reshape(5, 2))})
+        >>> SampleResult("monte-carlo", ds, 5, 0, {}).final_quantiles([0.5])["y"].values.tolist()
+        [5.0]
+        """
+        return ss.sample_quantile(self.final_samples(), quantile_levels(q).tolist())
 
     def sobol_first(self) -> xr.Dataset:
         """First-order Sobol indices, with a ``parameter`` dim."""
@@ -611,7 +627,7 @@ class PCEResult(Result):
         return ds
 
     def final_samples(self, n_samples: int | None = None, seed: int | None = None) -> xr.Dataset:
-        """``n_samples`` surrogate draws (default ``stored_quantile_samples``, seed ``quantile_seed``)
+        """``n_samples`` surrogate draws (default ``quantile_samples``, seed ``quantile_seed``)
         of every output at the last time step: only those columns are evaluated, so it is cheap
         whatever the series' length.
 
@@ -627,7 +643,7 @@ class PCEResult(Result):
         >>> draws.dims, bool(draws.min() >= 0) and bool(draws.max() <= 2), round(float(draws.mean()), 1)
         (('sample',), True, 1.0)
         """
-        n = self.stored_quantile_samples if n_samples is None else int(n_samples)
+        n = self.quantile_samples if n_samples is None else int(n_samples)
         finals = []  # per output: its template at the last step, and those columns' indices
         for sl, template in zip(self.layout.slices, self.layout.templates, strict=True):
             index = xr.DataArray(np.arange(sl.start, sl.stop).reshape(template.shape), dims=template.dims)
@@ -669,4 +685,12 @@ class PCEResult(Result):
         return self.layout.unstack(values, lead=(SAMPLE, coord))
 
 
-__all__ = ["PARAMETER", "QUANTILE", "PCEResult", "Result", "SampleResult", "UnsupportedQuery"]
+__all__ = [
+    "FINAL_QUANTILES",
+    "PARAMETER",
+    "QUANTILE",
+    "PCEResult",
+    "Result",
+    "SampleResult",
+    "UnsupportedQuery",
+]

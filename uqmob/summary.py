@@ -5,15 +5,23 @@ Schema (documented in ``docs/study-files.md``)::
     {"study": str, "backend": str, "seed": int, "study_sha256": str,
      "methods": {NAME: {"kind": str, "runs": int, "failed_runs": int, "reused_runs": int,
                         "wall_time_s": float, "simulation_time_s": float,
-                        "final": {OUTPUT: {"units": str, "mean": V, "std": V}},
+                        "final": {OUTPUT: {"units": str, "mean": V, "std": V,
+                                           "quantiles": {LEVEL: V},
+                                           # monte-carlo and latin-hypercube only:
+                                           "mean_standard_error": V, "mean_interval_95": I,
+                                           "std_standard_error": V, "std_interval_95": I,
+                                           "quantile_interval_95": {LEVEL: I}}},
                         "ellipses": [{"probability", "center_x", "center_y", "semi_major",
-                                      "semi_minor", "angle_deg"}],          # when x and y are reported
+                                      "semi_minor", "angle_deg",    # when x and y are reported
+                                      "<key>_interval_95": I}],     # monte-carlo and lhs only
                         "sobol": {"first": {OUTPUT: {PARAMETER: V}}, "total": ...},   # pce only
                         "loo_error": {OUTPUT: V}}}}                                   # pce only
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
-coordinate value (wheel name). Non-finite numbers are ``null``. A method that failed while
-running has only ``{"kind": str, "error": str}``; the other methods are summarised as usual.
+coordinate value (wheel name); ``I`` is ``{"lower": V, "upper": V}``, a 95 % interval; ``LEVEL``
+is ``"0.05"``, ``"0.25"``, ``"0.5"``, ``"0.75"``, ``"0.95"``. Non-finite numbers are ``null``. A
+method that failed while running has only ``{"kind": str, "error": str}``; the other methods are
+summarised as usual.
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ from typing import Any
 import xarray as xr
 
 from uqmob.contract import TERM, TIME
-from uqmob.results import PARAMETER, UnsupportedQuery
+from uqmob.results import FINAL_QUANTILES, PARAMETER, UnsupportedQuery
 from uqmob.store import atomic_write_text, finite_or_none
 
 SUMMARY = "summary.json"
@@ -93,6 +101,7 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
             }
             for p in ellipses["probability"].values
         ]
+    add_distribution_and_uncertainty(entry, result, probabilities)
     # sobol_interval_95, sobol_second, ... of the methods that have them (uqmob.sensitivity, uqmob.kriging)
     entry.update(getattr(result, "summary_extras", dict)())
     try:
@@ -114,6 +123,60 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
     entry["kept_terms"] = {str(name): final_value(kept[name].sum(TERM)) for name in kept.data_vars}
     entry["candidate_terms"] = int(kept.attrs.get("n_candidates", kept.sizes[TERM]))
     return entry
+
+
+def _bounds(interval: xr.DataArray) -> dict[str, Any]:
+    """``{"lower": V, "upper": V}`` of an interval with a ``bound`` dim."""
+    return {bound: final_value(interval.sel(bound=bound)) for bound in ("lower", "upper")}
+
+
+def _by_level(da: xr.DataArray, convert: Any = final_value) -> dict[str, Any]:
+    """A mapping by quantile level (``"0.05"``, ...) of ``convert`` of each level's values."""
+    return {f"{float(q):g}": convert(da.sel(quantile=q)) for q in da["quantile"].values}
+
+
+def add_distribution_and_uncertainty(
+    entry: dict[str, Any], result: Any, probabilities: tuple[float, ...]
+) -> None:
+    """Add to ``entry`` the final quantiles of every output and, for Monte Carlo and LHS, the
+    sampling uncertainty of every statistic (keys in ``docs/study-files.md``).
+
+    Every output's ``final`` entry gains ``quantiles`` (5, 25, 50, 75 and 95 %, of the runs or of
+    the PCE's surrogate samples). A sampling method's entry also gains ``mean_standard_error``,
+    ``mean_interval_95``, ``std_standard_error``, ``std_interval_95`` and
+    ``quantile_interval_95``, and each ellipse ``<key>_interval_95`` for its centre, axes and
+    angle; an interval is ``{"lower": V, "upper": V}``.
+    """
+    try:
+        quantiles = result.final_quantiles(FINAL_QUANTILES)
+    except UnsupportedQuery:  # a result without samples or a surrogate to draw from
+        quantiles = None
+    try:
+        se, mean_iv = result.standard_error(), result.mean_interval()
+        std_se, std_iv = result.std_standard_error(), result.std_interval()
+        q_iv = result.quantile_interval(FINAL_QUANTILES)
+    except UnsupportedQuery:
+        se = None
+    for name in result.output_names:
+        final = entry["final"][str(name)]
+        if quantiles is not None:
+            final["quantiles"] = _by_level(quantiles[name])
+        if se is None:
+            continue
+        final["mean_standard_error"] = final_value(se[name])
+        final["mean_interval_95"] = _bounds(mean_iv[name])
+        final["std_standard_error"] = final_value(std_se[name])
+        final["std_interval_95"] = _bounds(std_iv[name])
+        final["quantile_interval_95"] = _by_level(q_iv[name], _bounds)
+    if se is None or "ellipses" not in entry:
+        return
+    intervals = result.ellipse_intervals("x", "y", probabilities)
+    if TIME in intervals.dims:
+        intervals = intervals.isel({TIME: -1})
+    for ellipse in entry["ellipses"]:
+        at = intervals.sel(probability=ellipse["probability"])
+        for key in ("center_x", "center_y", "semi_major", "semi_minor", "angle_deg"):
+            ellipse[f"{key}_interval_95"] = _bounds(at[key])
 
 
 def summarize(study_run: Any) -> dict[str, Any]:

@@ -102,6 +102,38 @@ def test_pce_gives_the_analytic_final_position_and_circles(drift_run):
     assert summary["methods"]["mc"]["runs"] == 200 and pce["runs"] == 12
 
 
+def test_summary_gives_quantiles_and_the_monte_carlo_numbers_their_uncertainty(drift_run):
+    from scipy.stats import norm
+
+    summary = read_summary(drift_run.out_dir)
+    mc, pce = summary["methods"]["mc"]["final"]["x"], summary["methods"]["pce"]["final"]["x"]
+    # x(t = 1) = 1 + 0.1 a, a ~ N(0, 1): quantiles 1 + 0.1 z_q; the PCE's from 10^5 surrogate draws
+    levels = ["0.05", "0.25", "0.5", "0.75", "0.95"]
+    assert list(pce["quantiles"]) == levels == list(mc["quantiles"])
+    for level in levels:
+        assert pce["quantiles"][level] == pytest.approx(1 + 0.1 * norm.ppf(float(level)), abs=0.002)
+        interval = mc["quantile_interval_95"][level]
+        assert interval["lower"] <= mc["quantiles"][level] <= interval["upper"]
+    # s / sqrt(n), and the 95 % interval holds the true mean 1 and std 0.1 (seed 5)
+    assert mc["mean_standard_error"] == pytest.approx(mc["std"] / math.sqrt(200), rel=1e-12)
+    assert mc["mean_interval_95"]["lower"] < 1.0 < mc["mean_interval_95"]["upper"]
+    assert mc["std_standard_error"] == pytest.approx(0.1 / math.sqrt(2 * 199), rel=0.2)
+    assert mc["std_interval_95"]["lower"] < 0.1 < mc["std_interval_95"]["upper"]
+    # a wheel output's interval ends are mappings by wheel, like its mean
+    slip = summary["methods"]["mc"]["final"]["slip_ratio"]
+    assert list(slip["mean_interval_95"]["lower"]) == list(slip["mean"])
+    # a PCE's moments have no sampling error: no such keys
+    assert "mean_standard_error" not in pce and "std_interval_95" not in pce
+    for ellipse in summary["methods"]["mc"]["ellipses"]:
+        radius = 0.1 * math.sqrt(-2 * math.log(1 - ellipse["probability"]))
+        major, minor = ellipse["semi_major_interval_95"], ellipse["semi_minor_interval_95"]
+        assert major["lower"] <= ellipse["semi_major"] <= major["upper"]
+        # a circle's sample axes straddle its radius (the larger eigenvalue of a sample covariance
+        # is biased up when the true ones are equal, so each interval alone need not hold it)
+        assert minor["lower"] < radius < major["upper"]
+    assert "semi_major_interval_95" not in summary["methods"]["pce"]["ellipses"][0]
+
+
 def test_method_file_holds_design_runs_statistics_and_provenance(drift_run):
     path = drift_run.out_dir / "pce.nc"
     design, runs, statistics, attrs = read_method_file(path)
