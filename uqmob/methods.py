@@ -22,6 +22,14 @@
     (:mod:`uqmob.sensitivity.bootstrap`); the result also gives second-order and closed indices
     (:class:`uqmob.sensitivity.pce_result.PCESensitivityResult`).
 
+``sobol-sampling``
+    Saltelli's design and estimators, settings ``samples`` (base size N, required; N (d + 2)
+    runs), ``design`` and ``bootstrap``: :mod:`uqmob.sensitivity.method`.
+``kriging``
+    Gaussian-process regression, settings ``samples`` (required), ``design``, ``kernel``,
+    ``trend``, ``components``, ``restarts``, ``surrogate_samples``, ``sobol_samples``,
+    ``quantile_seed``: :mod:`uqmob.kriging.method`.
+
 ``method.design(seed)`` gives the points to run; ``method.analyze(design, outputs)`` drops the
 failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
 :class:`~uqmob.results.Result`.
@@ -29,6 +37,7 @@ failed runs (:func:`uqmob.contract.ok_mask`), counts them, and returns a
 
 from __future__ import annotations
 
+import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
@@ -92,10 +101,42 @@ _PCE_SETTINGS = {
         DEFAULT_PCE_BOOTSTRAP, lambda v: _is_int(v, 0), "an integer >= 0 (0: no Sobol intervals)"
     ),
 }
+_SOBOL_SAMPLING_SETTINGS = {
+    "samples": Setting(
+        None, lambda v: _is_int(v, 2), "an integer >= 2 (the base sample size N)", required=True
+    ),
+    "design": Setting("sobol", lambda v: v in ("sobol", "monte-carlo"), "one of sobol, monte-carlo"),
+    "bootstrap": Setting(500, lambda v: _is_int(v, 0), "an integer >= 0 (0: no intervals)"),
+}
+_KRIGING_SETTINGS = {
+    "samples": Setting(None, lambda v: _is_int(v, 3), "an integer >= 3", required=True),
+    "design": Setting(
+        "latin-hypercube",
+        lambda v: v in ("latin-hypercube", "sobol", "monte-carlo"),
+        "one of latin-hypercube, sobol, monte-carlo",
+    ),
+    "kernel": Setting(
+        "matern-5/2",
+        lambda v: v in ("matern-5/2", "matern-3/2", "squared-exponential"),
+        "one of matern-5/2, matern-3/2, squared-exponential",
+    ),
+    "trend": Setting("linear", lambda v: v in ("constant", "linear"), "one of constant, linear"),
+    "components": Setting(
+        None,
+        lambda v: v is None or _is_int(v, 1),
+        "an integer >= 1, or None (enough for 99.99 % of the variance)",
+    ),
+    "restarts": Setting(1, lambda v: _is_int(v, 0), "an integer >= 0"),
+    "surrogate_samples": Setting(20_000, lambda v: _is_int(v, 100), "an integer >= 100"),
+    "sobol_samples": Setting(4096, lambda v: _is_int(v, 16), "an integer >= 16"),
+    "quantile_seed": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),
+}
 SETTINGS: dict[str, dict[str, Setting]] = {
     "monte-carlo": {"samples": _SAMPLES},
     "latin-hypercube": {"samples": _SAMPLES},
     "pce": _PCE_SETTINGS,
+    "sobol-sampling": _SOBOL_SAMPLING_SETTINGS,
+    "kriging": _KRIGING_SETTINGS,
 }
 #: Names accepted by :func:`make_method`.
 METHOD_KINDS = tuple(SETTINGS)
@@ -387,6 +428,22 @@ _CLASSES: dict[str, type[Method]] = {
     "latin-hypercube": SamplingMethod,
     "pce": PCEMethod,
 }
+#: Methods defined in their own subpackages, imported when first built (they subclass Method).
+_LAZY_CLASSES: dict[str, str] = {
+    "sobol-sampling": "uqmob.sensitivity.method:SobolSamplingMethod",
+    "kriging": "uqmob.kriging.method:KrigingMethod",
+}
+
+
+def method_class(kind: str) -> type[Method]:
+    """The :class:`Method` subclass of ``kind``; a :class:`UserInputError` if unknown."""
+    if kind in _CLASSES:
+        return _CLASSES[kind]
+    if kind not in _LAZY_CLASSES:
+        raise UserInputError(unknown_name_message("method", kind, [*_CLASSES, *_LAZY_CLASSES]))
+    module, name = _LAZY_CLASSES[kind].split(":")
+    cls: type[Method] = getattr(importlib.import_module(module), name)
+    return cls
 
 
 def make_method(kind: str, space: ParameterSpace, **settings: Any) -> Method:
@@ -402,6 +459,4 @@ def make_method(kind: str, space: ParameterSpace, **settings: Any) -> Method:
     ...
     uqmob.errors.UserInputError: monte-carlo: setting samples = 'many': must be an integer >= 2
     """
-    if kind not in _CLASSES:
-        raise UserInputError(unknown_name_message("method", kind, _CLASSES))
-    return _CLASSES[kind](kind, space, resolve_settings(kind, settings))
+    return method_class(kind)(kind, space, resolve_settings(kind, settings))

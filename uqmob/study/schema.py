@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-METHOD_KINDS = ("monte-carlo", "latin-hypercube", "pce")
+METHOD_KINDS = ("monte-carlo", "latin-hypercube", "pce", "sobol-sampling", "kriging")
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
@@ -40,7 +40,7 @@ class MethodSection(BaseModel):
     model_config = ConfigDict(extra="allow", strict=True, frozen=True)
 
     name: str = Field(pattern=NAME_PATTERN)
-    kind: Literal["monte-carlo", "latin-hypercube", "pce"]
+    kind: Literal["monte-carlo", "latin-hypercube", "pce", "sobol-sampling", "kriging"]
     seed: int | None = Field(default=None, ge=0, description="seed of this method's design")
 
     def settings(self) -> dict[str, Any]:

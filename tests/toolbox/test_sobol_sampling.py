@@ -1,0 +1,131 @@
+"""Sampling-based Sobol indices (Saltelli's design): coverage of the bootstrap intervals, their
+shrinking like 1/sqrt(N), failed runs, and the study's summary.json."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+from toolbox_cases import ishigami_outputs, ishigami_space
+
+from uqmob.methods import make_method
+from uqmob.runner import run_study
+from uqmob.study import parse_study
+from uqmob_analytic.functions import ishigami_statistics
+
+EXACT = ishigami_statistics()
+
+
+def _ishigami_result(n: int, seed: int, **settings):
+    method = make_method("sobol-sampling", ishigami_space(), samples=n, **settings)
+    design = method.design(seed=seed)
+    return method.analyze(design, ishigami_outputs(design))
+
+
+def test_analytic_indices_inside_the_95_intervals_in_9_of_10_seeds():
+    covered = []
+    for seed in range(10):
+        first, total = _ishigami_result(4096, seed, bootstrap=300).sobol_interval_95()
+        inside = []
+        for ds, exact in ((first, EXACT.first), (total, EXACT.total)):
+            low, high = ds["y"].sel(bound="lower").values, ds["y"].sel(bound="upper").values
+            inside.append(np.all((low <= exact) & (exact <= high)))
+        covered.append(all(inside))
+    assert sum(covered) >= 9, covered
+
+
+def test_interval_width_shrinks_like_one_over_sqrt_n():
+    widths = {}
+    for n in (512, 8192):
+        w = []
+        for seed in range(3):
+            _, total = _ishigami_result(n, seed, bootstrap=200, design="monte-carlo").sobol_interval_95()
+            w.append(float((total["y"].sel(bound="upper") - total["y"].sel(bound="lower")).mean()))
+        widths[n] = np.mean(w)
+    ratio = widths[512] / widths[8192]  # sqrt(16) = 4
+    assert 3.0 < ratio < 5.3, widths
+
+
+def test_point_estimates_converge_to_the_analytic_indices():
+    result = _ishigami_result(8192, 0, bootstrap=0)
+    np.testing.assert_allclose(result.sobol_first()["y"].values, EXACT.first, atol=0.02)
+    np.testing.assert_allclose(result.sobol_total()["y"].values, EXACT.total, atol=0.02)
+    assert float(result.mean()["y"]) == pytest.approx(EXACT.mean, abs=0.05)  # from A and B only
+    assert result.n_runs == 8192 * 5
+
+
+def test_rows_with_a_failed_run_are_left_out():
+    method = make_method("sobol-sampling", ishigami_space(), samples=256, bootstrap=0)
+    design = method.design(seed=0)
+    outputs = ishigami_outputs(design)
+    status = np.full(design.sizes["sample"], "ok", dtype=object)
+    status[[3, 256 + 10, 2 * 256 + 7]] = "diverged"  # rows 3 (A), 10 (B) and 7 (AB_x1)
+    result = method.analyze(design, outputs.assign(status=("sample", status)))
+    assert result.n_failed == 3 and result.n_rows == 253
+    assert result.samples.sizes["sample"] == 2 * 256 - 2
+
+
+def test_estimators_are_per_time_step():
+    method = make_method("sobol-sampling", ishigami_space(), samples=1024, bootstrap=0)
+    design = method.design(seed=3)
+    y = ishigami_outputs(design)["y"]
+    t = xr.DataArray([0.0, 1.0, 2.0], dims="time")
+    z = (y * t + design["x2"]).assign_attrs(units="1")  # only x2 at t = 0
+    result = method.analyze(design, xr.Dataset({"z": z}))
+    total = result.sobol_total()["z"]
+    at_start = total.isel(time=0).values
+    assert at_start[0] == at_start[2] == 0.0  # x1, x3 exactly: f(A) = f(AB_i) when z ignores x_i
+    assert at_start[1] == pytest.approx(1.0, abs=0.05)
+    assert total.dims == ("parameter", "time")
+
+
+STUDY = """
+[study]
+name = "saltelli"
+backend = "ishigami"
+seed = 2
+[scenario]
+n_time = 3
+[parameters.x1]
+distribution = "uniform"
+lower = -3.141592653589793
+upper = 3.141592653589793
+[parameters.x2]
+distribution = "uniform"
+lower = -3.141592653589793
+upper = 3.141592653589793
+[parameters.x3]
+distribution = "uniform"
+lower = -3.141592653589793
+upper = 3.141592653589793
+[[methods]]
+name = "saltelli"
+kind = "sobol-sampling"
+samples = 128
+bootstrap = 100
+[[methods]]
+name = "pce"
+kind = "pce"
+order = 4
+design = "sobol"
+samples = 64
+sobol_bootstrap = 50
+[analysis]
+outputs = ["y"]
+"""
+
+
+def test_summary_json_has_sobol_and_intervals_of_the_same_shape(tmp_path):
+    run_study(parse_study(STUDY), tmp_path, report=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for name in ("saltelli", "pce"):
+        entry = summary["methods"][name]
+        for key in ("first", "total"):
+            point = entry["sobol"][key]["y"]
+            interval = entry["sobol_interval_95"][key]["y"]
+            assert point.keys() == interval.keys() == {"x1", "x2", "x3"}
+            assert all(len(interval[p]) == 2 and interval[p][0] <= interval[p][1] for p in point)
+    assert summary["methods"]["saltelli"]["runs"] == 128 * 5
+    assert set(summary["methods"]["pce"]["sobol_second"]["y"]) == {"x1", "x2", "x3"}
