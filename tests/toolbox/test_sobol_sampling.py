@@ -117,8 +117,8 @@ outputs = ["y"]
 """
 
 
-def test_summary_json_has_sobol_and_intervals_of_the_same_shape(tmp_path):
-    run_study(parse_study(STUDY), tmp_path, report=False)
+def test_summary_json_and_report_have_sobol_intervals_and_interactions(tmp_path):
+    run_study(parse_study(STUDY), tmp_path, report=True)
     summary = json.loads((tmp_path / "summary.json").read_text())
     for name in ("saltelli", "pce"):
         entry = summary["methods"][name]
@@ -129,3 +129,7 @@ def test_summary_json_has_sobol_and_intervals_of_the_same_shape(tmp_path):
             assert all(len(interval[p]) == 2 and interval[p][0] <= interval[p][1] for p in point)
     assert summary["methods"]["saltelli"]["runs"] == 128 * 5
     assert set(summary["methods"]["pce"]["sobol_second"]["y"]) == {"x1", "x2", "x3"}
+    report = (tmp_path / "report.md").read_text()
+    assert "## Sobol indices with 95 % intervals" in report and "| saltelli | y | x3 |" in report
+    assert "![Interactions of pce](figures/interactions_pce.png)" in report
+    assert (tmp_path / "figures" / "interactions_pce.png").stat().st_size > 1000

@@ -8,7 +8,7 @@ from typing import Any
 
 import pandas as pd
 
-from uqmob.report import figures, study_record, tables
+from uqmob.report import figures, interactions, study_record, tables
 from uqmob.store import atomic_write, atomic_write_text
 
 REPORT = "report.md"
@@ -121,6 +121,7 @@ def write_report(study_run: Any) -> Path:
             drawn = True
     if not drawn:
         parts.extend(["_Sobol indices over time omitted: no PCE method with time-dependent outputs._", ""])
+    parts += interactions.section_lines(study_run, out, FIGURES_DIR, TABLES_DIR)  # intervals, S_ij
 
     section(
         "Final statistics of every reported output",
