@@ -134,6 +134,10 @@ class ProcessExecutor(Executor):
 
     Workers start with ``forkserver`` where available (else ``spawn``), never plain ``fork``:
     forking a process that holds threads (Dask, BLAS, rich's refresh thread) can deadlock.
+    Each call goes to its worker pickled by ``cloudpickle``, as Dask sends its tasks: a class or
+    function defined in ``__main__`` (a notebook, or a script the workers do not run) or inside a
+    function travels by value, while one in an importable module is pickled by reference (module
+    and qualified name) and imported by the worker.
     """
 
     kind = "process"
@@ -150,11 +154,30 @@ class ProcessExecutor(Executor):
         )
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
-        futures: dict[Future[Any], int] = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
+        import cloudpickle  # comes with Dask
+
+        futures: dict[Future[Any], int] = {
+            self._pool.submit(_call_pickled, cloudpickle.dumps((fn, item))): i for i, item in enumerate(items)
+        }
         yield from _as_completed(futures)
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _call_pickled(payload: bytes) -> Any:
+    """``fn(item)`` for a ``cloudpickle``-d ``(fn, item)`` (in a worker process)."""
+    import pickle
+
+    try:
+        fn, item = pickle.loads(payload)  # cloudpickle's output is ordinary pickle data
+    except (ImportError, AttributeError) as exc:
+        raise SimulationError(
+            f"a worker process cannot rebuild its task ({type(exc).__name__}: {exc}): a class or "
+            "function pickled by reference must be importable by its module and qualified name in "
+            "the workers (see docs/python.md, 'Backends without a package')"
+        ) from exc
+    return fn(item)
 
 
 def _as_completed(futures: dict[Any, int]) -> Iterator[tuple[int, Any]]:
