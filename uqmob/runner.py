@@ -28,10 +28,17 @@ Examples
 >>> out = run_study(study, tempfile.mkdtemp(), report=False)
 >>> out.methods["mc"].n_runs, out.methods["mc"].reused_runs
 (8, 0)
+
+With no folder, the runs stay in memory and nothing is written; the numbers are the same:
+
+>>> in_memory = run_study(study, None)
+>>> in_memory.out_dir is None, in_memory.methods["mc"].runs["y"].equals(out.methods["mc"].runs["y"])
+(True, True)
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 import json
@@ -41,7 +48,7 @@ import re
 import threading
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
@@ -54,6 +61,7 @@ import xarray as xr
 from uqmob.contract import OK, SAMPLE, STATUS, contract_problems, failure_reasons
 from uqmob.errors import SimulationError, StudyError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
+from uqmob.memory_cache import MemoryRunCache
 from uqmob.store import (
     RUNS_DIR,
     RunCache,
@@ -90,13 +98,19 @@ class Progress(Protocol):
 # -- one batch, on a worker -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class BatchTask:
-    """Everything a worker needs to run one batch (picklable)."""
+    """Everything a worker needs to run one batch (picklable).
+
+    ``backend_class`` is the backend's class itself, sent so that a worker never has to look the
+    name up: a class registered with :func:`uqmob.register_backend` in the main process reaches
+    workers that never registered it. None: the worker looks ``backend`` up in its registry.
+    """
 
     backend: str
     options_json: str
     scenario: Mapping[str, Any]
     inputs: xr.Dataset
     keys: tuple[str, ...]
+    backend_class: type | None = None
 
 
 @dataclass(frozen=True)
@@ -107,9 +121,11 @@ class BatchOutcome:
 
 
 @functools.lru_cache(maxsize=8)
-def _backend(name: str, options_json: str) -> Any:
-    from uqmob.registry import load_backend
+def _backend(name: str, options_json: str, cls: type | None = None) -> Any:
+    from uqmob.registry import construct_backend, load_backend
 
+    if cls is not None:
+        return construct_backend(cls, json.loads(options_json), name)
     return load_backend(name, json.loads(options_json))
 
 
@@ -120,7 +136,8 @@ def simulate_batch(task: BatchTask) -> BatchOutcome:
     An output that breaks the data contract is a bug in the backend: :class:`SimulationError`.
     """
     t0 = time.perf_counter()
-    outputs = _simulate_isolating_failures(_backend(task.backend, task.options_json), task)
+    backend = _backend(task.backend, task.options_json, task.backend_class)
+    outputs = _simulate_isolating_failures(backend, task)
     return BatchOutcome(task.keys, outputs, time.perf_counter() - t0)
 
 
@@ -144,9 +161,7 @@ def _simulate_isolating_failures(backend: Any, task: BatchTask) -> xr.Dataset:
 
 
 def _sub_task(task: BatchTask, i: int) -> BatchTask:
-    return BatchTask(
-        task.backend, task.options_json, task.scenario, task.inputs.isel({SAMPLE: [i]}), (task.keys[i],)
-    )
+    return dataclasses.replace(task, inputs=task.inputs.isel({SAMPLE: [i]}), keys=(task.keys[i],))
 
 
 def combine_samples(pieces: Sequence[xr.Dataset]) -> xr.Dataset:
@@ -190,12 +205,51 @@ class StudyRun:
     """A study's results, as run now or as read back from the store."""
 
     study: Study
-    out_dir: Path
+    #: None for a study run in memory (``run_study(study, None)``).
+    out_dir: Path | None
     methods: dict[str, MethodRun] = field(default_factory=dict)
     executor: str = "serial"
     #: Methods that failed while running: their error message and kind, by name.
     errors: dict[str, str] = field(default_factory=dict)
     kinds: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def warnings(self) -> list[str]:
+        """What a reader must know before believing the numbers, one line each: the study's own
+        warnings (:attr:`uqmob.study.Study.warnings`) and every method with failed runs, how many,
+        why, and which points a PCE with ``allow_failed_runs`` dropped (:func:`failure_warnings`).
+        summary.json holds them as its top-level ``warnings``; the report shows them on top."""
+        return [*getattr(self.study, "warnings", ()), *failure_warnings(self.methods.values())]
+
+
+def failure_warnings(methods: Iterable[Any]) -> list[str]:
+    """One line per method with failed runs: how many, why, and what its statistics then describe.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> runs = xr.Dataset({STATUS: (SAMPLE, np.array(["ok", "invalid input: c = -2", "ok"], dtype=object))})
+    >>> run = SimpleNamespace(name="mc", kind="monte-carlo", runs=runs, failed_runs=1, n_runs=3, settings={})
+    >>> failure_warnings([run])  # doctest: +NORMALIZE_WHITESPACE
+    ["mc: 1 of 3 runs failed; why: 'invalid input: c = -2' (1 run); its statistics describe only the
+      successful runs, i.e. the inputs where the model ran"]
+    """
+    from uqmob.methods import failed_points
+
+    lines = []
+    for run in methods:
+        if not run.failed_runs:
+            continue
+        reasons = [str(r) for r in np.asarray(run.runs[STATUS].values).tolist()] if STATUS in run.runs else []
+        line = f"{run.name}: {run.failed_runs} of {run.n_runs} runs failed{most_common_failures(reasons)}"
+        if run.kind == "pce" and getattr(run, "design", None) is not None:
+            dropped = failed_points(run.design, run.runs.drop_vars([v for v in BOOKKEEPING if v in run.runs]))
+            shown = "; ".join(dropped[:5]) + (f"; and {len(dropped) - 5} more" if len(dropped) > 5 else "")
+            line += f"; allow_failed_runs = true: the expansion was fitted without {shown}"
+        else:
+            line += "; its statistics describe only the successful runs, i.e. the inputs where the model ran"
+        lines.append(line)
+    return lines
 
 
 def default_batch_size(n_runs: int, preferred: int | None = None) -> int:
@@ -264,7 +318,7 @@ def warm_up_backend(backend: Any, scenario: Mapping[str, Any], progress: Any | N
 
 def run_study(
     study: Study,
-    out_dir: str | Path,
+    out_dir: str | Path | None,
     executor: Executor | None = None,
     *,
     batch_size: int | None = None,
@@ -280,6 +334,7 @@ def run_study(
         A validated study (:func:`uqmob.study.load_study`).
     out_dir
         The result store; created if needed. Runs already in ``out_dir/runs`` are reused.
+        None: keep the runs and results in memory and write nothing (no summary, no report).
     executor
         Where batches run (:func:`uqmob.executors.make_executor`); serial by default.
     batch_size
@@ -299,24 +354,32 @@ def run_study(
     SimulationError
         When a batch breaks the output contract or too few runs of a method succeed.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None and out.exists() and not out.is_dir():
         raise UserInputError(f"--out {out}: exists and is not a folder; give a folder (it is created)")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UserInputError(f"--out {out}: cannot create the folder: {exc.strerror or exc}") from exc
+    if out is not None:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserInputError(f"--out {out}: cannot create the folder: {exc.strerror or exc}") from exc
     executor = executor or SerialExecutor()
     if batch_size is not None and batch_size < 1:
         raise UserInputError(f"--batch-size {batch_size}: must be at least 1")
     backend = study.make_backend()  # fail here, in the main process, rather than on every worker
     methods = study.make_methods()
-    # one writer per study folder: what a killed run left half-written is removed, and an old
-    # summary never outlives the run that replaces it
-    remove_stale_temporaries(out)
-    remove_stale_temporaries(out / RUNS_DIR)
-    (out / SUMMARY).unlink(missing_ok=True)
-    cache = RunCache(out / RUNS_DIR)
+    cache: RunCache | MemoryRunCache
+    if out is not None:
+        # one writer per study folder: what a killed run left half-written is removed, and an old
+        # summary never outlives the run that replaces it
+        remove_stale_temporaries(out)
+        remove_stale_temporaries(out / RUNS_DIR)
+        (out / SUMMARY).unlink(missing_ok=True)
+        cache = RunCache(out / RUNS_DIR)
+    else:
+        cache = MemoryRunCache()
+    from uqmob.registry import get_backend_class
+
+    backend_class = get_backend_class(study.backend)  # sent to the workers with every batch: see BatchTask
     context = study_run_context(study, backend)
     options_json = canonical_json(dict(study.backend_options))
     if fresh and isinstance(cache, RunCache):
@@ -348,6 +411,7 @@ def run_study(
                 dict(study.scenario),
                 design.isel({SAMPLE: todo[i : i + size]}),
                 tuple(keys[j] for j in todo[i : i + size]),
+                backend_class,
             )
             for i in range(0, len(todo), size)
         ]
@@ -374,21 +438,23 @@ def run_study(
                 progress.end_method(spec.name)
             continue
         study_run.methods[spec.name] = run
-        write_method_file(
-            method_path(out, spec.name),
-            design,
-            run.runs,
-            run.result.to_dataset(),
-            provenance(study, run, study_run.executor),
-        )
+        if out is not None:
+            write_method_file(
+                method_path(out, spec.name),
+                design,
+                run.runs,
+                run.result.to_dataset(),
+                provenance(study, run, study_run.executor),
+            )
         if progress:
             progress.end_method(spec.name)
 
-    finish(study_run, report=report and bool(study_run.methods))
+    if out is not None:
+        finish(study_run, report=report and bool(study_run.methods))
     if study_run.errors:
         raise SimulationError(
             "; ".join(f"{name}: {message}" for name, message in study_run.errors.items())
-            + f" (the other methods finished; see {out / SUMMARY})"
+            + (f" (the other methods finished; see {out / SUMMARY})" if out is not None else "")
         )
     return study_run
 
