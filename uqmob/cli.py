@@ -159,6 +159,8 @@ def _validate(args: argparse.Namespace) -> int:
     runs = sum(m.n_runs for m in methods.values())
     listing = ", ".join(f"{name} ({m.kind}, {m.n_runs} runs)" for name, m in methods.items())
     print(f"{args.study}: valid: study {study.name!r} on backend {study.backend!r}; {runs} runs: {listing}")
+    for line in study.warnings:  # too small to refuse the study, worth knowing before it runs
+        print(f"warning: {line}")
     named = [k for k in ("outputs", "wheel") if getattr(study.analysis, k) is not None]
     declared = callable(getattr(study.make_backend(), "output_template", None))  # checked already
     if named and not declared:
@@ -233,9 +235,8 @@ def _describe_backend(name: str) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from uqmob.api import load_study, run
     from uqmob.executors import make_executor
-    from uqmob.runner import run_study
-    from uqmob.study import load_study
 
     study = load_study(args.study)
     if args.out.exists() and not args.out.is_dir():
@@ -246,10 +247,10 @@ def _run(args: argparse.Namespace) -> int:
             f"uqmob: running {study.name!r} on {study.backend!r} with {executor.describe()}", file=sys.stderr
         )
         try:
-            result = run_study(
+            result = run(
                 study,
                 args.out,
-                executor,
+                executor=executor,
                 batch_size=args.batch_size,
                 progress=progress,
                 report=not args.no_report,
@@ -257,10 +258,10 @@ def _run(args: argparse.Namespace) -> int:
             )
         finally:
             progress.stop()
-    for name, run in result.methods.items():
+    for name, method_run in result.method_runs.items():
         print(
-            f"{name}: {run.n_runs} runs ({run.failed_runs} failed, {run.reused_runs} reused from the cache), "
-            f"{run.wall_time_s:.2f} s"
+            f"{name}: {method_run.n_runs} runs ({method_run.failed_runs} failed, "
+            f"{method_run.reused_runs} reused from the cache), {method_run.wall_time_s:.2f} s"
         )
     print(
         f"results: {Path(args.out) / 'summary.json'}"
@@ -270,11 +271,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from uqmob.runner import finish, load_study_run
+    from uqmob.api import open_results
 
-    study_run = load_study_run(args.dir)
-    finish(study_run, report=True)
-    print(f"report: {Path(args.dir) / 'report.md'}")
+    print(f"report: {open_results(args.dir).write_report()}")
     return EXIT_OK
 
 

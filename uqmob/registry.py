@@ -7,6 +7,10 @@ every description, so it loads them all. A plugin that fails to import is report
 :class:`RuntimeWarning` (once) and skipped by the listing; it never breaks the others. Two
 distributions declaring the same name warn and name every provider; the first one found wins.
 Our own backends register through the same entry points as anyone else's.
+
+A class defined in a script or notebook needs no package: :func:`register_backend` registers it
+under its ``name`` in the running interpreter only, beside the installed ones (whose names it may not
+take). The runner sends the class itself to its workers, so they need not register it again.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from uqmob.backend import Backend
 from uqmob.errors import BackendNotFound, UserInputError, did_you_mean, unknown_name_message
 
 GROUP = "uqmob.backends"
+#: Backends registered in this interpreter by :func:`register_backend`, by name.
+_REGISTERED: dict[str, type] = {}
 
 
 class BackendEntry:
@@ -103,10 +109,10 @@ def backend_names() -> list[str]:
     >>> "ishigami" in backend_names()
     True
     """
-    return sorted(_discover(GROUP))
+    return sorted({*_discover(GROUP), *_REGISTERED})
 
 
-def list_backends() -> Mapping[str, BackendEntry]:
+def list_backends() -> Mapping[str, BackendEntry | RegisteredBackend]:
     """Every installed backend that loads, by name; broken plugins warn and are left out.
 
     Loads every plugin (the listing shows their descriptions); cached, see
@@ -117,13 +123,15 @@ def list_backends() -> Mapping[str, BackendEntry]:
     >>> "ishigami" in list_backends()
     True
     """
-    loaded = {}
+    loaded: dict[str, BackendEntry | RegisteredBackend] = {}
     for name, entry in _discover(GROUP).items():
         try:
             _ = entry.cls  # imports the plugin; a broken one warns once
         except BackendLoadError:
             continue
         loaded[name] = entry
+    for name, cls in _REGISTERED.items():
+        loaded[name] = RegisteredBackend(name, cls)
     return loaded
 
 
@@ -142,9 +150,11 @@ def get_backend_class(name: str) -> type:
     >>> get_backend_class("ishigami").__name__
     'Ishigami'
     """
+    if name in _REGISTERED:
+        return _REGISTERED[name]
     backends = _discover(GROUP)
     if name not in backends:
-        raise BackendNotFound(unknown_name_message("backend", name, backends))
+        raise BackendNotFound(unknown_name_message("backend", name, backend_names()))
     return backends[name].cls
 
 
@@ -183,25 +193,143 @@ def option_problems(cls: type, options: Mapping[str, Any]) -> list[str]:
     return problems
 
 
-def load_backend(name: str, options: Mapping[str, Any] | None = None) -> Backend:
-    """Construct the backend ``name`` from the study's ``[backend]`` options.
+def load_backend(name: str, options: Mapping[str, Any] | None = None, /, **kwargs: Any) -> Backend:
+    """Construct the backend ``name`` with its options (the study's ``[backend]`` table).
+
+    Give the options as keyword arguments, or as one mapping (the form the study loader uses);
+    a keyword argument wins over the same key in the mapping.
 
     Examples
     --------
     >>> load_backend("ishigami").name
     'ishigami'
+    >>> load_backend("numpy-rover", gravity=1.62).gravity
+    1.62
+    >>> load_backend("ishigami", gravity=1.62)
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: backend 'ishigami': [backend].gravity = 1.62: unknown option; allowed: (none)
     """
-    cls = get_backend_class(name)
-    problems = option_problems(cls, dict(options or {}))
+    return construct_backend(get_backend_class(name), {**dict(options or {}), **kwargs}, name)
+
+
+def construct_backend(cls: type, options: Mapping[str, Any], name: str | None = None) -> Backend:
+    """``cls(**options)``, every option its signature rejects reported at once (as :func:`load_backend`).
+
+    Examples
+    --------
+    >>> from uqmob_analytic.ishigami import Ishigami
+    >>> construct_backend(Ishigami, {}).name
+    'ishigami'
+    """
+    name = name or str(getattr(cls, "name", "") or cls.__name__)
+    problems = option_problems(cls, dict(options))
     if problems:
         raise UserInputError(f"backend {name!r}: " + "; ".join(problems))
     try:
-        backend = cls(**dict(options or {}))
+        backend = cls(**dict(options))
     except TypeError as exc:
-        raise UserInputError(
-            f"backend {name!r}: invalid [backend] options {dict(options or {})}: {exc}"
-        ) from exc
+        raise UserInputError(f"backend {name!r}: invalid [backend] options {dict(options)}: {exc}") from exc
     return backend  # type: ignore[no-any-return]
+
+
+#: What a class needs to be registered as a backend (see :class:`uqmob.backend.Backend`).
+_REQUIRED = ("parameters", "scenario_keys", "simulate")
+
+
+def register_backend(cls: type, name: str | None = None) -> type:
+    """Register the backend class ``cls`` under ``name`` (default: its ``name`` attribute) in this
+    interpreter, so that a study can name it like an installed one; returns ``cls`` (a decorator).
+
+    Registering a name again replaces the class (a notebook cell run twice); the names of installed
+    backends cannot be taken. Worker processes need not register it: the runner sends them the
+    class, which must pickle (docs/python.md says what that requires).
+
+    Raises
+    ------
+    UserInputError
+        If ``cls`` is not a class with the Backend methods, or ``name`` is empty or taken by an
+        installed backend.
+
+    Examples
+    --------
+    >>> from uqmob.backend import OutputInfo, ParameterInfo, function_backend
+    >>> @register_backend
+    ... @function_backend("doc-square", [ParameterInfo("a", "m", 1.0, "side")], {"area": OutputInfo("m^2")})
+    ... def Square(params, scenario):
+    ...     return {"area": params["a"] ** 2}
+    >>> "doc-square" in backend_names(), load_backend("doc-square").name
+    (True, 'doc-square')
+    >>> unregister_backend("doc-square")
+    >>> register_backend(Square, name="ishigami")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    uqmob.errors.UserInputError: register_backend: the name 'ishigami' is taken by the installed backend ...
+    """
+    if not inspect.isclass(cls):
+        raise UserInputError(
+            f"register_backend: {cls!r} is not a class; give the backend's class (its options go in "
+            "the study's [backend] table)"
+        )
+    missing = [m for m in _REQUIRED if not callable(getattr(cls, m, None))]
+    if missing:
+        raise UserInputError(
+            f"register_backend: {cls.__qualname__} lacks {', '.join(missing)}; a backend needs "
+            f"{', '.join(_REQUIRED)} (subclass uqmob.backend.BaseBackend, or use function_backend)"
+        )
+    name = name if name is not None else getattr(cls, "name", None)
+    if not isinstance(name, str) or not name.strip():
+        raise UserInputError(
+            f"register_backend: {cls.__qualname__} has no name; set the class attribute `name` or "
+            f"pass name=..."
+        )
+    installed = _discover(GROUP).get(name)
+    if installed is not None:
+        raise UserInputError(
+            f"register_backend: the name {name!r} is taken by the installed backend {installed.value} "
+            f"({installed.distribution}); register {cls.__qualname__} under another name (name=...)"
+        )
+    _REGISTERED[name] = cls
+    return cls
+
+
+def unregister_backend(name: str) -> None:
+    """Forget a backend :func:`register_backend` registered (nothing happens for other names)."""
+    _REGISTERED.pop(name, None)
+
+
+def is_registered(name: str) -> bool:
+    """Whether ``name`` was registered in this interpreter by :func:`register_backend`."""
+    return name in _REGISTERED
+
+
+def qualified_name(cls: type) -> str:
+    """``module:QualName`` of a class, as an entry point writes it.
+
+    Examples
+    --------
+    >>> from uqmob_analytic.ishigami import Ishigami
+    >>> qualified_name(Ishigami)
+    'uqmob_analytic.ishigami:Ishigami'
+    """
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+class RegisteredBackend:
+    """A backend registered by :func:`register_backend`, as listed (like :class:`BackendEntry`)."""
+
+    def __init__(self, name: str, cls: type) -> None:
+        self.name = name
+        self.cls = cls
+        self.value = qualified_name(cls)
+        self.distribution = "registered in this interpreter"
+
+    @property
+    def description(self) -> str:
+        return str(getattr(self.cls, "description", "") or "")
+
+    def __repr__(self) -> str:
+        return f"RegisteredBackend({self.name!r}, {self.value!r})"
 
 
 def backend_distribution(name: str) -> str:
