@@ -89,3 +89,5 @@ class StudyFile(_Section):
     parameters: dict[str, dict[str, Any]] = Field(min_length=1)
     methods: list[MethodSection] = Field(min_length=1)
     analysis: AnalysisSection = Field(default_factory=AnalysisSection)
+    #: ``[calibration]``: checked by :func:`uqmob.calibration.calibration_settings` (``uqmob calibrate``).
+    calibration: dict[str, Any] = Field(default_factory=dict)
