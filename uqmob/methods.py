@@ -17,9 +17,12 @@
     (default 0). The quantiles :meth:`~uqmob.results.Result.to_dataset` stores are cheaper:
     ``stored_quantile_samples`` (default 10000) surrogate samples at ``stored_quantile_steps``
     (default 101; 0 or ``None`` = every step) evenly spaced steps of the ``time`` dim. See
-    :mod:`uqmob.pce.selection`. ``sobol_bootstrap`` (default 200; 0 = none): resamples of the
-    runs, each refitted, behind the 95 % intervals of the Sobol indices at the last time step
-    (:mod:`uqmob.sensitivity.bootstrap`); the result also gives second-order and closed indices
+    :mod:`uqmob.pce.selection`. ``allow_failed_runs`` (default ``false``): a failed design point
+    makes the fit fail, naming the points and why; ``true`` fits on the successful runs (the
+    runner then lists the dropped points among the study's warnings). ``sobol_bootstrap``
+    (default 200; 0 = none): resamples of the runs, each refitted, behind the 95 % intervals of
+    the Sobol indices at the last time step (:mod:`uqmob.sensitivity.bootstrap`); the result
+    also gives second-order and closed indices
     (:class:`uqmob.sensitivity.pce_result.PCESensitivityResult`).
 
 ``sobol-sampling``
@@ -80,6 +83,7 @@ def _is_q_norm(value: Any) -> bool:
 _SAMPLES = Setting(None, lambda v: _is_int(v, 2), "an integer >= 2", required=True)
 _PCE_SETTINGS = {
     "order": Setting(2, lambda v: _is_int(v, 1), "an integer >= 1"),
+    "allow_failed_runs": Setting(False, lambda v: isinstance(v, bool), "true or false"),
     "design": Setting("srsm", lambda v: v in DESIGN_KINDS, "one of " + ", ".join(DESIGN_KINDS)),
     "samples": Setting(
         None, lambda v: v is None or _is_int(v, 1), "an integer >= the number of terms, or None"
@@ -369,6 +373,18 @@ class PCEMethod(Method):
     def analyze(self, design: xr.Dataset, outputs: xr.Dataset) -> Result:
         design_ok, ok, n_failed = self._successful(design, outputs)
         n_ok = ok.sizes[SAMPLE]
+        if n_failed and not self.settings["allow_failed_runs"]:
+            # A fit on the points left is a fit on another design (an SRSM design loses the
+            # collocation points it was built from), and the inputs where the model fails are
+            # exactly those its statistics then leave out: refuse, unless asked for.
+            failed = failed_points(design, outputs)
+            shown = "; ".join(failed[:5]) + (f"; and {len(failed) - 5} more" if len(failed) > 5 else "")
+            raise SimulationError(
+                f"pce: {n_failed} of {design.sizes[SAMPLE]} design points failed: {shown}. A PCE "
+                "fitted on the rest would silently describe another design; make the inputs stay "
+                "where the model runs (uqmob validate reports the mass outside a parameter's valid "
+                "range) or set allow_failed_runs = true to fit on the successful runs"
+            )
         if n_ok < self.min_runs:
             raise SimulationError(
                 f"pce: only {n_ok} of {design.sizes[SAMPLE]} runs succeeded ({n_failed} failed); "
@@ -414,6 +430,34 @@ class PCEMethod(Method):
             psi=psi[:, used],  # kept for the bootstrap intervals of the Sobol indices
             y=y,
         )
+
+
+def failed_points(design: xr.Dataset, outputs: xr.Dataset) -> list[str]:
+    """Each failed run as ``"sample 3 (cohesion = -23.9): <reason>"``, in design order.
+
+    Examples
+    --------
+    >>> design = xr.Dataset({"c": ("sample", [1.0, -2.0])}, coords={"sample": [0, 1]})
+    >>> outputs = xr.Dataset({"y": ("sample", [1.0, np.nan]), "status": ("sample", ["ok", "ok"])})
+    >>> failed_points(design, outputs)
+    ['sample 1 (c = -2): non-finite output']
+    """
+    from uqmob.contract import failure_reasons
+
+    outputs = (
+        outputs.assign_coords({SAMPLE: design[SAMPLE].values}) if SAMPLE not in outputs.coords else outputs
+    )
+    reasons = dict(zip(outputs[SAMPLE].values.tolist(), failure_reasons(outputs), strict=True))
+    lines = []
+    for label in design[SAMPLE].values.tolist():
+        reason = reasons.get(label, "no result")
+        if reason == "ok":
+            continue
+        point = ", ".join(
+            f"{name} = {float(design[name].sel({SAMPLE: label})):.4g}" for name in design.data_vars
+        )
+        lines.append(f"sample {label} ({point}): {reason}")
+    return lines
 
 
 #: Largest candidate basis (total-degree terms) a PCE may build: degree 9 in 8 inputs is 24 310.

@@ -11,7 +11,7 @@ normal             mean, std                               N(0, 1) (Hermite)    
 uniform            lower, upper                            U(-1, 1) (Legendre)   mid + half xi
 lognormal          mean, std (of ``x`` itself, not log x)  N(0, 1) (Hermite)     exp(m + s xi)
 truncated-normal   mean, std (of the parent normal),       N(0, 1) truncated to  mean + std xi
-                   lower, upper                            the standard bounds
+                   lower, upper (one may be +-inf)         the standard bounds
 beta               alpha, beta, lower, upper               Beta(a, b) on [-1, 1] affine
                                                            (Jacobi)
 ================== ======================================= ===================== ================
@@ -32,7 +32,7 @@ import chaospy as cp
 import numpy as np
 import xarray as xr
 
-from uqmob.contract import SAMPLE, is_snake_case
+from uqmob.contract import SAMPLE, is_real_number, is_snake_case
 from uqmob.errors import ParameterError, UserInputError, did_you_mean, toml_key
 
 #: Required numbers of each distribution, in the order they are printed.
@@ -61,11 +61,25 @@ def _number_problems(distribution: str, numbers: Mapping[str, float]) -> list[st
         problems.append(f"mean = {numbers['mean']!r}: must be > 0 for a lognormal")
     if distribution == "truncated-normal" and not problems:
         lo, hi = numbers["lower"], numbers["upper"]
+        if lo == -math.inf and hi == math.inf:
+            return [
+                f"lower = {lo!r}, upper = {hi!r}: a truncated normal needs one finite bound (else: normal)"
+            ]
         mean, std = numbers["mean"], numbers["std"]
         # A window many std away from the mean has ~0 probability mass: the map would be singular.
         if (lo - mean) / std > 8 or (hi - mean) / std < -8:
             problems.append(f"[lower, upper] = [{lo!r}, {hi!r}] is more than 8 std from the mean")
     return problems
+
+
+_BOUNDS = ("lower", "upper")
+
+
+def _may_be_infinite(distribution: str, key: str, value: float) -> bool:
+    """A truncated normal may be truncated on one side only: ``lower = -inf`` or ``upper = inf``."""
+    return distribution == "truncated-normal" and (
+        (key == "lower" and value == -math.inf) or (key == "upper" and value == math.inf)
+    )
 
 
 def definition_problems(
@@ -102,8 +116,13 @@ def definition_problems(
                 f"{key} = {value!r}: not a number of a {distribution}{unknown[key]}"
                 f"; allowed: {', '.join(allowed)}"
             )
-        elif isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        elif not is_real_number(value) or math.isnan(value):
             problems.append(f"{key} = {value!r}: must be a finite number")
+        elif not math.isfinite(value) and not _may_be_infinite(distribution, key, float(value)):
+            problems.append(
+                f"{key} = {value!r}: must be a finite number"
+                + (" (only a truncated normal's lower may be -inf, its upper inf)" if key in _BOUNDS else "")
+            )
     if problems:
         return problems
     return _number_problems(distribution, numbers)

@@ -3,6 +3,7 @@
 Schema (documented in ``docs/study-files.md``)::
 
     {"study": str, "backend": str, "seed": int, "study_sha256": str,
+     "warnings": [str],     # failed runs (how many, why), inputs partly outside their valid range
      "methods": {NAME: {"kind": str, "runs": int, "failed_runs": int, "reused_runs": int,
                         "wall_time_s": float, "simulation_time_s": float,
                         "final": {OUTPUT: {"units": str, "mean": V, "std": V,
@@ -187,6 +188,9 @@ def summarize(study_run: Any) -> dict[str, Any]:
         "backend": study.backend,
         "seed": study.seed,
         "study_sha256": study.sha256,
+        # what a reader must know before believing the numbers (failed runs, inputs near the
+        # edge of their valid range): :attr:`uqmob.runner.StudyRun.warnings`
+        "warnings": list(getattr(study_run, "warnings", [])),
         "methods": _methods(study_run),
     }
 

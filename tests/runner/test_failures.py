@@ -11,7 +11,8 @@ from uqmob.study import parse_study
 
 METHODS = (
     '\n[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 200\n',
-    '\n[[methods]]\nname = "pce"\nkind = "pce"\norder = 3\ndesign = "latin-hypercube"\nsamples = 60\n',
+    '\n[[methods]]\nname = "pce"\nkind = "pce"\norder = 3\ndesign = "latin-hypercube"\nsamples = 60\n'
+    "allow_failed_runs = true\n",
 )
 
 
@@ -52,6 +53,36 @@ def test_failed_runs_are_counted_and_left_out(plugins, tmp_path):
     )
     report = (tmp_path / "out" / "report.md").read_text()
     assert "ValueError: x1 > 2 is out of range" in report and "diverged" in report
+
+    # every failed run is a warning on top of summary.json and of the StudyRun
+    n_pce = int(_expected_failures(out.methods["pce"].design).sum())
+    assert summary["warnings"] == out.warnings
+    mc_line, pce_line = summary["warnings"]
+    assert mc_line.startswith(f"mc: {int(failed.sum())} of 200 runs failed; why: ")
+    assert "describe only the successful runs" in mc_line
+    assert pce_line.startswith(f"pce: {n_pce} of 60 runs failed")
+    # allow_failed_runs: the points dropped from the fit are named, with their reasons
+    first = int(np.flatnonzero(_expected_failures(out.methods["pce"].design))[0])
+    assert f"the expansion was fitted without sample {first} (x1 = " in pce_line
+
+
+def test_a_pce_whose_design_points_fail_fails_naming_them(plugins, tmp_path):
+    """Without allow_failed_runs a PCE never fits silently on the points left."""
+    from uqmob.errors import SimulationError
+
+    pce = '\n[[methods]]\nname = "pce"\nkind = "pce"\norder = 2\n'  # SRSM: 20 points, x1 up to 2.7
+    study = parse_study(ishigami_study(backend="test-flaky", methods=(pce,)), "srsm.toml")
+    design = study.make_methods()["pce"].design(study.methods[0].design_seed(study.seed))
+    failed = np.flatnonzero(_expected_failures(design))
+    assert failed.size  # the SRSM points reach the failing regions
+    with pytest.raises(SimulationError) as info:
+        run_study(study, tmp_path / "out", report=False)
+    message = str(info.value)
+    n = design.sizes["sample"]
+    assert f"pce: {failed.size} of {n} design points failed: sample {failed[0]} (x1 = " in message
+    assert "allow_failed_runs = true" in message
+    error = read_summary(tmp_path / "out")["methods"]["pce"]["error"]
+    assert f"{failed.size} of {design.sizes['sample']} design points failed" in error
 
 
 def test_a_method_with_too_few_successes_fails_the_run(plugins, tmp_path):

@@ -25,6 +25,7 @@ from uqmob.backend import Backend
 from uqmob.contract import is_snake_case
 from uqmob.errors import StudyError, UserInputError, did_you_mean, toml_key, unknown_name_message
 from uqmob.study.analysis_outputs import analysis_output_problems
+from uqmob.study.bounds import bounds_problems
 from uqmob.study.problems import short_repr, validation_problems
 from uqmob.study.schema import AnalysisSection, MethodSection, StudyFile, StudySection
 
@@ -61,6 +62,9 @@ class Study:
     source: str
     description: str = ""
     resolved_scenario: Mapping[str, Any] = field(default_factory=dict)
+    #: Problems too small to refuse the study (a distribution with a little mass outside its
+    #: parameter's valid range): ``uqmob validate`` prints them, the report shows them on top.
+    warnings: tuple[str, ...] = ()
 
     @property
     def sha256(self) -> str:
@@ -176,6 +180,7 @@ def parse_study(
     resolved: dict[str, Any] = {}
     parameters = sections.parameters
     not_in_backend: set[str] = set()
+    warnings: list[str] = []
     # A bad [study] key (a misspelt seed, say) must not hide the scenario's and parameters'
     # problems: the backend is checked whenever [study].backend itself is a name.
     raw_study = raw.get("study")
@@ -189,7 +194,7 @@ def parse_study(
     if check_backend and isinstance(backend_name, str) and sections.backend is not None:
         resolved = _check_backend(
             backend_name, sections.backend, sections.scenario or {}, parameters, source,
-            problems, not_in_backend, sections.analysis,
+            problems, not_in_backend, sections.analysis, warnings,
         )  # fmt: skip
     # A name the backend lacks is reported with its suggestion; its definition is still checked,
     # unless the name is not even snake_case (one problem is enough for "friction angle").
@@ -216,6 +221,7 @@ def parse_study(
         source=source,
         description=sections.study.description,
         resolved_scenario=resolved,
+        warnings=tuple(warnings),
     )
 
 
@@ -272,12 +278,15 @@ def _check_backend(
     problems: list[str],
     not_in_backend: set[str],
     analysis: AnalysisSection | None = None,
+    warnings: list[str] | None = None,
 ) -> dict[str, Any]:
     """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario.
 
     The names in ``parameters`` that the backend does not declare are added to ``not_in_backend``.
     ``analysis``'s outputs and wheel are checked against the backend's ``output_template``, if it
-    offers one (see :mod:`uqmob.backend`) and the scenario is valid.
+    offers one (see :mod:`uqmob.backend`) and the scenario is valid. A distribution that puts
+    probability outside its parameter's declared range is a problem above
+    :data:`~uqmob.study.bounds.MAX_MASS_OUTSIDE`, else a line of ``warnings``.
     """
     from uqmob.registry import backend_names, get_backend_class, option_problems
 
@@ -349,6 +358,11 @@ def _check_backend(
                 f"{source}: [parameters.{toml_key(pname)}].units = {definition['units']!r}: backend {name!r} "
                 f"takes {pname} in {declared[pname].units!r}"
             )
+        if pname in declared:
+            errors, small = bounds_problems(source, name, definition, declared[pname])
+            problems.extend(errors)
+            if warnings is not None:
+                warnings.extend(small)
     return resolved
 
 
