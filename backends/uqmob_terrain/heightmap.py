@@ -21,6 +21,7 @@ decreasing axis (GeoTIFF rows run north to south) is flipped. Every problem is o
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -249,10 +250,14 @@ def _read_geotiff(path: Path) -> xr.DataArray:
     import rioxarray  # imported here: only GeoTIFF users pay for GDAL's start-up
 
     try:
-        da = rioxarray.open_rasterio(path, masked=True)
+        with warnings.catch_warnings():
+            # rioxarray 0.19 multiplies affine transforms with `*`, which affine 3 deprecates.
+            warnings.filterwarnings("ignore", category=PendingDeprecationWarning, module="rioxarray")
+            da = rioxarray.open_rasterio(path, masked=True)
+            assert isinstance(da, xr.DataArray)
+            da.coords  # noqa: B018  (the coordinates are computed here, under the filter)
     except Exception as exc:  # rasterio raises its own errors for a file it cannot read
         raise TerrainError(f"terrain file {path}: cannot be read as GeoTIFF ({exc})") from exc
-    assert isinstance(da, xr.DataArray)
     crs = da.rio.crs
     if crs is None:
         raise TerrainError(
