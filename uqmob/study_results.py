@@ -4,8 +4,9 @@ One object for a study run now (in memory or into a folder) and for one reopened
 so a notebook reads both the same way. Each query takes ``method``:
 
 - :meth:`StudyResults.statistics`, :meth:`~StudyResults.ellipses`, :meth:`~StudyResults.sobol`:
-  ``method=None`` gives every method that can answer, stacked along a ``method`` dim (to compare
-  them); a name gives that method's alone, without the dim.
+  ``method=None`` gives every method that can answer, stacked along a ``uq_method`` dim (to compare
+  them; not ``method``, which ``Dataset.sel`` takes as an argument of its own); a name gives that
+  method's alone, without the dim.
 - :meth:`StudyResults.runs`, :meth:`~StudyResults.surrogate`, :meth:`~StudyResults.result`: one
   method; ``None`` is allowed when only one method (only one PCE, for the surrogate) can answer.
 """
@@ -25,8 +26,9 @@ from uqmob.errors import UserInputError, did_you_mean, unknown_name_message
 if TYPE_CHECKING:
     from uqmob.results import Result
 
-#: The dim along which queries with ``method=None`` stack the methods.
-METHOD = "method"
+#: The dim along which queries with ``method=None`` stack the methods (``.sel(method=...)`` would
+#: be taken by xarray as its own argument and silently select nothing).
+METHOD = "uq_method"
 #: The dim of :meth:`StudyResults.statistics` (``mean``, ``std``, then ``q5``, ``q50``, ...).
 STATISTIC = "statistic"
 #: The dim of :meth:`StudyResults.sobol`: ``first`` and ``total``.
@@ -110,7 +112,7 @@ class StudyResults:
 
     # -- every method, or one -----------------------------------------------------------------------
     def _each(self, method: str | None, query: str, compute: Any) -> xr.Dataset:
-        """``compute(result)`` for ``method``, or stacked along ``method`` for every method that answers."""
+        """``compute(result)`` for ``method``, or stacked along ``uq_method`` for every method that answers."""
         from uqmob.results import UnsupportedQuery
 
         if method is not None:
