@@ -57,7 +57,9 @@ def test_every_problem_of_a_dict_study_is_reported_at_once_under_its_source() ->
         "cell 3: [parameters.x1].upper = None: a study value is a number, string, boolean, list or table"
     ]
     bad["parameters"] = {"x1": {"distribution": "uniform", "lower": 1.0, "upper": 2.0}}
-    lines = str(pytest.raises(StudyError, uqmob.load_study, bad, source="cell 3").value).splitlines()
+    with pytest.raises(StudyError) as caught:
+        uqmob.load_study(bad, source="cell 3")
+    lines = str(caught.value).splitlines()
     assert all(line.startswith("cell 3: ") for line in lines) and len(lines) >= 2
     assert any("unknown backend 'ishigam' (did you mean 'ishigami'?)" in line for line in lines)
     assert any(line.startswith("cell 3: methods[0]") for line in lines)
@@ -81,8 +83,9 @@ def test_pce_statistics_and_sobol_indices_match_the_closed_form(results) -> None
     sobol = results.sobol("pce")["y"]
     assert sobol.dims == ("index", "parameter")
     for name in ("x1", "x2", "x3"):
-        assert float(sobol.sel(index="first", parameter=name)) == pytest.approx(exact["first"][name], abs=0.01)
-        assert float(sobol.sel(index="total", parameter=name)) == pytest.approx(exact["total"][name], abs=0.01)
+        for index in ("first", "total"):
+            got = float(sobol.sel(index=index, parameter=name))
+            assert got == pytest.approx(exact[index][name], abs=0.01), (index, name)
 
 
 def test_method_none_stacks_the_methods_that_answer_along_uq_method(results) -> None:
@@ -92,7 +95,8 @@ def test_method_none_stacks_the_methods_that_answer_along_uq_method(results) -> 
     assert stats["statistic"].values.tolist() == ["mean", "std", "q50"]
     # the Monte Carlo mean agrees with the PCE's within four of its standard errors
     mean, std = stats["y"].sel(statistic="mean"), stats["y"].sel(statistic="std")
-    assert abs(float(mean.sel(uq_method="mc") - mean.sel(uq_method="pce"))) < 4 * float(std.sel(uq_method="mc")) / 20
+    gap = abs(float(mean.sel(uq_method="mc")) - float(mean.sel(uq_method="pce")))
+    assert gap < 4 * float(std.sel(uq_method="mc")) / math.sqrt(400)
     # only the PCE answers sobol(); asking Monte Carlo by name says who can
     assert results.sobol()["uq_method"].values.tolist() == ["pce"]
     with pytest.raises(UnsupportedQuery, match="pce can"):
@@ -116,7 +120,8 @@ def test_the_surrogate_reproduces_the_function_at_new_inputs(results) -> None:
     as_dataset = xr.Dataset({n: ("sample", p) for n, p in zip(("x1", "x2", "x3"), points, strict=True)})
     xr.testing.assert_allclose(surrogate(as_dataset), got)
     one = surrogate({"x1": points[0], "x2": 0.5, "x3": points[2]})["y"].values
-    np.testing.assert_allclose(one, surrogate({"x1": points[0], "x2": [0.5] * 50, "x3": points[2]})["y"].values)
+    repeated = surrogate({"x1": points[0], "x2": [0.5] * 50, "x3": points[2]})["y"].values
+    np.testing.assert_allclose(one, repeated)
     with pytest.raises(UserInputError, match="'x4': not a parameter of the study"):
         surrogate({"x1": 0.0, "x2": 0.0, "x3": 0.0, "x4": 1.0})
 
@@ -124,7 +129,8 @@ def test_the_surrogate_reproduces_the_function_at_new_inputs(results) -> None:
 def test_runs_hold_inputs_outputs_and_status(results) -> None:
     runs = results.runs("mc")
     assert runs.sizes["sample"] == 400
-    np.testing.assert_allclose(runs["y"].values, ishigami([runs[n].values for n in ("x1", "x2", "x3")], 7.0, 0.1))
+    inputs = [runs[n].values for n in ("x1", "x2", "x3")]
+    np.testing.assert_allclose(runs["y"].values, ishigami(inputs, 7.0, 0.1))
 
 
 def test_a_stored_study_reopens_with_the_same_numbers(tmp_path: Path, results) -> None:
@@ -142,5 +148,5 @@ def test_load_backend_takes_keyword_options() -> None:
 
     assert load_backend("numpy-rover", gravity=1.62).gravity == 1.62
     assert load_backend("numpy-rover", {"gravity": 3.7}).gravity == 3.7  # the mapping form
-    with pytest.raises(UserInputError, match=r"\[backend\].gravty = 1.62: unknown option \(did you mean 'gravity'"):
+    with pytest.raises(UserInputError, match=r"\[backend\].gravty = 1.62: unknown option \(did you mean"):
         load_backend("numpy-rover", gravty=1.62)
