@@ -257,6 +257,9 @@ class _DesignRunner:
         self.backend = study.make_backend()
         self.context = study_run_context(study, self.backend)
         self.options_json = canonical_json(dict(study.backend_options))
+        from uqmob.registry import get_backend_class
+
+        self.backend_class = get_backend_class(study.backend)  # see BatchTask: workers need no registry
         runs_dir.mkdir(parents=True, exist_ok=True)
         self.cache = RunCache(runs_dir)
         self.warmed_up = False
@@ -286,6 +289,7 @@ class _DesignRunner:
                 dict(self.study.scenario),
                 design.isel({SAMPLE: todo[i : i + size]}),
                 tuple(keys[j] for j in todo[i : i + size]),
+                self.backend_class,
             )
             for i in range(0, len(todo), size)
         ]

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from pydantic import ValidationError
 
 from uqmob.backend import Backend
@@ -62,6 +63,8 @@ class Study:
     source: str
     description: str = ""
     resolved_scenario: Mapping[str, Any] = field(default_factory=dict)
+    #: The ``[correlation]`` matrix of the Gaussian copula over ``parameters`` (in their order), or None.
+    correlation: tuple[tuple[float, ...], ...] | None = None
     #: Problems too small to refuse the study (a distribution with a little mass outside its
     #: parameter's valid range): ``uqmob validate`` prints them, the report shows them on top.
     warnings: tuple[str, ...] = ()
@@ -77,10 +80,16 @@ class Study:
         return load_backend(self.backend, self.backend_options)
 
     def parameter_space(self) -> Any:
-        """The :class:`uqmob.parameters.ParameterSpace` of ``[parameters]``."""
+        """The :class:`uqmob.parameters.ParameterSpace` of ``[parameters]`` (a
+        :class:`uqmob.dependence.CorrelatedParameterSpace` when the study has ``[correlation]``)."""
         from uqmob.parameters import ParameterSpace
 
-        return ParameterSpace.from_mapping(self.parameters, where=str(self.source), table="parameters")
+        space = ParameterSpace.from_mapping(self.parameters, where=str(self.source), table="parameters")
+        if self.correlation is None:
+            return space
+        from uqmob.dependence import CorrelatedParameterSpace
+
+        return CorrelatedParameterSpace(space.parameters, np.array(self.correlation))
 
     def make_methods(self) -> dict[str, Any]:
         """Every ``[[methods]]`` entry as a :class:`uqmob.methods.Method`, by name, in file order."""
@@ -161,6 +170,7 @@ def parse_study(
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError([f"{source}: not valid TOML: {exc}"]) from exc
+    raw_correlation = raw.pop("correlation", None)  # [correlation]: checked by uqmob.dependence
     problems: list[str] = []
     try:
         parsed = StudyFile.model_validate(raw)
@@ -205,6 +215,7 @@ def parse_study(
         if sections.analysis is not None
         else Analysis()
     )
+    correlation = _correlation(raw_correlation, parameters, source, problems)
     if problems:
         raise StudyError(problems)
     assert sections.study is not None and sections.backend is not None and sections.scenario is not None
@@ -221,8 +232,25 @@ def parse_study(
         source=source,
         description=sections.study.description,
         resolved_scenario=resolved,
+        correlation=correlation,
         warnings=tuple(warnings),
     )
+
+
+def _correlation(
+    table: Any, parameters: Mapping[str, Any], source: str, problems: list[str]
+) -> tuple[tuple[float, ...], ...] | None:
+    """The ``[correlation]`` matrix over ``parameters`` (None without one); its problems appended."""
+    if table is None:
+        return None
+    if not isinstance(table, Mapping):
+        problems.append(f"{source}: [correlation]: must be a table with pairs = [...] or matrix = [[...]]")
+        return None
+    from uqmob.dependence import correlation_matrix
+
+    matrix, found = correlation_matrix(table, list(parameters), source)
+    problems.extend(found)
+    return None if matrix is None else tuple(tuple(float(v) for v in row) for row in matrix)
 
 
 @dataclass
