@@ -23,6 +23,7 @@ points can go back and forth between physical and standard space without loss.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -74,6 +75,41 @@ def _number_problems(distribution: str, numbers: Mapping[str, float]) -> list[st
 
 _BOUNDS = ("lower", "upper")
 
+#: Other names of the distributions (other libraries', textbooks'), for a did-you-mean.
+SYNONYMS: dict[str, str] = {
+    "gaussian": "normal",
+    "gauss": "normal",
+    "norm": "normal",
+    "log-normal": "lognormal",
+    "lognorm": "lognormal",
+    "log-gaussian": "lognormal",
+    "truncnorm": "truncated-normal",
+    "truncated-gaussian": "truncated-normal",
+    "truncnormal": "truncated-normal",
+    "flat": "uniform",
+    "rectangular": "uniform",
+    "unif": "uniform",
+}
+
+
+def distribution_hint(name: str) -> str:
+    """``" (did you mean 'normal'?)"`` for a misspelt or synonymous distribution name, else ``""``.
+
+    Examples
+    --------
+    >>> distribution_hint("gaussian"), distribution_hint("Truncated_Normal"), distribution_hint("unifrom")
+    (" (did you mean 'normal'?)", " (did you mean 'truncated-normal'?)", " (did you mean 'uniform'?)")
+    >>> distribution_hint("weibull")
+    ''
+    """
+    key = str(name).strip().lower().replace("_", "-").replace(" ", "-")
+    if key in DISTRIBUTIONS:
+        return f" (did you mean {key!r}?)"
+    if key in SYNONYMS:
+        return f" (did you mean {SYNONYMS[key]!r}?)"
+    close = difflib.get_close_matches(key, [*DISTRIBUTIONS, *SYNONYMS], n=1, cutoff=0.6)
+    return f" (did you mean {SYNONYMS.get(close[0], close[0])!r}?)" if close else ""
+
 
 def _may_be_infinite(distribution: str, key: str, value: float) -> bool:
     """A truncated normal may be truncated on one side only: ``lower = -inf`` or ``upper = inf``."""
@@ -97,7 +133,7 @@ def definition_problems(
     """
     if distribution not in DISTRIBUTIONS:
         return [
-            f"distribution = {distribution!r}: unknown{did_you_mean(distribution, DISTRIBUTIONS)}"
+            f"distribution = {distribution!r}: unknown{distribution_hint(distribution)}"
             f"; allowed: {', '.join(DISTRIBUTIONS)}"
         ]
     required = DISTRIBUTIONS[distribution]

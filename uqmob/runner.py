@@ -61,6 +61,7 @@ import xarray as xr
 from uqmob.contract import OK, SAMPLE, STATUS, contract_problems, failure_reasons
 from uqmob.errors import SimulationError, StudyError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
+from uqmob.hazards.report import with_hazards
 from uqmob.memory_cache import MemoryRunCache
 from uqmob.store import (
     RUNS_DIR,
@@ -185,6 +186,8 @@ class MethodRun:
     reused_runs: int
     wall_time_s: float
     statistics: xr.Dataset | None = None
+    #: The hazard probabilities (:class:`uqmob.hazards.HazardReport`) when the study declares hazards.
+    hazards: Any = None
 
     @property
     def n_runs(self) -> int:
@@ -438,12 +441,24 @@ def run_study(
                 progress.end_method(spec.name)
             continue
         study_run.methods[spec.name] = run
+        # -- hazards (uqmob.hazards, H7): once fitted; a PCE's surrogate check reruns the model here
+        if study.hazards:
+            from uqmob.hazards import estimate_hazards
+
+            def rerun(inputs: xr.Dataset) -> xr.Dataset:  # one batch in this process, not cached
+                keys = tuple(run_keys(context, inputs))
+                scenario = dict(study.scenario)
+                task = BatchTask(study.backend, options_json, scenario, inputs, keys, backend_class)
+                return simulate_batch(task).outputs
+
+            run.hazards = estimate_hazards(study.hazards, run.result, run.runs, simulate=rerun)
+        # -- end hazards
         if out is not None:
             write_method_file(
                 method_path(out, spec.name),
                 design,
                 run.runs,
-                run.result.to_dataset(),
+                with_hazards(run.result.to_dataset(), run.hazards),
                 provenance(study, run, study_run.executor),
             )
         if progress:

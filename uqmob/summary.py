@@ -33,6 +33,7 @@ from typing import Any
 import xarray as xr
 
 from uqmob.contract import TERM, TIME
+from uqmob.hazards.report import hazards_entry
 from uqmob.results import FINAL_QUANTILES, PARAMETER, UnsupportedQuery
 from uqmob.store import atomic_write_text, finite_or_none
 
@@ -105,6 +106,7 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
     add_distribution_and_uncertainty(entry, result, probabilities)
     # sobol_interval_95, sobol_second, ... of the methods that have them (uqmob.sensitivity, uqmob.kriging)
     entry.update(getattr(result, "summary_extras", dict)())
+    entry.update(hazards_entry(run))  # "hazards" per hazard and "any", when the study has [[hazards]]
     try:
         first, total, loo = result.sobol_first(), result.sobol_total(), result.loo_error()
     except UnsupportedQuery:

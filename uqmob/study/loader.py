@@ -63,11 +63,13 @@ class Study:
     source: str
     description: str = ""
     resolved_scenario: Mapping[str, Any] = field(default_factory=dict)
-    #: The ``[correlation]`` matrix of the Gaussian copula over ``parameters`` (in their order), or None.
-    correlation: tuple[tuple[float, ...], ...] | None = None
     #: Problems too small to refuse the study (a distribution with a little mass outside its
     #: parameter's valid range): ``uqmob validate`` prints them, the report shows them on top.
     warnings: tuple[str, ...] = ()
+    #: The ``[[hazards]]`` entries (:class:`uqmob.hazards.spec.HazardSpec`), in file order.
+    hazards: tuple[Any, ...] = ()
+    #: The ``[correlation]`` matrix of the Gaussian copula over ``parameters`` (in their order), or None.
+    correlation: tuple[tuple[float, ...], ...] | None = None
 
     @property
     def sha256(self) -> str:
@@ -170,6 +172,7 @@ def parse_study(
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise StudyError([f"{source}: not valid TOML: {exc}"]) from exc
+    raw_hazards = raw.pop("hazards", None)  # [[hazards]]: parsed and checked by uqmob.hazards.spec
     raw_correlation = raw.pop("correlation", None)  # [correlation]: checked by uqmob.dependence
     problems: list[str] = []
     try:
@@ -215,6 +218,12 @@ def parse_study(
         if sections.analysis is not None
         else Analysis()
     )
+    from uqmob.hazards.spec import study_hazard_problems
+
+    hazards, hazard_problems = study_hazard_problems(
+        raw_hazards, source, backend_name if check_backend else None, sections.backend, sections.scenario
+    )
+    problems.extend(hazard_problems)
     correlation = _correlation(raw_correlation, parameters, source, problems)
     if problems:
         raise StudyError(problems)
@@ -232,8 +241,9 @@ def parse_study(
         source=source,
         description=sections.study.description,
         resolved_scenario=resolved,
-        correlation=correlation,
         warnings=tuple(warnings),
+        hazards=hazards,
+        correlation=correlation,
     )
 
 
@@ -330,14 +340,26 @@ def _check_backend(
         problems.append(f"{source}: [study].backend = {name!r}: {exc}")
         return {}
     option_lines = option_problems(cls, options)
-    if option_lines:
-        problems.extend(f"{source}: {line}" for line in option_lines)
-        return {}
-    try:
-        backend = cls(**options)
-    except (UserInputError, ValueError, TypeError) as exc:
-        problems.append(f"{source}: {backend_option_problem(name, str(exc))}")
-        return {}
+    problems.extend(f"{source}: {line}" for line in option_lines)
+    # the options not named by those lines (a misspelt key must not hide a bad terrain model)
+    accepted = {
+        k: v
+        for k, v in options.items()
+        if not any(line.startswith(f"[backend].{k} ") for line in option_lines)
+    }
+    backend = None
+    if not any(line.endswith("the backend needs this option") for line in option_lines):
+        try:
+            backend = cls(**accepted)
+        except (UserInputError, ValueError, TypeError) as exc:
+            problems.append(f"{source}: {backend_option_problem(name, str(exc))}")
+    if backend is None:
+        # A bad option must not hide the scenario's and parameters' problems: check those
+        # against the backend with its default options (which it needs to be usable at all).
+        try:
+            backend = cls()
+        except Exception:  # a backend without defaults, or with a broken one: nothing more to check
+            return {}
 
     keys = backend.scenario_keys()
     unknown = [k for k in scenario if k not in keys]
@@ -359,11 +381,16 @@ def _check_backend(
             f"{source}: {problem}" for line in str(exc).splitlines() for problem in scenario_problems(line)
         )
     try:
-        # nominal values may depend on the scenario; with a broken one, ask for the defaults
-        declared = backend.parameters(resolved if scenario_ok else None)
+        # nominal values may depend on the scenario (its soil, its vehicle): asked with the known
+        # keys' values even beside an unknown key, so a bad soil is reported with a misspelt key
+        declared = backend.parameters(resolved)
     except (UserInputError, ValueError, TypeError) as exc:
         problems.extend(f"{source}: {problem}" for problem in scenario_problems(str(exc)))
-        return resolved
+        scenario_ok = False
+        try:  # the parameters are still checked, against the defaults
+            declared = backend.parameters(None)
+        except (UserInputError, ValueError, TypeError):
+            return resolved
     template = getattr(backend, "output_template", None)
     if analysis is not None and callable(template) and scenario_ok:
         try:
