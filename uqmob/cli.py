@@ -70,6 +70,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     compare.add_argument("dirs", type=Path, nargs="+", metavar="DIR", help="result folders of `uqmob run`")
     compare.add_argument("--out", type=Path, required=True, metavar="DIR", help="where compare.md goes")
+
+    fit = sub.add_parser("fit", help="fit a study's pce and kriging methods to existing runs (CSV or netCDF)")
+    fit.add_argument("study", type=Path, metavar="STUDY.toml")
+    fit.add_argument(
+        "--runs", type=Path, required=True, metavar="RUNS.csv|RUNS.nc", help="the runs' inputs and outputs"
+    )
+    fit.add_argument("--out", type=Path, required=True, metavar="DIR", help="result folder (created)")
+    fit.add_argument("--no-report", action="store_true", help="skip report.md and its figures")
+
+    calibrate = sub.add_parser(
+        "calibrate", help="calibrate a study's uncertain inputs on observed telemetry (Bayesian, MCMC)"
+    )
+    calibrate.add_argument("study", type=Path, metavar="STUDY.toml", help="the model and its prior")
+    calibrate.add_argument(
+        "--data", type=Path, required=True, metavar="OBS.csv|OBS.nc", help="observed outputs over time"
+    )
+    calibrate.add_argument("--out", type=Path, required=True, metavar="DIR", help="result folder (created)")
+    calibrate.add_argument(
+        "--predict",
+        type=Path,
+        default=None,
+        metavar="NEXT.toml",
+        help="then run this study with the posterior",
+    )
+    calibrate.add_argument("--executor", choices=EXECUTORS, default="serial", help="where runs execute")
+    calibrate.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes")
     return parser
 
 
@@ -138,6 +164,10 @@ def _dispatch(args: argparse.Namespace) -> int:
         return _report(args)
     if args.command == "compare":
         return _compare(args)
+    if args.command == "fit":
+        return _fit(args)
+    if args.command == "calibrate":
+        return _calibrate(args)
     build_parser().print_help(sys.stderr)
     return EXIT_USAGE
 
@@ -192,7 +222,9 @@ def _as_toml(value: object) -> str:
 
 
 def _describe_backend(name: str) -> int:
-    """What a study can set for backend ``name``: ``[backend]`` options, ``[scenario]`` keys, parameters."""
+    """What a study can set for backend ``name`` and what it gives: ``[backend]`` options,
+    ``[scenario]`` keys, parameters (nominal values per choice of a scenario key that has a finite
+    set of choices, such as a rover's soil presets) and outputs (where the backend declares them)."""
     from uqmob.registry import backend_names, get_backend_class
 
     installed = backend_names()
@@ -215,23 +247,64 @@ def _describe_backend(name: str) -> int:
             "[scenario] keys (default)",
             [(k.name, _as_toml(k.default), k.description) for k in backend.scenario_keys().values()],
         ),
-        (
-            "[parameters.NAME] (units, nominal)",
-            [
-                (p.name, f"{p.units or '-'}, {p.nominal:g}", p.description)
-                for p in backend.parameters().values()
-            ],
-        ),
+        *_parameter_sections(backend),
+        _output_section(backend),
     ]
     for title, rows in sections:
         print(f"\n{title}:")
         if not rows:
             print("  (none)")
-        width = max((len(r[0]) for r in rows), default=0)
-        value_width = max((len(r[1]) for r in rows), default=0)
-        for key, value, text in rows:
-            print(f"  {key:{width}s}  {value:{value_width}s}  {text}".rstrip())
+        widths = [max((len(r[i]) for r in rows), default=0) for i in range(len(rows[0]) - 1)] if rows else []
+        for *cells, text in rows:
+            line = "  ".join(f"{cell:{width}s}" for cell, width in zip(cells, widths, strict=True))
+            print(f"  {line}  {text}".rstrip())
     return EXIT_OK
+
+
+def _parameter_sections(backend: Any) -> list[tuple[str, list[tuple[str, ...]]]]:
+    """The parameters with their units and nominal values: one column per choice of each scenario
+    key the backend lists in its optional ``scenario_choices()`` (else the default scenario's)."""
+    choices_of = getattr(backend, "scenario_choices", None)
+    choices = {k: list(v) for k, v in (choices_of() if callable(choices_of) else {}).items() if len(v)}
+    default = backend.parameters()
+    if not choices:
+        rows = [(p.name, f"{p.units or '-'}, {p.nominal:g}", p.description) for p in default.values()]
+        return [("[parameters.NAME] (units, nominal)", rows)]
+    sections = []
+    for key, values in choices.items():
+        nominal = {value: backend.parameters({key: value}) for value in values}
+        header = ("", "units", *(str(v) for v in values), "")
+        rows = [
+            (
+                p.name,
+                p.units or "-",
+                *(f"{nominal[v][p.name].nominal:g}" if p.name in nominal[v] else "-" for v in values),
+                p.description,
+            )
+            for p in default.values()
+        ]
+        sections.append((f"[parameters.NAME] (units, nominal for each [scenario].{key})", [header, *rows]))
+    return sections
+
+
+def _output_section(backend: Any) -> tuple[str, list[tuple[str, ...]]]:
+    """The outputs of the default scenario, from the backend's optional ``output_template``."""
+    template = getattr(backend, "output_template", None)
+    title = "outputs (dims, units)"
+    if not callable(template):
+        return "outputs", [("not declared by the backend (it has no output_template); a run's results list them",)]
+    outputs = template({})
+    rows = [
+        (
+            str(var_name),
+            "(" + ", ".join(str(d) for d in var.dims if d != "sample") + ")",
+            str(var.attrs.get("units", "")) or "-",
+            str(var.attrs.get("long_name", "")),
+        )
+        for var_name, var in outputs.data_vars.items()
+        if var_name != "status"
+    ]
+    return title, rows
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -274,6 +347,53 @@ def _report(args: argparse.Namespace) -> int:
     from uqmob.api import open_results
 
     print(f"report: {open_results(args.dir).write_report()}")
+    return EXIT_OK
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from uqmob.fitting import fit_study
+    from uqmob.study import load_study
+
+    study_run = fit_study(
+        load_study(args.study, check_backend=False),
+        args.runs,
+        args.out,
+        report=not args.no_report,
+        note=lambda text: print(text, file=sys.stderr),
+    )
+    for name, method_run in study_run.methods.items():
+        print(f"{name}: fitted to {method_run.n_runs} runs ({method_run.failed_runs} failed)")
+    print(
+        f"results: {Path(args.out) / 'summary.json'}"
+        + ("" if args.no_report else f", {Path(args.out) / 'report.md'}")
+    )
+    return EXIT_OK
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from uqmob.calibration import calibrate, read_observations
+    from uqmob.executors import make_executor
+    from uqmob.study import load_study
+
+    study = load_study(args.study)
+    next_study = load_study(args.predict) if args.predict is not None else None  # fail before running
+    observations = read_observations(args.data)
+    with make_executor(args.executor, args.workers) as executor:
+        result = calibrate(study, observations, out=args.out, executor=executor)
+        for name, p in result.summary["parameters"].items():
+            low, high = p["interval_95"]
+            print(
+                f"{name}: {p['mean']:.6g} +- {p['std']:.3g} {p['units']} (95 %: {low:.6g} to {high:.6g}; "
+                f"prior {p['prior_mean']:.6g} +- {p['prior_std']:.3g})"
+            )
+        for line in result.warnings:
+            print(f"uqmob: warning: {line}", file=sys.stderr)
+        print(f"posterior: {args.out / 'posterior.json'}")
+        if next_study is not None:
+            from uqmob.calibration.predict import predict
+
+            written = predict(next_study, result, args.out, executor)
+            print(f"prediction with the prior and the posterior: {written['comparison']}")
     return EXIT_OK
 
 

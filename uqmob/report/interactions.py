@@ -129,6 +129,27 @@ def section_lines(
             f"(CSV: `{tables_dir}/{csv.name}`)",
             "",
         ]
+    conditioning = [
+        {
+            "method": name,
+            "runs used": run.n_runs - run.failed_runs,
+            "condition number": run.result.condition_number(),
+        }
+        for name, run in study_run.methods.items()
+        if hasattr(run.result, "condition_number")
+    ]
+    if conditioning:
+        lines += [
+            "## Design conditioning (PCE regression matrix)",
+            "",
+            markdown_table(pd.DataFrame(conditioning)),
+            "",
+            "The 2-norm condition number of the matrix of the kept terms at the successful runs: near 1 "
+            "for a well-spread design; above about 1e6 the runs determine some coefficients poorly (the "
+            "runs given to `uqmob fit` need follow no design). The LOO error is in the surrogate quality "
+            "table.",
+            "",
+        ]
     figures = []
     for name, run in study_run.methods.items():
         png = interaction_figure(name, run, study_run.study, out / figures_dir / f"interactions_{name}.png")

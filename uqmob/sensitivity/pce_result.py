@@ -10,8 +10,10 @@
 ``sobol_interval_95()``
     bootstrap 95 % intervals of the first and total indices at the last time step (dim ``bound``
     = ``low, high``), refitting on each of ``sobol_bootstrap`` resamples of the runs;
+``condition_number()``
+    of the regression matrix of the successful runs;
 ``summary_extras()``
-    ``sobol_interval_95`` and ``sobol_second`` for ``summary.json``.
+    ``condition_number``, ``sobol_interval_95`` and ``sobol_second`` for ``summary.json``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from uqmob.sensitivity.final import (
     nested_values,
     percentile_interval,
 )
+from uqmob.store import finite_or_none
 
 #: The second parameter dim of a matrix of indices.
 PARAMETER_2 = "parameter_2"
@@ -132,6 +135,13 @@ class PCESensitivityResult(PCEResult):
         )
         return self.layout.unstack(index, units="1")
 
+    def condition_number(self) -> float:
+        """2-norm condition number of the regression matrix of the successful runs on the kept
+        terms (1 for an orthogonal design; large: the runs determine some terms poorly)."""
+        if self._psi is None:
+            raise self._unsupported("condition_number")
+        return float(np.linalg.cond(self._psi))
+
     @cached_property
     def _intervals(self) -> tuple[xr.Dataset, xr.Dataset]:
         if self._psi is None or self._y is None or self.n_bootstrap == 0:
@@ -162,6 +172,8 @@ class PCESensitivityResult(PCEResult):
     def summary_extras(self) -> dict[str, Any]:
         """``sobol_interval_95`` (when bootstrapped) and ``sobol_second`` at the last time step."""
         extras: dict[str, Any] = {}
+        if self._psi is not None:
+            extras["condition_number"] = finite_or_none(self.condition_number())
         if self._psi is not None and self.n_bootstrap > 0:
             extras["sobol_interval_95"] = intervals_summary(*self.sobol_interval_95())
         second = self.sobol_second()
