@@ -18,7 +18,8 @@ Eigen-solver, by case:
 
 ``separable`` (squared-exponential and exponential kernels on a tensor grid)
     ``C = C_x kron C_y`` exactly, so the eigenpairs are the products of those of the two 1-D
-    matrices, each from LAPACK's symmetric solver (:func:`scipy.linalg.eigh`); the 2-D modes are
+    matrices, each from LAPACK's divide-and-conquer symmetric solver ``dsyevd``
+    (:func:`scipy.linalg.eigh`, one BLAS thread); the 2-D modes are
     ``v_x (x) v_y`` sorted by ``lambda_x lambda_y``. Cost: two ``n^3`` problems instead of one
     ``(n^2)^3``; a 256 x 256 grid takes a fraction of a second, never forming the 4e9-entry matrix.
     Between nodes the 1-D eigenvectors are interpolated linearly.
@@ -44,13 +45,15 @@ import scipy.linalg
 from scipy.interpolate import RegularGridInterpolator
 
 from uqmob.fields.kernels import KERNELS, SEPARABLE, correlation, correlation_1d
+from uqmob.pce.fit import single_blas_thread
 
 Array = npt.NDArray[np.float64]
-#: Nodes per correlation length the coarse KL grid aims for (linear interpolation between nodes
-#: a quarter of a correlation length apart errs by ~1 % of the field's std for the Matern kernel).
-POINTS_PER_LENGTH = 4.0
-#: Largest dense eigenproblem solved by default: LAPACK dsyevr takes about 0.5 s at 1200 nodes on
-#: two quiet cores (4.5 s measured on a loaded machine), 31 s at 2500.
+#: Nodes per correlation length the coarse KL grid aims for. Bilinear interpolation between nodes
+#: smooths the field: midway between nodes l/6 apart the Matern-3/2 field keeps ~96 % of its
+#: variance (93 % at l/4), measured in tests/fields/test_fields_kl.py.
+POINTS_PER_LENGTH = 6.0
+#: Largest dense eigenproblem solved by default: LAPACK's dsyevd on one thread took 1.2-1.3 s at
+#: 1200 nodes on a loaded 2-core machine (it grows as n^3: ~11 s at 2500).
 MAX_DENSE_POINTS = 1200
 
 
@@ -147,7 +150,10 @@ def n_modes_for(shares_sorted: Array, variance_captured: float | None, n_modes: 
 
 
 def _descending_eigh(matrix: Array) -> tuple[Array, Array]:
-    values, vectors = scipy.linalg.eigh(matrix, driver="evr")
+    # One BLAS thread: on a shared 2-core machine OpenBLAS's spinning threads made a 1200-node
+    # solve take 17 s instead of 1.2 s (see uqmob.pce.fit.single_blas_thread).
+    with single_blas_thread():
+        values, vectors = scipy.linalg.eigh(matrix, driver="evd")
     # A positive semi-definite kernel matrix has tiny negative eigenvalues from round-off only.
     return np.clip(values[::-1], 0.0, None), vectors[:, ::-1]
 
