@@ -292,7 +292,7 @@ def _output_section(backend: Any) -> tuple[str, list[tuple[str, ...]]]:
     template = getattr(backend, "output_template", None)
     title = "outputs (dims, units)"
     if not callable(template):
-        return "outputs", [("not declared by the backend (it has no output_template); a run's results list them",)]
+        return "outputs", [("not declared by the backend (no output_template); a run's results list them",)]
     outputs = template({})
     rows = [
         (
