@@ -265,6 +265,20 @@ class RoverBackend(BaseBackend):
         for n in self.WARM_UP_BATCHES:
             self.simulate(nominal_inputs(self, n, one_step), one_step)
 
+    def scenario_choices(self) -> dict[str, tuple[str, ...]]:
+        """The scenario keys with a finite set of named values: the soil presets (``uqmob backends
+        NAME`` lists the nominal parameter values for each).
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> NumpyRover().scenario_choices()
+        {'soil': ('lunar-simulant', 'toyoura-sand')}
+        """
+        from uqmob_terramechanics.soil import SOIL_PRESETS
+
+        return {"soil": tuple(SOIL_PRESETS)}
+
     def output_template(self, scenario: Mapping[str, Any] | None = None) -> xr.Dataset:
         """What :meth:`simulate` returns under ``scenario``, without samples (the names, dims, units).
 
