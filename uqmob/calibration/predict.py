@@ -1,0 +1,72 @@
+"""Predict the next drive with the posterior: the same study run with the prior and with the posterior.
+
+The posterior enters the next study as a correlated input distribution: each calibrated input a
+normal with the posterior's mean and standard deviation, tied by a Gaussian copula with the
+posterior's correlation matrix (:mod:`uqmob.dependence`). That is exact for a Gaussian posterior
+and a moment-matched approximation otherwise (the posterior's skewness is not carried over; the
+corner plot shows how Gaussian it is). Inputs of the next study that were not calibrated keep
+their own definitions; calibrated inputs the next study does not have are left out.
+
+Both runs go to ``DIR/predict-prior`` and ``DIR/predict-posterior`` (each a complete study
+folder with its summary and report) and ``DIR/predict/compare.md`` sets them side by side.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from uqmob.calibration.workflow import CalibrationResult
+
+
+def posterior_study_dict(next_study: Any, result: CalibrationResult) -> dict[str, Any]:
+    """The next study's tables with the calibrated inputs replaced by the posterior (see the module)."""
+    data = tomllib.loads(next_study.text)
+    posterior = result.posterior_parameters()
+    parameters = dict(data.get("parameters", {}))
+    calibrated = [name for name in parameters if name in posterior]
+    for name in calibrated:
+        units = parameters[name].get("units") if isinstance(parameters[name], dict) else None
+        parameters[name] = {**posterior[name], **({"units": units} if units else {})}
+    data["parameters"] = parameters
+    rho = result.summary["correlation"]
+    pairs = [
+        {"pair": [a, b], "rho": float(rho[a][b])}
+        for i, a in enumerate(calibrated)
+        for b in calibrated[i + 1 :]
+        if abs(float(rho[a][b])) > 1e-12
+    ]
+    if pairs:
+        if "correlation" in data:
+            from uqmob.errors import UserInputError
+
+            raise UserInputError(
+                f"{next_study.source}: [correlation]: the study already correlates its inputs; a prediction "
+                "with the posterior replaces them: remove [correlation] from the next study"
+            )
+        data["correlation"] = {"pairs": pairs}
+    study = dict(data.get("study", {}))
+    study["name"] = f"{study.get('name', 'next')}-posterior"
+    data["study"] = study
+    return data
+
+
+def predict(
+    next_study: Any, result: CalibrationResult, out: str | Path, executor: Any = None
+) -> dict[str, Path]:
+    """Run ``next_study`` with its prior and with the posterior, and compare them; the folders written."""
+    from uqmob.api import load_study, run
+    from uqmob.report.compare import write_comparison
+
+    out = Path(out)
+    prior_dir, posterior_dir = out / "predict-prior", out / "predict-posterior"
+    run(next_study, out=prior_dir, executor=executor or "serial")
+    with_posterior = load_study(
+        posterior_study_dict(next_study, result),
+        source=f"{next_study.source} (with the posterior of {out})",
+        base_dir=Path(str(next_study.source)).parent,
+    )
+    run(with_posterior, out=posterior_dir, executor=executor or "serial")
+    comparison = write_comparison([prior_dir, posterior_dir], out / "predict")
+    return {"prior": prior_dir, "posterior": posterior_dir, "comparison": Path(comparison)}
