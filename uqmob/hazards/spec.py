@@ -181,6 +181,12 @@ class _Entry:
         return value
 
 
+def _suggest(value: str, allowed: Sequence[str]) -> str:
+    """A did-you-mean, also for the start of a longer name (``subset`` for ``subset-simulation``)."""
+    prefixed = [a for a in allowed if value and a.startswith(value)]
+    return f" (did you mean {prefixed[0]!r}?)" if len(prefixed) == 1 else did_you_mean(value, allowed)
+
+
 def _short(value: Any, limit: int = 60) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -279,7 +285,7 @@ def _parse_entry(
     if rare_event not in RARE_EVENT_CHOICES:
         entry.problem(
             "rare_event",
-            f"not allowed{did_you_mean(str(rare_event), RARE_EVENT_CHOICES)}; allowed: "
+            f"not allowed{_suggest(str(rare_event), RARE_EVENT_CHOICES)}; allowed: "
             f"{', '.join(RARE_EVENT_CHOICES)}",
         )
         rare_event = "auto"
