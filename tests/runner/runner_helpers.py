@@ -32,8 +32,12 @@ def cli_env(site: Path | None = None) -> dict[str, str]:
     env = dict(os.environ)
     if site is not None:
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(site), env.get("PYTHONPATH")]))
-    # the warnings of backends still being written elsewhere in the tree are not what we test
-    env["PYTHONWARNINGS"] = "ignore::RuntimeWarning"
+    # A plugin of another test suite that fails to import is skipped with a RuntimeWarning by the
+    # registries (uqmob.registry, the terrain models'): not what these tests are about. Every
+    # other RuntimeWarning (numpy's overflow or invalid value, say) stays visible in stderr.
+    env["PYTHONWARNINGS"] = ",".join(
+        f"ignore::RuntimeWarning:{module}" for module in ("uqmob.registry", "uqmob_terramechanics.registry")
+    )
     return env
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 from runner_helpers import ishigami_study
 
 from uqmob.runner import run_study, warm_up_backend
@@ -14,7 +16,22 @@ def _warming_class():
     return WarmingIshigami
 
 
-def test_warm_up_runs_once_before_the_first_batch_and_is_not_timed(plugins, tmp_path):
+class FakeClock:
+    """A clock only the warm-up's sleep advances: the runner's timings read it, no wall clock."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        if seconds < 0:
+            raise ValueError("sleep length must be non-negative")
+        self.now += seconds
+
+
+def test_warm_up_runs_once_before_the_first_batch_and_is_not_timed(plugins, tmp_path, monkeypatch):
     methods = (
         '\n[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 40\n',
         '\n[[methods]]\nname = "lhs"\nkind = "latin-hypercube"\nsamples = 20\n',
@@ -23,31 +40,51 @@ def test_warm_up_runs_once_before_the_first_batch_and_is_not_timed(plugins, tmp_
     study = parse_study(text, "w.toml")
     calls = _warming_class().calls
     calls.clear()
+    clock = FakeClock()
+    from uqmob_runner_testplugins import models
+
+    from uqmob import runner
+
+    monkeypatch.setattr(runner.time, "perf_counter", clock.perf_counter)  # the runner's timings
+    monkeypatch.setattr(models.time, "sleep", clock.sleep)  # the warm-up's 3 s, on that clock
     run = run_study(study, tmp_path / "out", report=False)
     assert len(calls) == 1  # once for the whole study, not per method or batch
     assert calls[0] == dict(study.scenario)
-    assert run.methods["mc"].wall_time_s < 3.0  # its 3 s are not the first method's
+    assert clock.now == 3.0  # the warm-up ran (and only it moved the clock)...
+    assert run.methods["mc"].wall_time_s == 0.0  # ...outside the first method's time
+    monkeypatch.undo()
     run_study(study, tmp_path / "out", report=False)  # every run reused: nothing to warm up for
     assert len(calls) == 1
 
 
-def test_a_slow_warm_up_says_what_it_does(plugins):
+def test_a_slow_warm_up_says_what_it_does(plugins, monkeypatch):
     notes: list[str] = []
 
     class Progress:
         def note(self, text: str) -> None:
             notes.append(text)
 
-    seconds = warm_up_backend(_warming_class()(), {}, Progress())
-    assert seconds >= 0.5 and notes == []  # quicker than the 2 s after which it speaks
+    quick = _warming_class()(warm_up_s=0.0)
+    assert warm_up_backend(quick, {}, Progress()) >= 0.0 and notes == []  # done before it speaks
     from uqmob import runner
 
-    original = runner.WARM_UP_NOTE_AFTER_S
-    runner.WARM_UP_NOTE_AFTER_S = 0.1
-    try:
-        warm_up_backend(_warming_class()(), {}, Progress())
-    finally:
-        runner.WARM_UP_NOTE_AFTER_S = original
+    class Slow:
+        """A warm-up that lasts until the note is out: no race between a sleep and the timer."""
+
+        name = "test-warm"
+
+        def warm_up(self, scenario: dict) -> None:
+            assert spoken.wait(timeout=60), "the note never came"
+
+    spoken = threading.Event()
+
+    class Listening(Progress):
+        def note(self, text: str) -> None:
+            super().note(text)
+            spoken.set()
+
+    monkeypatch.setattr(runner, "WARM_UP_NOTE_AFTER_S", 0.01)
+    warm_up_backend(Slow(), {}, Listening())
     assert notes == [
         "preparing test-warm (compiling its kernels on first use; not counted in the method times)"
     ]
