@@ -4,6 +4,7 @@ Shared by ``numpy-rover`` and ``bullet-rover``; see docs/terrain.md. The objects
 of any shape (samples x wheels), in the world frame of :mod:`uqmob_numpy_rover.frames`.
 """
 
+from uqmob_terrain.contact import height_above, local_frames
 from uqmob_terrain.heightmap import HeightmapTerrain
 from uqmob_terrain.plane import PlaneTerrain
 from uqmob_terrain.protocol import Terrain, TerrainError, normal_from_gradient
@@ -18,6 +19,8 @@ __all__ = [
     "StartPose",
     "Terrain",
     "TerrainError",
+    "height_above",
+    "local_frames",
     "normal_from_gradient",
     "parse_soil_map",
     "parse_start",
