@@ -112,7 +112,7 @@ class StudyResults:
 
     # -- every method, or one -----------------------------------------------------------------------
     def _each(self, method: str | None, query: str, compute: Any) -> xr.Dataset:
-        """``compute(result)`` for ``method``, or stacked along ``uq_method`` for every method that answers."""
+        """``compute(result)`` for ``method``, or stacked along ``uq_method`` for each method that answers."""
         from uqmob.results import UnsupportedQuery
 
         if method is not None:
@@ -184,6 +184,30 @@ class StudyResults:
         from uqmob.summary import summarize
 
         return summarize(self._run)
+
+    def save(self, out: str | Path, *, report: bool = True) -> StudyResults:
+        """Store these results in the folder ``out`` as ``uqmob run --out`` would (one netCDF file
+        per method, ``summary.json`` and, unless ``report=False``, ``report.md``), without running
+        anything again; returns the stored results (``out_dir`` set).
+
+        The runs are kept in the method files, not in a run cache (``out/runs``): a later
+        ``uqmob.run(study, out)`` runs them again. :func:`uqmob.open_results` reopens the folder.
+        """
+        import dataclasses
+
+        from uqmob.runner import finish, provenance
+        from uqmob.store import method_path, write_method_file
+
+        folder = Path(out)
+        if folder.exists() and not folder.is_dir():
+            raise UserInputError(f"save: {folder} exists and is not a folder; give a folder (it is created)")
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, run in self._run.methods.items():
+            attrs = provenance(self.study, run, self._run.executor)
+            write_method_file(method_path(folder, name), run.design, run.runs, run.result.to_dataset(), attrs)
+        stored = dataclasses.replace(self._run, out_dir=folder)
+        finish(stored, report=report and bool(stored.methods))
+        return StudyResults(stored)
 
     def write_report(self) -> Path:
         """(Re)write ``summary.json`` and ``report.md`` in the result folder; returns the report's path."""
