@@ -54,7 +54,7 @@ def height_above(terrain: Terrain, points: npt.ArrayLike) -> Array:
 
     ``(z - h(x, y)) n_z`` with ``h`` and ``n`` under the point: exact for a plane; on a curved
     surface the error is of order ``d^2 kappa`` for a point ``d`` above ground of curvature
-    ``kappa`` and slope (58 um at most for points 5.5 cm above the shipped crater's wall; tested under 0.2 mm).
+    ``kappa`` (58 um at most for points 5.5 cm above the shipped crater's wall; tested < 0.2 mm).
 
     Examples
     --------
