@@ -156,13 +156,24 @@ class ProcessExecutor(Executor):
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         import cloudpickle  # comes with Dask
 
-        futures: dict[Future[Any], int] = {
-            self._pool.submit(_call_pickled, cloudpickle.dumps((fn, item))): i for i, item in enumerate(items)
-        }
+        futures: dict[Future[Any], int] = {}
+        for i, item in enumerate(items):
+            futures[self._pool.submit(_call_pickled, _pickled(cloudpickle, fn, item))] = i
         yield from _as_completed(futures)
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _pickled(cloudpickle: Any, fn: Callable[[Any], Any], item: Any) -> bytes:
+    """``cloudpickle.dumps((fn, item))``; what cannot be pickled is named in a :class:`SimulationError`."""
+    try:
+        return cloudpickle.dumps((fn, item))  # type: ignore[no-any-return]
+    except Exception as exc:  # pickle raises TypeError, PicklingError, AttributeError, ... by object
+        raise SimulationError(
+            f"a task cannot be sent to the worker processes: {type(exc).__name__}: {exc} (everything a "
+            "backend class holds must pickle; see docs/python.md, 'Backends without a package')"
+        ) from exc
 
 
 def _call_pickled(payload: bytes) -> Any:
