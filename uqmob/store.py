@@ -23,6 +23,7 @@ import os
 import tempfile
 import time
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -190,10 +191,15 @@ class RunCache:
     [2.0, 1.0]
     """
 
-    def __init__(self, folder: Path) -> None:
+    #: Most bytes of batch outputs kept loaded between calls (least recently used ones go first):
+    #: a study of 100 000 runs of long traverses must not hold every batch in memory at once.
+    MAX_LOADED_BYTES = 256 * 2**20
+
+    def __init__(self, folder: Path, max_loaded_bytes: int | None = None) -> None:
         self.folder = Path(folder)
         self._index: dict[str, tuple[Path, int, bool]] | None = None
-        self._loaded: dict[Path, xr.Dataset] = {}
+        self._loaded: OrderedDict[Path, xr.Dataset] = OrderedDict()
+        self.max_loaded_bytes = self.MAX_LOADED_BYTES if max_loaded_bytes is None else max_loaded_bytes
 
     def ignore_stored(self) -> None:
         """Forget the runs stored before (``uqmob run --fresh``): only runs put from now on are found.
@@ -210,9 +216,7 @@ class RunCache:
                 if path.name.startswith(".tmp-"):
                     continue
                 try:
-                    ds = self._load(path)
-                    keys = [str(k) for k in ds[RUN_KEY].values]
-                    ok = status_strings(ds) == OK
+                    keys, ok = self._keys_and_status(path)
                 except Exception as exc:  # junk, truncated, unreadable: redo its runs, never crash
                     self._set_aside(path, exc)
                     continue
@@ -238,12 +242,32 @@ class RunCache:
             stacklevel=3,
         )
 
+    def _keys_and_status(self, path: Path) -> tuple[list[str], np.ndarray]:
+        """The run keys of a batch file and whether each run succeeded; its outputs stay on disk."""
+        with xr.open_dataset(path, decode_times=False, decode_timedelta=False) as ds:
+            keys = [str(k) for k in ds[RUN_KEY].values]
+            ok = status_strings(ds[[STATUS]] if STATUS in ds else ds[[RUN_KEY]]) == OK
+        return keys, ok
+
     def _load(self, path: Path) -> xr.Dataset:
-        if path not in self._loaded:
-            # classic or netCDF4: the engine is guessed from the file; values exactly as stored
-            with xr.open_dataset(path, decode_times=False, decode_timedelta=False) as ds:
-                self._loaded[path] = ds.load()
-        return self._loaded[path]
+        if path in self._loaded:
+            self._loaded.move_to_end(path)
+            return self._loaded[path]
+        # classic or netCDF4: the engine is guessed from the file; values exactly as stored
+        with xr.open_dataset(path, decode_times=False, decode_timedelta=False) as ds:
+            loaded = ds.load()
+        self._loaded[path] = loaded
+        # keep the most recently used batches within the budget (always the one just loaded)
+        total = sum(d.nbytes for d in self._loaded.values())
+        while total > self.max_loaded_bytes and len(self._loaded) > 1:
+            _, dropped = self._loaded.popitem(last=False)
+            total -= dropped.nbytes
+        return loaded
+
+    @property
+    def loaded_bytes(self) -> int:
+        """Bytes of batch outputs held in memory now (at most :attr:`max_loaded_bytes`, or one batch)."""
+        return sum(d.nbytes for d in self._loaded.values())
 
     def available(self, keys: Iterable[str]) -> set[str]:
         """The keys among ``keys`` whose run finished successfully.
