@@ -114,10 +114,9 @@ def test_coarse_grid_matern_is_close_to_the_dense_solution() -> None:
     assert coarse.kl_grid_shape[0] * coarse.kl_grid_shape[1] <= 400
     px, py = np.random.default_rng(4).uniform(0, 12, 60), np.random.default_rng(5).uniform(0, 6, 60)
     exact = kernel_matrix("matern-3/2", 3.0, px, py)
-    # Within truncation (1 %) and bilinear interpolation between nodes 0.5 m apart (l / 6), which
-    # loses up to ~4 % of the variance midway between nodes.
-    assert coarse.kl_grid_shape == (25, 13)
-    assert np.abs(truncated_covariance(coarse, px, py) - exact).max() < 0.05
+    # Within truncation (1 %) and cubic interpolation between nodes 0.75 m apart (l / 4).
+    assert coarse.kl_grid_shape == (17, 9)
+    assert np.abs(truncated_covariance(coarse, px, py) - exact).max() < 0.03
 
 
 def test_scattered_points_use_nystrom_which_is_exact_at_the_nodes() -> None:

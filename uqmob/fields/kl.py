@@ -26,8 +26,10 @@ Eigen-solver, by case:
 ``coarse-grid`` (matern-3/2, not separable, on a tensor grid)
     The dense problem (:func:`scipy.linalg.eigh`) on a coarser tensor grid over the same
     rectangle, with at least ``POINTS_PER_LENGTH`` nodes per correlation length where the node
-    budget ``max_dense_points`` allows; the modes are interpolated bilinearly to the fine grid
-    and to any point. The coarse grid's shape is reported (``kl_grid_shape``).
+    budget ``max_dense_points`` allows; the modes are interpolated to the fine grid and to any
+    point by Keys' cubic convolution (C1; bilinear interpolation smoothed the field, losing 10 % of
+    its variance midway between nodes l/2.6 apart, against 1.5 % for cubic convolution).
+    The coarse grid's shape is reported (``kl_grid_shape``).
 ``dense`` (any kernel at scattered points, at most ``max_dense_points`` of them)
     :func:`scipy.linalg.eigh` of the full matrix; between nodes the modes are extended by the
     Nystrom formula ``psi_k(x) = sum_j rho(x, x_j) v_k(j) / sqrt(lambda_k)``, exact at the nodes.
@@ -42,19 +44,20 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 import scipy.linalg
-from scipy.interpolate import RegularGridInterpolator
 
 from uqmob.fields.kernels import KERNELS, SEPARABLE, correlation, correlation_1d
 from uqmob.pce.fit import single_blas_thread
 
 Array = npt.NDArray[np.float64]
-#: Nodes per correlation length the coarse KL grid aims for. Bilinear interpolation between nodes
-#: smooths the field: midway between nodes l/6 apart the Matern-3/2 field keeps ~96 % of its
-#: variance (93 % at l/4), measured in tests/fields/test_fields_kl.py.
-POINTS_PER_LENGTH = 6.0
+#: Nodes per correlation length the coarse KL grid aims for. With cubic-convolution interpolation
+#: of the modes, the truncated Matern-3/2 covariance (99 % captured) between nodes l/4 apart errs by
+#: at most 0.017 (0.012 at l/6; bilinear interpolation: 0.067 and 0.037), in
+#: tests/fields/test_fields_kl.py; each halving of the spacing costs 64x in the eigen-solve.
+POINTS_PER_LENGTH = 4.0
 #: Largest dense eigenproblem solved by default: LAPACK's dsyevd on one thread took 1.2-1.3 s at
 #: 1200 nodes on a loaded 2-core machine (it grows as n^3: ~11 s at 2500).
 MAX_DENSE_POINTS = 1200
+_CHUNK = 2048
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,6 +206,38 @@ def _dense_eigen(kernel: str, length: float, px: Array, py: Array) -> tuple[Arra
     return _descending_eigh(c)
 
 
+def _keys_pad(values: Array, axis: int) -> Array:
+    """One boundary row at each end of ``axis``, ``f[-1] = 3 f[0] - 3 f[1] + f[2]`` (Keys 1981)."""
+    v = np.moveaxis(values, axis, 0)
+    low, high = 3.0 * v[0] - 3.0 * v[1] + v[2], 3.0 * v[-1] - 3.0 * v[-2] + v[-3]
+    return np.moveaxis(np.concatenate([low[None], v, high[None]]), 0, axis)
+
+
+def _keys_stencil(axis: Array, points: Array) -> tuple[npt.NDArray[np.intp], Array]:
+    """Indices into the padded axis (shape (P, 4)) and Keys' cubic-convolution weights (a = -1/2)."""
+    step = (axis[-1] - axis[0]) / (axis.size - 1)
+    u = (np.clip(points, axis[0], axis[-1]) - axis[0]) / step
+    i = np.clip(np.floor(u), 0, axis.size - 2).astype(np.intp)
+    t = (u - i)[:, None]
+    w = np.hstack(
+        [
+            (-(t**3) + 2 * t**2 - t) / 2,
+            (3 * t**3 - 5 * t**2 + 2) / 2,
+            (-3 * t**3 + 4 * t**2 + t) / 2,
+            (t**3 - t**2) / 2,
+        ]
+    )
+    return i[:, None] + np.arange(4), w
+
+
+def _keys_matrix(axis: Array, points: Array) -> Array:
+    """The dense ``(P, len(axis) + 2)`` matrix of the stencil weights (for interpolating a grid)."""
+    idx, w = _keys_stencil(axis, points)
+    matrix = np.zeros((points.size, axis.size + 2))
+    np.add.at(matrix, (np.arange(points.size)[:, None], idx), w)
+    return matrix
+
+
 def _coarse_axis(axis: Array, n: int) -> Array:
     return axis if n >= axis.size else np.linspace(axis[0], axis[-1], n)
 
@@ -227,19 +262,25 @@ def _coarse_grid(
     shares_all = values / values.size
     m = n_modes_for(shares_all, variance_captured, n_modes)
     modes = (vectors[:, :m] * np.sqrt(values[:m])).reshape(nx, ny, m)
-    interpolant = RegularGridInterpolator((cx, cy), modes, method="linear")
+    padded = _keys_pad(_keys_pad(modes, 0), 1)
 
     def modes_at(px: Array, py: Array) -> Array:
-        pts = np.stack([np.clip(px, cx[0], cx[-1]), np.clip(py, cy[0], cy[-1])], axis=-1)
-        return np.asarray(interpolant(pts))
+        ix, wx = _keys_stencil(cx, px)
+        iy, wy = _keys_stencil(cy, py)
+        out = np.empty((px.size, m))
+        for start in range(0, px.size, _CHUNK):  # the 4 x 4 x m gather of a chunk stays small
+            sl = slice(start, start + _CHUNK)
+            block = padded[ix[sl][:, :, None], iy[sl][:, None, :]]
+            out[sl] = np.einsum("pa,pabk,pb->pk", wx[sl], block, wy[sl])
+        return out
 
     def grid_values(xi: Array) -> Array:
-        # Interpolation is linear in the data: interpolate each coarse realisation, not every mode.
-        coarse = np.einsum("abk,sk->abs", modes, xi)
-        fine = RegularGridInterpolator((cx, cy), coarse, method="linear")
-        fx, fy = np.meshgrid(x, y, indexing="ij")
-        out = fine(np.stack([fx.ravel(), fy.ravel()], axis=-1))
-        return np.asarray(out.T.reshape(xi.shape[0], x.size, y.size))
+        # Interpolation is linear in the data: interpolate each coarse realisation, not every mode,
+        # as two small matrix products with the fine grid's stencil weights.
+        coarse = _keys_pad(_keys_pad(np.einsum("abk,sk->sab", modes, xi), 1), 2)
+        return np.asarray(
+            np.einsum("xa,sab,yb->sxy", _keys_matrix(cx, x), coarse, _keys_matrix(cy, y), optimize=True)
+        )
 
     return KLExpansion(kernel, length, shares_all[:m], "coarse-grid", (nx, ny), modes_at, grid_values)
 

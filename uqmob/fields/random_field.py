@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from uqmob.contract import is_real_number
 from uqmob.errors import ParameterError, did_you_mean
 from uqmob.fields.kernels import KERNELS, kernel_problem
 from uqmob.fields.kl import KLExpansion, kl_expansion
@@ -76,7 +77,7 @@ class FieldSpec:
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    return is_real_number(value) and math.isfinite(value)
 
 
 def field_problems(name: str, table: Mapping[str, Any]) -> list[str]:
