@@ -296,7 +296,10 @@ def _crop_and_check(
         j0 = max(int(np.searchsorted(y, y0, side="right")) - 1 - AREA_MARGIN_CELLS, 0)
         j1 = min(int(np.searchsorted(y, y1, side="left")) + 1 + AREA_MARGIN_CELLS, y.size)
         x, y, z = x[i0:i1], y[j0:j1], z[i0:i1, j0:j1]
-        where = f"the area driven (x [{x0:g}, {x1:g}], y [{y0:g}, {y1:g}] m)"
+        where = (
+            f"the area driven (x [{x0:g}, {x1:g}], y [{y0:g}, {y1:g}] m, "
+            f"with {AREA_MARGIN_CELLS} cells of margin)"
+        )
     bad = ~np.isfinite(z)
     if bad.any():
         i, j = np.argwhere(bad)[0]

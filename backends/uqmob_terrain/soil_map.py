@@ -233,6 +233,9 @@ class SoilFieldMaps:
                 problems.append(
                     f"variable {var!r} has units {da.attrs.get('units')!r}, {name} is in {units[name]!r}"
                 )
+            if arrays and (not np.array_equal(da["x"].values, x) or not np.array_equal(da["y"].values, y)):
+                problems.append(f"variable {var!r} is not on the same x, y grid as the first soil field")
+                continue
             x, y, arrays[name] = da["x"].values, da["y"].values, da.values
         if not arrays:
             problems.append(f"no soil field variables (allowed names: {', '.join(NUMERIC_FIELDS)})")

@@ -58,7 +58,7 @@ def test_nan_in_the_area_driven(tmp_path: Path) -> None:
     text = message(path)
     assert "1 NaN (missing) heights" in text and "x = 1.5 m, y = 0 m" in text
     text = message(path, area=(0.0, 3.0, -1.0, 1.0))
-    assert "in the area driven (x [0, 3], y [-1, 1] m)" in text
+    assert "in the area driven (x [0, 3], y [-1, 1] m, with 2 cells of margin)" in text
     # A hole away from the area driven is no problem: the map is cropped to the area.
     terrain = HeightmapTerrain.from_file(path, area=(6.0, 9.0, -1.0, 1.0))
     assert terrain.height(7.0, 0.0) == 0.0
