@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from uqmob.contract import SAMPLE, STATUS, ok_mask
+from uqmob.contract import SAMPLE, STATUS, is_real_number, ok_mask
 from uqmob.designs import DESIGN_KINDS, make_design
 from uqmob.errors import SimulationError, UserInputError, unknown_name_message
 from uqmob.parameters import ParameterSpace
@@ -77,7 +77,7 @@ def _is_int(value: Any, low: int) -> bool:
 
 
 def _is_q_norm(value: Any) -> bool:
-    return bool(isinstance(value, int | float | np.number) and not isinstance(value, bool) and 0 < value <= 1)
+    return bool(is_real_number(value) and 0 < value <= 1)
 
 
 _SAMPLES = Setting(None, lambda v: _is_int(v, 2), "an integer >= 2", required=True)

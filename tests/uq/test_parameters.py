@@ -119,3 +119,45 @@ def test_space_views_and_dataset() -> None:
     assert float(cp.E(space.chaospy_joint)[1]) == pytest.approx(2.0)
     with pytest.raises(ValueError, match="shape"):
         space.to_physical(np.zeros((3, 2)))
+
+
+def test_numpy_numbers_are_numbers_and_booleans_are_not() -> None:
+    """One number check (uqmob.contract.is_real_number): np.float32(1.0) counts, True does not."""
+    p = UncertainParameter("c", "normal", {"mean": np.float32(80.0), "std": np.int64(10)})
+    assert p.numbers == {"mean": 80.0, "std": 10.0}
+    with pytest.raises(ParameterError, match="std = True: must be a finite number"):
+        UncertainParameter("c", "normal", {"mean": 1.0, "std": True})
+    from uqmob.methods import make_method
+
+    space = ParameterSpace.from_mapping({"a": {"distribution": "uniform", "lower": 0.0, "upper": 1.0}})
+    assert make_method("pce", space, q_norm=np.float32(0.5)).settings["q_norm"] == 0.5
+
+
+def test_a_truncated_normal_may_be_one_sided_and_every_method_runs_on_it() -> None:
+    """Normal(5, 10) truncated below at 0: the moments from scipy, the methods' estimates near them."""
+    from scipy import stats
+
+    from uqmob.methods import make_method
+
+    space = ParameterSpace.from_mapping(
+        {"c": {"distribution": "truncated-normal", "mean": 5.0, "std": 10.0, "lower": 0.0, "upper": np.inf}}
+    )
+    exact = stats.truncnorm(-0.5, np.inf, loc=5.0, scale=10.0)
+    for kind, settings in (
+        ("monte-carlo", {"samples": 4000}),
+        ("latin-hypercube", {"samples": 4000}),
+        ("pce", {}),
+    ):
+        method = make_method(kind, space, **settings)
+        design = method.design(3)
+        c = design["c"].values
+        assert c.min() >= 0.0, kind
+        import xarray as xr
+
+        y = xr.Dataset({"y": ("sample", c**2, {"units": "1"})})  # a polynomial: PCE is exact
+        mean = float(method.analyze(design, y).mean()["y"])
+        # PCE: exact for a polynomial; sampling: within 4 standard errors of the sample mean
+        tolerance = 1e-8 * exact.moment(2) if kind == "pce" else 4 * float(np.std(c**2)) / np.sqrt(c.size)
+        assert mean == pytest.approx(exact.moment(2), abs=tolerance), kind
+    with pytest.raises(ParameterError, match="needs one finite bound"):
+        UncertainParameter("c", "truncated-normal", {"mean": 0, "std": 1, "lower": -np.inf, "upper": np.inf})

@@ -151,7 +151,9 @@ def adaptive_pce(
     problems = []
     if extension not in EXTENSIONS:
         problems.append(f"extension {extension!r}: must be one of {', '.join(EXTENSIONS)}")
-    if not (isinstance(target_loo, int | float) and target_loo > 0):
+    from uqmob.contract import is_real_number
+
+    if not (is_real_number(target_loo) and target_loo > 0):
         problems.append(f"target_loo = {target_loo!r}: must be a number > 0")
     d = space.dimension
     initial = int(initial_runs) if initial_runs is not None else max(10, 2 * (d + 1))
