@@ -25,26 +25,11 @@ import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import RectBivariateSpline
 
+from uqmob.fields.cubic_convolution import keys_pad, keys_weights
 from uqmob_terrain.protocol import Array
 
 Method = Literal["cubic-convolution", "spline"]
 METHODS: tuple[str, ...] = ("cubic-convolution", "spline")
-
-
-def _keys_pad(values: Array, axis: int) -> Array:
-    """``values`` with one boundary row added at each end of ``axis`` (Keys 1981, eq. 25)."""
-    v = np.moveaxis(values, axis, 0)
-    low = 3.0 * v[0] - 3.0 * v[1] + v[2]
-    high = 3.0 * v[-1] - 3.0 * v[-2] + v[-3]
-    return np.moveaxis(np.concatenate([low[None], v, high[None]]), 0, axis)
-
-
-def _keys_weights(t: Array) -> tuple[Array, Array]:
-    """Catmull-Rom weights of the four neighbours and their derivatives in ``t``; shape ``t.shape + (4,)``."""
-    t2, t3 = t * t, t * t * t
-    w = [(-t3 + 2 * t2 - t) / 2, (3 * t3 - 5 * t2 + 2) / 2, (-3 * t3 + 4 * t2 + t) / 2, (t3 - t2) / 2]
-    dw = [(-3 * t2 + 4 * t - 1) / 2, (9 * t2 - 10 * t) / 2, (-9 * t2 + 8 * t + 1) / 2, (3 * t2 - 2 * t) / 2]
-    return np.stack(w, axis=-1), np.stack(dw, axis=-1)
 
 
 class GridInterpolant:
@@ -81,7 +66,7 @@ class GridInterpolant:
             self._x0, self._y0 = self.x[0], self.y[0]
             self._hx = (self.x[-1] - self.x[0]) / (len(self.x) - 1)
             self._hy = (self.y[-1] - self.y[0]) / (len(self.y) - 1)
-            self._padded = _keys_pad(_keys_pad(z, 0), 1)
+            self._padded = keys_pad(keys_pad(z, 0), 1)
 
     def evaluate(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[Array, Array]:
         """Heights (shape ``S``) and gradients (``S + (2,)``) at points broadcast to shape ``S``.
@@ -100,8 +85,8 @@ class GridInterpolant:
         nx, ny = len(self.x), len(self.y)
         i = np.clip(np.floor(u), 0, nx - 2).astype(np.intp)
         j = np.clip(np.floor(v), 0, ny - 2).astype(np.intp)
-        wx, dwx = _keys_weights(u - i)
-        wy, dwy = _keys_weights(v - j)
+        wx, dwx = keys_weights(u - i)
+        wy, dwy = keys_weights(v - j)
         # Row i of the padded grid is grid row i - 1: the four neighbours of cell i are rows i..i+3.
         offsets = np.arange(4)
         block = self._padded[(i[..., None] + offsets)[..., :, None], (j[..., None] + offsets)[..., None, :]]

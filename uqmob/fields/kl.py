@@ -45,6 +45,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg
 
+from uqmob.fields.cubic_convolution import keys_matrix, keys_pad, keys_stencil
 from uqmob.fields.kernels import KERNELS, SEPARABLE, correlation, correlation_1d
 from uqmob.pce.fit import single_blas_thread
 
@@ -206,38 +207,6 @@ def _dense_eigen(kernel: str, length: float, px: Array, py: Array) -> tuple[Arra
     return _descending_eigh(c)
 
 
-def _keys_pad(values: Array, axis: int) -> Array:
-    """One boundary row at each end of ``axis``, ``f[-1] = 3 f[0] - 3 f[1] + f[2]`` (Keys 1981)."""
-    v = np.moveaxis(values, axis, 0)
-    low, high = 3.0 * v[0] - 3.0 * v[1] + v[2], 3.0 * v[-1] - 3.0 * v[-2] + v[-3]
-    return np.moveaxis(np.concatenate([low[None], v, high[None]]), 0, axis)
-
-
-def _keys_stencil(axis: Array, points: Array) -> tuple[npt.NDArray[np.intp], Array]:
-    """Indices into the padded axis (shape (P, 4)) and Keys' cubic-convolution weights (a = -1/2)."""
-    step = (axis[-1] - axis[0]) / (axis.size - 1)
-    u = (np.clip(points, axis[0], axis[-1]) - axis[0]) / step
-    i = np.clip(np.floor(u), 0, axis.size - 2).astype(np.intp)
-    t = (u - i)[:, None]
-    w = np.hstack(
-        [
-            (-(t**3) + 2 * t**2 - t) / 2,
-            (3 * t**3 - 5 * t**2 + 2) / 2,
-            (-3 * t**3 + 4 * t**2 + t) / 2,
-            (t**3 - t**2) / 2,
-        ]
-    )
-    return i[:, None] + np.arange(4), w
-
-
-def _keys_matrix(axis: Array, points: Array) -> Array:
-    """The dense ``(P, len(axis) + 2)`` matrix of the stencil weights (for interpolating a grid)."""
-    idx, w = _keys_stencil(axis, points)
-    matrix = np.zeros((points.size, axis.size + 2))
-    np.add.at(matrix, (np.arange(points.size)[:, None], idx), w)
-    return matrix
-
-
 def _coarse_axis(axis: Array, n: int) -> Array:
     return axis if n >= axis.size else np.linspace(axis[0], axis[-1], n)
 
@@ -262,11 +231,11 @@ def _coarse_grid(
     shares_all = values / values.size
     m = n_modes_for(shares_all, variance_captured, n_modes)
     modes = (vectors[:, :m] * np.sqrt(values[:m])).reshape(nx, ny, m)
-    padded = _keys_pad(_keys_pad(modes, 0), 1)
+    padded = keys_pad(keys_pad(modes, 0), 1)
 
     def modes_at(px: Array, py: Array) -> Array:
-        ix, wx = _keys_stencil(cx, px)
-        iy, wy = _keys_stencil(cy, py)
+        ix, wx = keys_stencil(cx, px)
+        iy, wy = keys_stencil(cy, py)
         out = np.empty((px.size, m))
         for start in range(0, px.size, _CHUNK):  # the 4 x 4 x m gather of a chunk stays small
             sl = slice(start, start + _CHUNK)
@@ -277,9 +246,9 @@ def _coarse_grid(
     def grid_values(xi: Array) -> Array:
         # Interpolation is linear in the data: interpolate each coarse realisation, not every mode,
         # as two small matrix products with the fine grid's stencil weights.
-        coarse = _keys_pad(_keys_pad(np.einsum("abk,sk->sab", modes, xi), 1), 2)
+        coarse = keys_pad(keys_pad(np.einsum("abk,sk->sab", modes, xi), 1), 2)
         return np.asarray(
-            np.einsum("xa,sab,yb->sxy", _keys_matrix(cx, x), coarse, _keys_matrix(cy, y), optimize=True)
+            np.einsum("xa,sab,yb->sxy", keys_matrix(cx, x), coarse, keys_matrix(cy, y), optimize=True)
         )
 
     return KLExpansion(kernel, length, shares_all[:m], "coarse-grid", (nx, ny), modes_at, grid_values)
