@@ -15,7 +15,7 @@ sampler (emcee) draws the posterior. Each module answers one question:
 """
 
 from uqmob.calibration.observations import Observations, read_observations
-from uqmob.calibration.settings import CalibrationSettings, calibration_settings
+from uqmob.calibration.settings import CalibrationSettings, calibration_problems, calibration_settings
 from uqmob.calibration.workflow import CalibrationResult, calibrate
 
 __all__ = [
@@ -23,6 +23,7 @@ __all__ = [
     "CalibrationSettings",
     "Observations",
     "calibrate",
+    "calibration_problems",
     "calibration_settings",
     "read_observations",
 ]

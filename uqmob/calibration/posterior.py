@@ -184,3 +184,77 @@ def _save(fig: Any, path: Path) -> list[Path]:
         written.append(target)
     plt.close(fig)
     return written
+
+
+def report_text(summary: Mapping[str, Any], study_name: str, data_source: str, figures: list[str]) -> str:
+    """``report.md`` of a calibration: warnings first, the posterior against the prior, the
+    correlation, how far to trust the chain and the surrogate, and the figures."""
+    diagnostics = summary.get("diagnostics", {})
+    lines = [f"# Calibration of `{study_name}`", ""]
+    warnings = list(diagnostics.get("warnings", []))
+    if warnings:
+        lines += ["**Warnings** (numbers below are less certain than they look):", ""]
+        lines += [f"- {w}" for w in warnings] + [""]
+    lines += [
+        f"Observations: `{data_source}` ({diagnostics.get('observations', '?')} values). "
+        "Posterior draws: `posterior.nc`; every number below: `posterior.json`.",
+        "",
+        "## Posterior against prior",
+        "",
+        "| input | units | prior mean | prior std | posterior mean | posterior std | 95 % interval "
+        "| std ratio |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, p in summary["parameters"].items():
+        low, high = p["interval_95"]
+        ratio = p["std"] / p["prior_std"] if p["prior_std"] else float("nan")
+        lines.append(
+            f"| {name} | {p['units']} | {p['prior_mean']:.5g} | {p['prior_std']:.4g} | {p['mean']:.5g} | "
+            f"{p['std']:.4g} | {low:.5g} to {high:.5g} | {ratio:.2f} |"
+        )
+    names = list(summary["parameters"])
+    if len(names) > 1:
+        lines += [
+            "",
+            "Posterior correlation (read it before the intervals one by one: inputs that trade off are "
+            "known together better than apart):",
+            "",
+            "| | " + " | ".join(names) + " |",
+            "|---|" + "---|" * len(names),
+        ]
+        for a in names:
+            lines.append(
+                f"| {a} | " + " | ".join(f"{summary['correlation'][a][b]:.3f}" for b in names) + " |"
+            )
+    if "noise_std" in summary:
+        lines += ["", "Inferred noise standard deviations:", ""]
+        for name, s in summary["noise_std"].items():
+            lines.append(
+                f"- {name}: {s['mean']:.4g} (95 %: {s['interval_95'][0]:.4g} to {s['interval_95'][1]:.4g})"
+            )
+    surrogate = diagnostics.get("surrogate", {})
+    nan = float("nan")
+    acceptance = diagnostics.get("acceptance_fraction", nan)
+    converged = "yes" if diagnostics.get("converged") else "**no**"
+    tau = ", ".join(f"{t:.0f}" for t in diagnostics.get("autocorrelation_time", []))
+    ess = ", ".join(f"{e:.0f}" for e in diagnostics.get("effective_sample_size", []))
+    lines += [
+        "",
+        "## How far to trust it",
+        "",
+        f"- Chain: {diagnostics.get('steps')} steps x {diagnostics.get('walkers')} walkers, autocorrelation "
+        f"times {tau} steps (target: {diagnostics.get('target_autocorrelation_times', 50):g} of them), "
+        f"effective sample sizes {ess}, acceptance {acceptance:.2f}, converged: {converged}.",
+        f"- Surrogate: degree {surrogate.get('order')}, fitted on {surrogate.get('local_runs')} runs near "
+        f"the posterior ({surrogate.get('prior_runs')} prior and {surrogate.get('refine_runs')} refined "
+        f"runs made); largest relative LOO error {surrogate.get('loo_error_max', nan):.2g} "
+        f"(RMS {surrogate.get('loo_rmse_max', nan):.2g} in the output's units, added to the noise).",
+    ]
+    if "check_max_error_noise_std" in surrogate:
+        lines.append(
+            f"- The true model rerun at {surrogate['check_runs']} posterior draws: the surrogate is off by "
+            f"at most {surrogate['check_max_error_noise_std']:.2g} noise standard deviations "
+            f"(RMS {surrogate['check_rms_error_noise_std']:.2g})."
+        )
+    lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures] + [""]
+    return "\n".join(lines)

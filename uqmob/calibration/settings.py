@@ -63,6 +63,33 @@ def _integer(value: Any, low: int) -> bool:
 def calibration_settings(table: Mapping[str, Any] | None, where: str = "<study>") -> CalibrationSettings:
     """Check a ``[calibration]`` table (every problem at once) and fill in the defaults."""
     table = dict(table or {})
+    problems = calibration_problems(table, where)
+    if problems:
+        raise UserInputError("\n".join(problems))
+    defaults = CalibrationSettings()
+    noise = table["noise_std"]
+    return CalibrationSettings(
+        noise_std=None if isinstance(noise, str) else {str(k): float(v) for k, v in noise.items()},
+        order=table.get("order", defaults.order),
+        runs=table.get("runs"),
+        refine_runs=table.get("refine_runs"),
+        walkers=table.get("walkers", defaults.walkers),
+        max_steps=table.get("max_steps", defaults.max_steps),
+        autocorrelation_times=float(table.get("autocorrelation_times", defaults.autocorrelation_times)),
+        seed=table.get("seed"),
+    )
+
+
+def calibration_problems(table: Mapping[str, Any], where: str = "<study>") -> list[str]:
+    """Every problem of a ``[calibration]`` table, one line each (``uqmob validate`` reports them).
+
+    Examples
+    --------
+    >>> for line in calibration_problems({"noise_std": {"x": -1}, "walker": 8}, "s.toml"):
+    ...     print(line.split("; ")[0])
+    s.toml: [calibration].walker: unknown key (did you mean 'walkers'?)
+    s.toml: [calibration].noise_std.x = -1: must be a number > 0
+    """
     here = f"{where}: [calibration]"
     problems = []
     for key in table:
@@ -74,17 +101,13 @@ def calibration_settings(table: Mapping[str, Any] | None, where: str = "<study>"
             'e.g. noise_std = {x = 0.01, y = 0.01}, or noise_std = "infer"'
         )
     noise = table.get("noise_std")
-    noise_std: dict[str, float] | None = None
     if isinstance(noise, str):
         if noise != "infer":
             problems.append(f'{here}.noise_std = {noise!r}: a table of numbers per output, or "infer"')
     elif isinstance(noise, Mapping):
-        noise_std = {}
         for name, value in noise.items():
             if not is_real_number(value) or not float(value) > 0:
                 problems.append(f"{here}.noise_std.{name} = {value!r}: must be a number > 0")
-            else:
-                noise_std[str(name)] = float(value)
         if not noise:
             problems.append(f"{here}.noise_std: empty; name every observed output")
     elif "noise_std" in table:
@@ -99,16 +122,4 @@ def calibration_settings(table: Mapping[str, Any] | None, where: str = "<study>"
         value = table["autocorrelation_times"]
         if not is_real_number(value) or not float(value) >= 1:
             problems.append(f"{here}.autocorrelation_times = {value!r}: must be a number >= 1")
-    if problems:
-        raise UserInputError("\n".join(problems))
-    defaults = CalibrationSettings()
-    return CalibrationSettings(
-        noise_std=noise_std,
-        order=table.get("order", defaults.order),
-        runs=table.get("runs"),
-        refine_runs=table.get("refine_runs"),
-        walkers=table.get("walkers", defaults.walkers),
-        max_steps=table.get("max_steps", defaults.max_steps),
-        autocorrelation_times=float(table.get("autocorrelation_times", defaults.autocorrelation_times)),
-        seed=table.get("seed"),
-    )
+    return problems

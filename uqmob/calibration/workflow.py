@@ -38,6 +38,7 @@ from uqmob.calibration.posterior import (
     plot_predictive,
     plot_trace,
     posterior_dataset,
+    report_text,
     summarize_posterior,
     write_posterior,
 )
@@ -49,6 +50,7 @@ from uqmob.errors import SimulationError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
 from uqmob.parameters import ParameterSpace
 from uqmob.pce.basis import number_of_terms
+from uqmob.store import atomic_write_text
 
 #: The refined design spans the first posterior's mean +- this many of its standard deviations.
 REFINE_INFLATION = 2.0
@@ -241,7 +243,7 @@ def _calibrate(
     }
     result = CalibrationResult(summary, draws, surrogate, final.chain, warnings, folder)
     if folder is not None:
-        _write(folder, space, result, observations, global_surrogate, rng)
+        _write(folder, study.name, space, result, observations, global_surrogate, rng)
     return result
 
 
@@ -424,6 +426,7 @@ def _true_model_check(
 
 def _write(
     folder: Path,
+    study_name: str,
     space: ParameterSpace,
     result: CalibrationResult,
     observations: Observations,
@@ -453,3 +456,8 @@ def _write(
         posterior_band[name] = np.quantile(posterior_values[:, where], [0.025, 0.975], axis=0)
         units[name] = str(observations.data[name].attrs.get("units", ""))
     plot_predictive(times, observed, prior_band, posterior_band, units, figures / "predictive")
+    shown = ["figures/corner.png", "figures/predictive.png"] + (
+        ["figures/trace.png"] if result.chain.size else []
+    )
+    text = report_text(result.summary, str(study_name), observations.source, shown)
+    atomic_write_text(folder / "report.md", text)

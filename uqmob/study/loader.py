@@ -225,6 +225,10 @@ def parse_study(
     )
     problems.extend(hazard_problems)
     correlation = _correlation(raw_correlation, parameters, source, problems)
+    if isinstance(raw.get("calibration"), Mapping) and raw["calibration"]:  # for `uqmob calibrate`
+        from uqmob.calibration.settings import calibration_problems
+
+        problems.extend(calibration_problems(raw["calibration"], source))
     if problems:
         raise StudyError(problems)
     assert sections.study is not None and sections.backend is not None and sections.scenario is not None
