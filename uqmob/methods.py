@@ -130,7 +130,7 @@ _KRIGING_SETTINGS = {
         lambda v: v is None or _is_int(v, 1),
         "an integer >= 1, or None (enough for 99.99 % of the variance)",
     ),
-    "restarts": Setting(1, lambda v: _is_int(v, 0), "an integer >= 0"),
+    "restarts": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),
     "surrogate_samples": Setting(20_000, lambda v: _is_int(v, 100), "an integer >= 100"),
     "sobol_samples": Setting(4096, lambda v: _is_int(v, 16), "an integer >= 16"),
     "quantile_seed": Setting(0, lambda v: _is_int(v, 0), "an integer >= 0"),

@@ -4,7 +4,8 @@ Settings: ``samples`` (runs, required), ``design`` (``"latin-hypercube"`` defaul
 ``"monte-carlo"``), ``kernel`` (``"matern-5/2"`` default, ``"matern-3/2"``,
 ``"squared-exponential"``), ``trend`` (``"linear"`` default or ``"constant"``), ``components``
 (principal components per time-series output; default enough for 99.99 % of the variance over the
-runs, :mod:`uqmob.kriging.basis`), ``restarts`` (extra optimiser starts, default 1),
+runs, :mod:`uqmob.kriging.basis`), ``restarts`` (extra optimiser starts, default 0 as in scikit-learn:
+each costs a whole fit),
 ``surrogate_samples`` (default 20 000: scrambled Sobol' points at which the surrogate gives the
 moments and quantiles), ``sobol_samples`` (default 4096: Saltelli base size on the surrogate for
 the Sobol indices), ``quantile_seed``.
@@ -112,7 +113,7 @@ class KrigingResult(Result):
             self.models.append(
                 fit_components(
                     x, basis.project(y[:, sl]), s.get("kernel", "matern-5/2"), s.get("trend", "linear"),
-                    int(s.get("restarts", 1)), seed=i,
+                    int(s.get("restarts", 0)), seed=i,
                 )
             )  # fmt: skip
         self.surrogate_samples = int(s.get("surrogate_samples", 20_000))
