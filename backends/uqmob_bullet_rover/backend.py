@@ -23,13 +23,14 @@ import xarray as xr
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import import_pybullet
-from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse
+from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse, substeps
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option, invalid_input_reasons
-from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
+from uqmob_numpy_rover.scenario import RoverScenario
 from uqmob_numpy_rover.simulation import Trajectory, output_times
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.step_size import DEFAULT_MIN_STEP_S, DEFAULT_STEP_TOLERANCE_M
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL
 
 
@@ -38,12 +39,15 @@ class BulletRover(RoverBackend):
 
     Parameters
     ----------
-    terrain_model, terrain_options, damping_ratio, creep_speed, gravity
+    terrain_model, terrain_options, damping_ratio, creep_speed, gravity, step_tolerance_m, min_step_s
         As for every rover backend, and with the same defaults as ``numpy-rover``
         (:class:`~uqmob_numpy_rover.rover_backend.RoverBackend`).
     max_step_s : float
-        Longest Bullet step [s] (default 2 ms): each scenario ``dt_s`` is split into equal Bullet
-        steps no longer than this, because the explicitly applied wheel forces need short steps.
+        Longest Bullet step [s] (default 2 ms): a fixed scenario ``dt_s`` is split into equal
+        Bullet steps no longer than this, because the explicitly applied wheel forces need short
+        steps. With ``dt_s = "auto"`` (the default) the search starts from it: the scenario step is
+        then the Bullet step, halved until halving it moves no final position by
+        ``step_tolerance_m`` (see :meth:`~uqmob_numpy_rover.rover_backend.RoverBackend.step_choice`).
 
     Examples
     --------
@@ -61,6 +65,9 @@ class BulletRover(RoverBackend):
     )
 
     OPTIONS = (*RoverBackend.OPTIONS, "max_step_s")
+    #: One sample at a time in this process: batches of one give every worker of a process or
+    #: Dask executor its share of a small study (the runner cuts batches by this).
+    preferred_batch_size = 1
 
     def __init__(
         self,
@@ -69,10 +76,22 @@ class BulletRover(RoverBackend):
         damping_ratio: float = 0.5,
         creep_speed: float = DEFAULT_CREEP_SPEED,
         gravity: float = 9.81,
+        step_tolerance_m: float = DEFAULT_STEP_TOLERANCE_M,
+        min_step_s: float = DEFAULT_MIN_STEP_S,
         max_step_s: float = DEFAULT_MAX_STEP,
     ) -> None:
-        super().__init__(terrain_model, terrain_options, damping_ratio, creep_speed, gravity)
+        super().__init__(
+            terrain_model, terrain_options, damping_ratio, creep_speed, gravity, step_tolerance_m, min_step_s
+        )
         self.max_step_s = check_number_option(self.name, "max_step_s", max_step_s, positive=True)
+
+    def auto_start_step(self) -> float:
+        """``dt_s = "auto"`` starts from the longest Bullet step, ``max_step_s``."""
+        return self.max_step_s
+
+    def integration_step(self, sc: RoverScenario) -> float:
+        """The Bullet step of a fixed ``dt_s``: ``dt_s`` split into parts no longer than ``max_step_s``."""
+        return sc.dt_s / substeps(sc.dt_s, self.max_step_s)
 
     def example_scenario(self) -> dict[str, Any]:
         """A short, cheap side-slope traverse for the conformance checks (0.3 s, 300 Bullet steps)."""
@@ -82,8 +101,7 @@ class BulletRover(RoverBackend):
     def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
         """Run every sample of ``inputs`` under ``scenario``, one after the other in this process."""
         self.check_inputs(inputs, scenario)
-        resolved = self.resolve_scenario(scenario)
-        sc = parse_scenario(resolved)
+        resolved, sc = self.scenario_to_run(scenario)
         import_pybullet()  # says what is missing before any work is done
         params = self.parameters(resolved)
         values = self.parameter_values(inputs, resolved)
@@ -141,6 +159,7 @@ def _failed(sc: RoverScenario, reason: str) -> Trajectory:
         slip_angle=nan(4),
         sinkage=nan(4),
         wheel_forces=nan(4, 4),
+        energy=np.full((1, n_out), np.nan),
         status=[reason],
         final_state=RoverState(
             nowhere, np.full((1, 3, 3), np.nan), nowhere, nowhere, np.full((1, 4), np.nan)
@@ -150,7 +169,7 @@ def _failed(sc: RoverScenario, reason: str) -> Trajectory:
 
 def _concatenate(runs: list[Trajectory]) -> Trajectory:
     """One-sample trajectories joined along the sample axis."""
-    fields = ("position", "roll_pitch_yaw", "slip_ratio", "slip_angle", "sinkage", "wheel_forces")
+    fields = ("position", "roll_pitch_yaw", "slip_ratio", "slip_angle", "sinkage", "wheel_forces", "energy")
     joined = {f: np.concatenate([getattr(r, f) for r in runs]) for f in fields}
     states = [r.final_state for r in runs]
     final = RoverState(

@@ -40,6 +40,7 @@ from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels
 from uqmob_bullet_rover.multibody import build_rover, set_wheel_speeds
 from uqmob_numpy_rover.dynamics import RoverState
+from uqmob_numpy_rover.energy import EnergyAudit, mechanical_energy
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
 from uqmob_numpy_rover.kernels import contact_forces, contact_inputs
 from uqmob_numpy_rover.simulation import (
@@ -112,8 +113,12 @@ def run_traverse(
     set_wheel_speeds(p, rover, drive.wheel_speed)
 
     record = _Record(n_out)
+    props = system.props
+    radius = system.radius
+    audit = EnergyAudit(1, n_out, drive.wheel_speed, props.mass, radius, system.soil_spring())
+    alive = np.ones(1, dtype=bool)
     status = OK
-    normal, radius = slope.normal, system.radius
+    normal = slope.normal
     contact = system.contact
     damping = float(np.asarray(contact.damping).reshape(-1)[0])
     body = read_body(p, rover)
@@ -130,8 +135,14 @@ def run_traverse(
             raw, direction, scale, scale_long, wheels.sinkage, wheels.local_velocity[:, 2], damping
         )
         world, moments = world_loads(forces, wheels.frames, wheels.axles)
+        audit.step(step, forces[None, :, 3], raw[None, :, 2], wheels.sinkage[None], alive)
         if k % every == 0:
             record.add(k // every, body, wheels.sinkage, slip_ratio, slip_angle, forces)
+            energy = mechanical_energy(
+                props.mass, props.inertia, gravity, body.position[None], body.rotation[None],
+                body.velocity[None], body.angular_velocity[None],
+            )  # fmt: skip
+            audit.record(k // every, energy, wheels.sinkage[None], alive)
         if k == n_steps:
             break
         apply_world_loads(p, rover, wheels.centres, world, moments)
@@ -146,7 +157,9 @@ def run_traverse(
             record.position[None], record.angles[None, :, 2], drive, radius, every * step,
             system.props.wheel_offsets,
         )  # fmt: skip
-        status = reasons[0] or OK
+        statuses = [reasons[0] or OK]
+        audit.flag(statuses, alive)  # a run that failed otherwise is not judged
+        status = statuses[0]
     joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=client)
     final = RoverState(
         body.position[None],
@@ -155,7 +168,7 @@ def run_traverse(
         body.angular_velocity[None],
         np.array([[j[0] for j in joints]]),
     )
-    return record.trajectory(time, status, final)
+    return record.trajectory(time, status, final, audit.energy)
 
 
 def _failure(body: BodyState, normal: Array) -> str:
@@ -194,8 +207,9 @@ class _Record:
         self.sinkage[i] = sinkage
         self.forces[i] = forces
 
-    def trajectory(self, time: Array, status: str, final: RoverState) -> Trajectory:
+    def trajectory(self, time: Array, status: str, final: RoverState, energy: Array) -> Trajectory:
         return Trajectory(
+            energy=energy,
             time=time,
             position=self.position[None],
             roll_pitch_yaw=self.angles[None],

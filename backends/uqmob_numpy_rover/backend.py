@@ -25,9 +25,10 @@ from uqmob_numpy_rover.rover_backend import (
     invalid_input_reasons,
     invalid_samples,
 )
-from uqmob_numpy_rover.scenario import RoverScenario, parse_scenario
+from uqmob_numpy_rover.scenario import RoverScenario
 from uqmob_numpy_rover.simulation import ENGINES, JACOBIAN_METHODS, RoverSystem, run
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.step_size import DEFAULT_MIN_STEP_S, DEFAULT_STEP_TOLERANCE_M
 from uqmob_terramechanics.protocol import TerrainModel
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL
 
@@ -52,7 +53,7 @@ class NumpyRover(RoverBackend):
 
     Parameters
     ----------
-    terrain_model, terrain_options, damping_ratio, creep_speed, gravity
+    terrain_model, terrain_options, damping_ratio, creep_speed, gravity, step_tolerance_m, min_step_s
         As for every rover backend (:class:`~uqmob_numpy_rover.rover_backend.RoverBackend`).
     jacobian_options : mapping, optional
         Options changed for the instance that computes the Jacobians (merged over
@@ -85,7 +86,7 @@ class NumpyRover(RoverBackend):
     )
     OPTIONS = (
         "terrain_model", "terrain_options", "jacobian_options", "damping_ratio", "creep_speed",
-        "jacobian_interval", "gravity", "engine", "jacobian",
+        "jacobian_interval", "gravity", "engine", "jacobian", "step_tolerance_m", "min_step_s",
     )  # fmt: skip
     LAZY_MODELS = ("_model", "_jacobian_model")
     #: Runs per batch for the runner: the paper's 500-run Monte Carlo took 15.8 s of simulation in
@@ -106,6 +107,8 @@ class NumpyRover(RoverBackend):
         gravity: float = 9.81,
         engine: str = "numba",
         jacobian: str = "analytic",
+        step_tolerance_m: float = DEFAULT_STEP_TOLERANCE_M,
+        min_step_s: float = DEFAULT_MIN_STEP_S,
     ) -> None:
         # Its own options first: the base class builds the terrain model, the slowest check.
         for option, value, allowed in (("engine", engine, ENGINES), ("jacobian", jacobian, JACOBIAN_METHODS)):
@@ -120,7 +123,9 @@ class NumpyRover(RoverBackend):
                 f"{self.name} option jacobian_interval = {jacobian_interval!r}: must be an integer >= 1"
             )
         own_jacobian_options = check_table_option(self.name, "jacobian_options", jacobian_options)
-        super().__init__(terrain_model, terrain_options, damping_ratio, creep_speed, gravity)
+        super().__init__(
+            terrain_model, terrain_options, damping_ratio, creep_speed, gravity, step_tolerance_m, min_step_s
+        )
         self.jacobian_interval = int(jacobian_interval)
         self.engine = engine
         self.jacobian = jacobian
@@ -160,8 +165,7 @@ class NumpyRover(RoverBackend):
     def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
         """Run every sample of ``inputs`` under ``scenario`` in one batched simulation."""
         self.check_inputs(inputs, scenario)
-        resolved = self.resolve_scenario(scenario)
-        sc = parse_scenario(resolved)
+        resolved, sc = self.scenario_to_run(scenario)
         params = self.parameters(resolved)
         values = self.parameter_values(inputs, resolved)
         reasons = invalid_input_reasons(values, params)

@@ -4,9 +4,11 @@ Dims ``sample``, ``time`` and ``wheel`` (coordinates ``front_left``, ``front_rig
 ``rear_right``). Variables: ``x``, ``y``, ``z`` [m] of the centre of mass in the world frame (x
 along the initial heading, y horizontal to the left, uphill in the paper's side-slope scenario, z
 up; see :mod:`uqmob_numpy_rover.frames`); ``roll``, ``pitch``, ``yaw`` [deg] (z-y-x Euler angles,
-yaw unwrapped over time); per wheel ``slip_ratio`` [1], ``slip_angle`` [deg], ``sinkage`` [m],
-``fx``, ``fy``, ``fz`` [N] and ``torque`` [N m] in the wheel frame (the soil's action on the wheel);
-``status`` per sample. Shared by the numpy and PyBullet rover backends.
+yaw unwrapped over time); ``energy`` [J], the work the wheel motors did since t = 0 (the
+integral of the soil's resistive torque times the joint speed, summed over the wheels); per
+wheel ``slip_ratio`` [1], ``slip_angle`` [deg], ``sinkage`` [m], ``fx``, ``fy``, ``fz`` [N] and
+``torque`` [N m] in the wheel frame (the soil's action on the wheel); ``status`` per sample.
+Shared by the numpy and PyBullet rover backends.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ BODY_OUTPUTS: dict[str, OutputSpec] = {
     "roll": OutputSpec("deg", "roll angle (z-y-x Euler; positive lifts the left side)"),
     "pitch": OutputSpec("deg", "pitch angle (z-y-x Euler; positive lowers the nose)"),
     "yaw": OutputSpec("deg", "yaw angle (z-y-x Euler; positive turns left)"),
+    "energy": OutputSpec("J", "work done by the wheel motors since t = 0 (integral of torque x wheel speed)"),
 }
 WHEEL_OUTPUTS: dict[str, OutputSpec] = {
     "slip_ratio": OutputSpec("1", "longitudinal slip ratio, eq. (18)"),
@@ -164,6 +167,7 @@ def trajectory_dataset(
         "roll": angles[..., 0],
         "pitch": angles[..., 1],
         "yaw": yaw,
+        "energy": trajectory.energy,
     }
     f = trajectory.wheel_forces
     wheels = {

@@ -8,8 +8,11 @@ its own options (validated with :func:`check_number_option`) and ``simulate``.
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
-from collections.abc import Mapping
+import warnings
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -17,12 +20,21 @@ import numpy.typing as npt
 import xarray as xr
 
 from uqmob.backend import BaseBackend, ParameterInfo, nominal_inputs
-from uqmob.contract import SAMPLE
+from uqmob.contract import SAMPLE, is_real_number
 from uqmob.errors import UserInputError
 from uqmob_numpy_rover.outputs import BODY_OUTPUTS, WHEEL_OUTPUTS, rover_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import output_times
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
+from uqmob_numpy_rover.step_size import (
+    DEFAULT_MIN_STEP_S,
+    DEFAULT_STEP_TOLERANCE_M,
+    StepChoice,
+    StepSizeError,
+    StepSizeWarning,
+    choose_step,
+    start_step,
+)
 from uqmob_numpy_rover.vehicle import WHEEL_NAMES, Vehicle, vehicle_parameters
 from uqmob_terramechanics.protocol import TerrainModel
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, get_terrain_model_class, load_terrain_model
@@ -48,14 +60,17 @@ def check_number_option(backend: str, option: str, value: object, positive: bool
     --------
     >>> check_number_option("numpy-rover", "gravity", 9.81, positive=True)
     9.81
+    >>> check_number_option("numpy-rover", "gravity", np.float32(1.0), positive=True)
+    1.0
     >>> check_number_option("numpy-rover", "creep_speed", -1.0)
     Traceback (most recent call last):
     ...
     uqmob.errors.UserInputError: numpy-rover option creep_speed = -1.0: must be a finite number >= 0
     """
-    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-        if value > 0.0 or (value == 0.0 and not positive):
-            return float(value)
+    if is_real_number(value) and math.isfinite(value):
+        number = float(value)
+        if number > 0.0 or (number == 0.0 and not positive):
+            return number
     allowed = "a positive number" if positive else "a finite number >= 0"
     raise UserInputError(f"{backend} option {option} = {value!r}: must be {allowed}")
 
@@ -169,11 +184,21 @@ class RoverBackend(BaseBackend):
         Speed [m/s] below which horizontal wheel forces fade out (default 1 mm/s).
     gravity : float
         [m/s^2], default 9.81 (the paper's experiments ran on Earth).
+    step_tolerance_m : float
+        ``dt_s = "auto"`` keeps the longest step at which halving it moves every probe run's final
+        position by less than this [m] (default 1 mm); a fixed ``dt_s`` is checked against it.
+    min_step_s : float
+        The shortest step the search tries [s] (default 0.1 ms); below it the study stops.
     """
 
     SCENARIO_KEYS = SCENARIO_KEYS
     #: The constructor options, in the order ``repr`` shows them (subclasses add theirs).
-    OPTIONS: tuple[str, ...] = ("terrain_model", "terrain_options", "damping_ratio", "creep_speed", "gravity")
+    OPTIONS: tuple[str, ...] = (
+        "terrain_model", "terrain_options", "damping_ratio", "creep_speed", "gravity", "step_tolerance_m",
+        "min_step_s",
+    )  # fmt: skip
+    #: The longest step ``dt_s = "auto"`` starts from [s] (halved from there).
+    AUTO_START_S = 0.02
     #: Attributes holding built terrain models: not pickled, rebuilt on first use from the options.
     LAZY_MODELS: tuple[str, ...] = ("_model",)
 
@@ -184,10 +209,16 @@ class RoverBackend(BaseBackend):
         damping_ratio: float = 0.5,
         creep_speed: float = DEFAULT_CREEP_SPEED,
         gravity: float = 9.81,
+        step_tolerance_m: float = DEFAULT_STEP_TOLERANCE_M,
+        min_step_s: float = DEFAULT_MIN_STEP_S,
     ) -> None:
         self.damping_ratio = check_number_option(self.name, "damping_ratio", damping_ratio)
         self.creep_speed = check_number_option(self.name, "creep_speed", creep_speed)
         self.gravity = check_number_option(self.name, "gravity", gravity, positive=True)
+        self.step_tolerance_m = check_number_option(self.name, "step_tolerance_m", step_tolerance_m, True)
+        self.min_step_s = check_number_option(self.name, "min_step_s", min_step_s, positive=True)
+        #: The steps chosen (or the search's error), by scenario (see :meth:`step_choice`).
+        self._step_choices: dict[str, StepChoice | StepSizeError] = {}
         try:
             get_terrain_model_class(str(terrain_model))
         except UserInputError as exc:
@@ -240,30 +271,129 @@ class RoverBackend(BaseBackend):
         return np.arange(inputs.sizes[SAMPLE])
 
     #: The model's revision for the run cache (see :mod:`uqmob.backend`): 2 since the stopped
-    #: wheels' secant, the headway stuck rule and the rounded output times (2026-12-13).
-    revision = 2
+    #: wheels' secant, the headway stuck rule and the rounded output times (2026-12-13); 3 since
+    #: the energy audit and the ``energy`` output (2026-12-21).
+    revision = 3
     #: Batch sizes of :meth:`warm_up`'s runs: each compiles the kernels a batch of that size uses.
     WARM_UP_BATCHES: tuple[int, ...] = (1,)
 
-    def warm_up(self, scenario: Mapping[str, Any] | None = None) -> None:
-        """Run one step of the scenario so that numba's kernels are compiled before any timing.
+    def warm_up(
+        self, scenario: Mapping[str, Any] | None = None, inputs: xr.Dataset | None = None
+    ) -> dict[str, Any]:
+        """Compile the kernels, then choose (``dt_s = "auto"``) or check the step; the step to run with.
 
-        numba compiles them on first use (about a minute after installing) and caches them on
-        disk, so worker processes started later load them instead. A scenario this backend would
+        The runner calls it once before the first batch, outside the method times. The step search
+        (:meth:`step_choice`) runs the probe ``inputs`` (default: the nominal inputs) at the start
+        step and its halves. A fixed ``dt_s`` that has not converged gets a
+        :class:`~uqmob_numpy_rover.step_size.StepSizeWarning`. A scenario this backend would
         reject is left for the real run to report.
+
+        Parameters
+        ----------
+        scenario : mapping, optional
+            The study's scenario.
+        inputs : xarray.Dataset, optional
+            Probe inputs (dim ``sample``, one variable per uncertain parameter): the nominal values
+            and the extremes of the study's ranges.
+
+        Returns
+        -------
+        dict
+            ``{"dt_s": step}``: the scenario value every batch should run with (so that worker
+            processes, whose backends never ran this search, use the same step); empty when the
+            scenario is invalid. :meth:`step_choice` gives the details.
+
+        Raises
+        ------
+        StepSizeError
+            When ``dt_s = "auto"`` found no converged step down to ``min_step_s``.
 
         Examples
         --------
         >>> from uqmob_numpy_rover.backend import NumpyRover
-        >>> NumpyRover().warm_up({"soil": "toyoura-sand"})
+        >>> NumpyRover().warm_up({"soil": "toyoura-sand", "duration_s": 2.0})
+        {'dt_s': 0.02}
         """
         try:
-            dt = parse_scenario(self.resolve_scenario(scenario)).dt_s
+            sc = parse_scenario(self.resolve_scenario(scenario))
         except UserInputError:
-            return
-        one_step = {**(scenario or {}), "duration_s": dt, "output_interval_s": dt}
+            return {}
+        one_step = {**(scenario or {}), "duration_s": sc.dt_s, "output_interval_s": sc.dt_s, "dt_s": sc.dt_s}
         for n in self.WARM_UP_BATCHES:
             self.simulate(nominal_inputs(self, n, one_step), one_step)
+        choice = self.step_choice(scenario, inputs)
+        if not choice.converged:
+            warnings.warn(StepSizeWarning(choice.describe(self.name)), stacklevel=2)
+        return {"dt_s": choice.dt_s}
+
+    def step_choice(
+        self, scenario: Mapping[str, Any] | None = None, inputs: xr.Dataset | None = None
+    ) -> StepChoice:
+        """The step ``scenario`` runs with and how it was found (searched once per scenario and kept).
+
+        With ``dt_s = "auto"``: the longest step from :attr:`AUTO_START_S` (fitted to the output
+        interval) down, halving, at which halving moves every probe run's final position by less
+        than ``step_tolerance_m`` and changes no probe's status between ok and failed
+        (:func:`~uqmob_numpy_rover.step_size.choose_step`). With a fixed ``dt_s``: that step checked
+        against half of it (for bullet-rover, its Bullet step). ``inputs`` are the probe runs
+        (default: the nominal inputs); a call with inputs replaces what an earlier one found.
+
+        Raises
+        ------
+        StepSizeError
+            When ``dt_s = "auto"`` and no step down to ``min_step_s`` converged.
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> choice = NumpyRover().step_choice({"duration_s": 2.0})
+        >>> choice.dt_s, choice.steps, choice.converged
+        (0.02, (0.02, 0.01), True)
+        """
+        resolved = self.resolve_scenario(scenario)
+        sc = parse_scenario(resolved)
+        key = _scenario_key(resolved)
+        known = self._step_choices.get(key)
+        if known is None or inputs is not None:
+            probes = inputs if inputs is not None else nominal_inputs(self, 1, resolved)
+            self.check_inputs(probes, resolved)
+
+            def run(dt: float) -> tuple[np.ndarray, Sequence[str]]:
+                out = self.simulate(probes, {**resolved, "dt_s": dt}).isel(time=-1)
+                final = np.stack([out[name].values for name in ("x", "y", "z")], axis=-1)
+                return np.asarray(final, dtype=np.float64), [str(v) for v in out["status"].values]
+
+            if sc.dt_auto:
+                start = start_step(self.auto_start_step(), sc.output_interval_s)
+            else:
+                start = self.integration_step(sc)
+            try:
+                known = choose_step(run, start, self.step_tolerance_m, self.min_step_s, sc.dt_auto, self.name)
+            except StepSizeError as exc:
+                known = exc
+            if isinstance(known, StepChoice) and not sc.dt_auto:
+                known = dataclasses.replace(known, dt_s=sc.dt_s)
+            self._step_choices[key] = known
+        if isinstance(known, StepSizeError):
+            raise StepSizeError(str(known))
+        return known
+
+    def auto_start_step(self) -> float:
+        """The longest step ``dt_s = "auto"`` tries [s] (:attr:`AUTO_START_S`)."""
+        return self.AUTO_START_S
+
+    def integration_step(self, sc: RoverScenario) -> float:
+        """The step the dynamics really take for a fixed ``sc.dt_s`` [s] (here ``dt_s`` itself)."""
+        return sc.dt_s
+
+    def scenario_to_run(self, scenario: Mapping[str, Any] | None) -> tuple[dict[str, Any], RoverScenario]:
+        """The resolved scenario with ``dt_s = "auto"`` replaced by the chosen step, and its parse."""
+        resolved = self.resolve_scenario(scenario)
+        sc = parse_scenario(resolved)
+        if sc.dt_auto:
+            resolved = {**resolved, "dt_s": self.step_choice(resolved).dt_s}
+            sc = parse_scenario(resolved)
+        return resolved, sc
 
     def scenario_choices(self) -> dict[str, tuple[str, ...]]:
         """The scenario keys with a finite set of named values: the soil presets (``uqmob backends
@@ -333,3 +463,8 @@ class RoverBackend(BaseBackend):
     def __repr__(self) -> str:
         options = ", ".join(f"{name}={getattr(self, name)!r}" for name in self.OPTIONS)
         return f"{type(self).__name__}({options})"
+
+
+def _scenario_key(resolved: Mapping[str, Any]) -> str:
+    """A resolved scenario as canonical JSON (arrays as lists), to remember a step choice by."""
+    return json.dumps(dict(resolved), sort_keys=True, default=lambda value: np.asarray(value).tolist())

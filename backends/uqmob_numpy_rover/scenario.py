@@ -22,6 +22,7 @@ from uqmob.contract import is_real_number
 from uqmob.errors import ScenarioError, UserInputError
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.simulation import Drive
+from uqmob_numpy_rover.step_size import AUTO, start_step
 from uqmob_numpy_rover.vehicle import Vehicle, get_vehicle
 from uqmob_terramechanics.soil import Soil, get_soil
 
@@ -40,12 +41,20 @@ SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
     ScenarioKey(
         "steering_deg", "steering angle [deg], positive to the left: one number or four (held constant)", 0.0
     ),
-    ScenarioKey("dt_s", "integration step [s]", 0.02),
+    ScenarioKey(
+        "dt_s",
+        'integration step [s], or "auto": the longest step at which halving it moves the final '
+        "positions by less than the backend's step_tolerance_m (see docs/rover.md)",
+        AUTO,
+    ),
     ScenarioKey("output_interval_s", "time between outputs [s], a whole multiple of dt_s", 0.5),
     ScenarioKey("vehicle", "table of vehicle fields overriding the paper's rover (see docs/rover.md)", None),
 )
 
 MAX_SLOPE_DEG = 45.0
+#: The step ``dt_s = "auto"`` stands for until a backend has chosen one [s]: the longest step the
+#: search starts from in numpy-rover (it divides the output interval, as a step must).
+AUTO_START_S = 0.02
 
 
 @dataclass(frozen=True)
@@ -55,8 +64,8 @@ class RoverScenario:
     Examples
     --------
     >>> sc = parse_scenario({k.name: k.default for k in SCENARIO_KEYS})
-    >>> sc.soil.name, sc.slope_deg, sc.n_steps, sc.output_every, sc.n_outputs
-    ('lunar-simulant', 10.0, 3000, 25, 121)
+    >>> sc.soil.name, sc.slope_deg, sc.n_steps, sc.output_every, sc.n_outputs, sc.dt_auto
+    ('lunar-simulant', 10.0, 3000, 25, 121, True)
     """
 
     soil: Soil
@@ -68,6 +77,9 @@ class RoverScenario:
     steering_deg: npt.NDArray[np.float64]  # (4,)
     dt_s: float
     output_interval_s: float
+    #: Whether the scenario asked for ``dt_s = "auto"`` (then ``dt_s`` is :data:`AUTO_START_S`
+    #: fitted to the output interval, until the backend substitutes the step it chose).
+    dt_auto: bool = False
 
     @property
     def n_steps(self) -> int:
@@ -111,7 +123,13 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
     """
     problems: list[str] = []
 
-    def number(key: str, low: float = -math.inf, high: float = math.inf, positive: bool = False) -> float:
+    def number(
+        key: str,
+        low: float = -math.inf,
+        high: float = math.inf,
+        positive: bool = False,
+        alternative: str = "",
+    ) -> float:
         value = resolved[key]
         ok = is_real_number(value) and math.isfinite(value)
         if ok and positive and not value > 0.0:
@@ -125,7 +143,7 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
                 allowed = "a finite number"
             else:
                 allowed = f"a number in [{low:g}, {high:g}]"
-            problems.append(f"scenario {key} = {value!r}: must be {allowed}")
+            problems.append(f"scenario {key} = {value!r}: must be {allowed}{alternative}")
             return math.nan
         return float(value)
 
@@ -160,8 +178,11 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
     duration = number("duration_s", positive=True)
     wheel_speed = per_wheel("wheel_speed_rad_s", 100.0)
     steering = per_wheel("steering_deg", 89.0)
-    dt = number("dt_s", high=1.0, positive=True)
+    dt_auto = isinstance(resolved["dt_s"], str) and resolved["dt_s"] == AUTO
+    dt = math.nan if dt_auto else number("dt_s", high=1.0, positive=True, alternative=f" or {AUTO!r}")
     interval = number("output_interval_s", positive=True)
+    if dt_auto and math.isfinite(interval):
+        dt = start_step(AUTO_START_S, interval)
     if not problems:
         ratio = interval / dt
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
@@ -189,4 +210,5 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
         steering_deg=steering,
         dt_s=dt,
         output_interval_s=interval,
+        dt_auto=dt_auto,
     )

@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 from uqmob_numpy_rover import kernels
 from uqmob_numpy_rover.dynamics import RoverState, body_forces, mass_matrix, wheel_geometry, wrench_map
+from uqmob_numpy_rover.energy import EnergyAudit, SoilSpring, mechanical_energy
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
 from uqmob_numpy_rover.integrator import advance, velocity_increment
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
@@ -203,13 +204,21 @@ class RoverSystem:
         force = wheel_wrench + body_forces(self.props.mass, inertia, state, spin.sum(axis=1), self.gravity)
         return Evaluation(geo.sinkage, result, force, m, reuse, u)
 
+    def soil_spring(self) -> SoilSpring:
+        """The energy stored in the soil under the wheels, tabulated for these samples' soils."""
+
+        def normal_force(h: Array) -> Array:
+            zero = np.zeros_like(h)
+            return np.asarray(self.contact.soil_forces(h, zero, zero)[..., 2])
+
+        return SoilSpring(normal_force, self.n, self.radius)
+
     def mechanical_energy(self, state: RoverState) -> Array:
         """Kinetic plus gravitational potential energy [J], shape (n,) (wheel spin at its joint speed)."""
-        _, inertia = mass_matrix(self.props.mass, self.props.inertia, state.rotation)
-        w = state.angular_velocity
-        kinetic = 0.5 * self.props.mass * np.sum(state.velocity**2, axis=1)
-        kinetic += 0.5 * np.einsum("ni,nij,nj->n", w, inertia, w)
-        return np.asarray(kinetic + self.props.mass * self.gravity * state.position[:, 2])
+        return mechanical_energy(
+            self.props.mass, self.props.inertia, self.gravity, state.position, state.rotation,
+            state.velocity, state.angular_velocity,
+        )  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -249,6 +258,7 @@ class Trajectory:
     wheel_forces: Array  # (n, t, 4, 4): fx, fy, fz, torque
     status: list[str]
     final_state: RoverState
+    energy: Array  # (n, t) J, work of the wheel motors since t = 0
 
 
 def run(
@@ -269,12 +279,16 @@ def run(
     n = system.n
     state = system.initial_state() if state is None else state
     rec = _Recorder(n, n_out)
+    audit = EnergyAudit(
+        n, n_out, system.drive.wheel_speed, system.props.mass, system.radius, system.soil_spring()
+    )
     alive = np.ones(n, dtype=bool)
     status = [OK] * n
     if system.engine == "numba":
-        final = _run_compiled(system, n_steps, every, dt, jacobian_interval, state, rec, alive, status)
+        final = _run_compiled(system, n_steps, every, dt, jacobian_interval, state, rec, alive, status, audit)
         _flag_stuck(status, rec, system, dt * every)
-        return rec.trajectory(output_times(n_out, every, dt), status, final)
+        audit.flag(status, alive)
+        return rec.trajectory(output_times(n_out, every, dt), status, final, audit.energy)
     linear: Linearisation | None = None
     wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
     for step in range(n_steps + 1):
@@ -282,8 +296,13 @@ def run(
         linear = ev.linearisation
         sank = alive & (ev.sinkage.max(axis=1) >= system.radius)
         _fail(status, alive, sank, "stuck: a wheel sank deeper than its radius", step * dt)
+        forces = ev.contact.forces
+        soil_fz = ev.contact.soil_normal_force
+        assert soil_fz is not None
+        audit.step(dt, forces[..., 3], soil_fz, ev.sinkage, alive)
         if step % every == 0:
             rec.record(step // every, state, ev, alive)
+            audit.record(step // every, system.mechanical_energy(state), ev.sinkage, alive)
         if step == n_steps:
             break
         matrix, force, damping, stiffness = ev.mass_matrix, ev.force, linear.damping, linear.stiffness
@@ -300,7 +319,8 @@ def run(
         _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
         state = new if alive.all() else new.select(alive, state)
     _flag_stuck(status, rec, system, dt * every)
-    return rec.trajectory(output_times(n_out, every, dt), status, state)
+    audit.flag(status, alive)
+    return rec.trajectory(output_times(n_out, every, dt), status, state, audit.energy)
 
 
 def _run_compiled(
@@ -313,6 +333,7 @@ def _run_compiled(
     rec: _Recorder,
     alive: Mask,
     status: list[str],
+    audit: EnergyAudit,
 ) -> RoverState:
     """:func:`run`'s loop on the kernels of :mod:`uqmob_numpy_rover.kernels` (state arrays in place)."""
     n, contact, props = system.n, system.contact, system.props
@@ -367,10 +388,15 @@ def _run_compiled(
         )  # fmt: skip
         sank = alive & (sinkage.max(axis=1) >= system.radius)
         _fail(status, alive, sank, "stuck: a wheel sank deeper than its radius", step * dt)
+        audit.step(dt, wheel_forces[..., 3], raw[..., 2], sinkage, alive)
         if step % every == 0:
             rec.record_arrays(
                 step // every, position, rotation, slip_ratio, slip_angle, sinkage, wheel_forces, alive
             )
+            energy = mechanical_energy(
+                props.mass, props.inertia, system.gravity, position, rotation, velocity, omega
+            )
+            audit.record(step // every, energy, sinkage, alive)
         if step == n_steps:
             break
         implicit_euler_step(
@@ -569,8 +595,9 @@ class _Recorder:
         self.sinkage[a, k] = sinkage[a]
         self.forces[a, k] = forces[a]
 
-    def trajectory(self, time: Array, status: list[str], final: RoverState) -> Trajectory:
+    def trajectory(self, time: Array, status: list[str], final: RoverState, energy: Array) -> Trajectory:
         return Trajectory(
+            energy=energy,
             time=time,
             position=self.position,
             roll_pitch_yaw=self.angles,

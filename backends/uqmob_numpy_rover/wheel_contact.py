@@ -68,12 +68,15 @@ class ContactResult:
         ``d forces / d (vx, vy, vz, rim, h)``.
     slip_ratio, slip_angle : ndarray
         The slip the terrain model saw (slip angle in rad).
+    soil_normal_force : ndarray or None
+        The terrain model's own ``fz`` (no damper, no clip), for the energy audit.
     """
 
     forces: Array
     jacobian: Array | None
     slip_ratio: Array
     slip_angle: Array
+    soil_normal_force: Array | None = None
 
 
 class WheelContact:
@@ -209,7 +212,9 @@ class WheelContact:
             jac[..., 2, :] = np.where(pulls[..., None], 0.0, jac[..., 2, :])
             if self.stopped.any():
                 secant_along_sliding(jac, forces, vx, vy, np.broadcast_to(self.stopped, s.shape))
-        return ContactResult(forces=forces, jacobian=jac, slip_ratio=s, slip_angle=beta)
+        return ContactResult(
+            forces=forces, jacobian=jac, slip_ratio=s, slip_angle=beta, soil_normal_force=raw[..., 2]
+        )
 
 
 def secant_along_sliding(

@@ -8,7 +8,8 @@ from uqmob_bullet_rover.backend import BulletRover
 from uqmob_numpy_rover.simulation import DIVERGED_DETAIL
 
 NOMINAL = xr.Dataset({"cohesion": ("sample", [8000.0])})
-UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0}
+#: A fixed step: a rover sliding back down has no converged step (each halving moves it by half as much).
+UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0, "dt_s": 0.02}
 
 
 def test_sliding_back_down_the_fall_line_is_stuck_and_a_steep_one_slides_away() -> None:

@@ -22,7 +22,9 @@ from uqmob_numpy_rover.backend import NumpyRover
 @pytest.mark.slow
 @pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
 def test_thirty_second_traverse_agrees_with_numpy_rover(soil: str) -> None:
-    scenario = {"soil": soil, "duration_s": 30.0}
+    # dt_s = "auto" picks 0.02 s (numpy-rover) and 2 ms Bullet steps here; pinned so as not to pay
+    # for the search (tests/terrain_plugins checks the choice).
+    scenario = {"soil": soil, "duration_s": 30.0, "dt_s": 0.02}
     # Off-nominal on purpose, so the agreement is not an artefact of the defaults.
     inputs = xr.Dataset(
         {"cohesion": ("sample", [0.9 * BulletRover().parameters(scenario)["cohesion"].nominal])},

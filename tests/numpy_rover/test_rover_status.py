@@ -12,7 +12,8 @@ from uqmob_numpy_rover.scenario import SCENARIO_KEYS, parse_scenario
 from uqmob_numpy_rover.simulation import DIVERGED_DETAIL, STUCK_SPEED_FRACTION, Drive, stuck_reasons
 
 NOMINAL = xr.Dataset({"cohesion": ("sample", [8000.0])})
-UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0}
+#: A fixed step: a rover sliding back down has no converged step (each halving moves it by half as much).
+UPHILL = {"soil": "lunar-simulant", "heading_deg": 90.0, "duration_s": 20.0, "dt_s": 0.02}
 STUCK_BACKWARDS = "stuck: no headway over the last quarter of the run (the wheels advanced at -"
 
 
