@@ -10,7 +10,7 @@ from scipy import stats
 from uqmob.backend import OutputInfo, ParameterInfo, function_backend
 from uqmob.hazards import estimate_hazards, parse_hazards
 from uqmob.hazards.evaluate import judge
-from uqmob.hazards.geometry import Circle, Polyline
+from uqmob.hazards.geometry import Circle, Polygon, Polyline
 from uqmob.hazards.kinds import Corridor, Goal, Limit, Obstacle
 from uqmob.methods import make_method
 from uqmob.parameters import ParameterSpace
@@ -136,3 +136,36 @@ def test_pce_reports_the_failed_fraction_of_its_design_runs():
     p_fail, p_left = n_failed / 40, report.best("left").probability
     assert report.best("any").probability == pytest.approx(p_fail + (1 - p_fail) * p_left)
     assert isinstance(runs, xr.Dataset)
+
+
+@pytest.mark.parametrize(
+    "hazard",
+    [
+        Obstacle("disc", shape=Circle((1.0, 0.5), 0.7), footprint_radius=0.2),
+        Obstacle(
+            "star",
+            shape=Polygon(((0, 3), (1, 1), (3, 0), (1, -1), (0, -3), (-1, -1), (-3, 0), (-1, 1))),
+            footprint_radius=0.1,
+        ),
+        Corridor("lane", path=Polyline(((-2.0, 0.0), (1.0, 1.0), (3.0, -1.0))), max_distance=0.8),
+        Goal("goal", region=Polygon(((1, 1), (2, 1), (2, 2), (1, 2))), deadline_s=7.0),
+        Limit("far", output="x", above=1.5, sustained_s=1.5),
+        Limit("low", output="y", below=-1.0),
+    ],
+    ids=lambda h: h.name,
+)
+def test_compiled_verdict_equals_the_reduced_limit_state(hazard):
+    """The kernels (first passage and margin in one pass, pruned by a bounding box) against the
+    plain reduction of the limit state over time, on random walks crossing every shape."""
+    rng = np.random.default_rng(4)
+    time = np.linspace(0.0, 10.0, 41)
+    x = np.cumsum(rng.normal(0, 0.3, (500, time.size)), axis=1) + rng.uniform(-2, 2, (500, 1))
+    y = np.cumsum(rng.normal(0, 0.3, (500, time.size)), axis=1) + rng.uniform(-2, 2, (500, 1))
+    values = {"x": x, "y": y}
+    g = hazard.limit_state(values, time)
+    above = g > 0
+    expected_first = np.where(above.any(axis=1), above.argmax(axis=1), time.size)
+    first, margin = hazard.verdict(values, time)
+    assert 20 < np.count_nonzero(first < time.size) < 500  # the walks meet the hazard, not all of them
+    assert np.array_equal(first, expected_first)
+    assert np.allclose(margin, g.max(axis=1), rtol=0, atol=1e-12)

@@ -28,7 +28,7 @@ from scipy.stats import qmc
 from uqmob.contract import SAMPLE, STATUS, TIME, ok_mask
 from uqmob.errors import SimulationError
 from uqmob.hazards.ellipse import ellipse_probabilities
-from uqmob.hazards.evaluate import judge, outputs_needed, path_arrays
+from uqmob.hazards.evaluate import judge, outputs_needed, passage_counts, path_arrays
 from uqmob.hazards.form import form
 from uqmob.hazards.intervals import clopper_pearson
 from uqmob.hazards.kinds import Failed, Hazard
@@ -188,12 +188,12 @@ def sample_surrogate(
     margin = {h.name: np.empty(n) for h in hazards}
     for sl, values in surrogate.chunks(xi):
         verdicts = judge(hazards, values, time)
-        for name, passage in verdicts.passage.items():
-            counts[name] += passage.sum(axis=0)
+        for name, first in verdicts.first.items():
+            counts[name] += passage_counts(first, len(time))
             margin[name][sl] = verdicts.margin[name]
-        any_passage = verdicts.any_passage()
-        if any_passage is not None:
-            counts[ANY] += any_passage.sum(axis=0)
+        any_first = verdicts.any_first()
+        if any_first is not None:
+            counts[ANY] += passage_counts(any_first, len(time))
     return SurrogateSample(xi, time, counts, margin)
 
 

@@ -25,25 +25,45 @@ class Verdicts:
 
     Attributes
     ----------
-    passage
-        ``{name: bool array (sample, time)}``: the hazard has happened by that time.
+    first
+        ``{name: int array (sample,)}``: the first step at which the hazard holds (``n_time``: never).
     margin
         ``{name: float array (sample,)}``: ``max_t g``; the hazard happened where it is positive,
         and ``|margin|`` is the distance to the hazard's boundary in its own units.
+    n_time
+        Steps of the paths.
     """
 
-    passage: dict[str, np.ndarray]
+    first: dict[str, np.ndarray]
     margin: dict[str, np.ndarray]
+    n_time: int
+
+    @property
+    def passage(self) -> dict[str, np.ndarray]:
+        """``{name: bool array (sample, time)}``: the hazard has happened by that time."""
+        steps = np.arange(self.n_time)
+        return {name: steps[None, :] >= first[:, None] for name, first in self.first.items()}
+
+    def any_first(self) -> np.ndarray | None:
+        """The first step at which any hazard holds (None without hazards)."""
+        arrays = list(self.first.values())
+        return np.minimum.reduce(arrays) if arrays else None
 
     def any_passage(self) -> np.ndarray | None:
         """The union of every hazard, over time (None without hazards)."""
-        arrays = list(self.passage.values())
-        if not arrays:
-            return None
-        out = arrays[0].copy()
-        for a in arrays[1:]:
-            out |= a
-        return out
+        first = self.any_first()
+        return None if first is None else np.arange(self.n_time)[None, :] >= first[:, None]
+
+
+def passage_counts(first: np.ndarray, n_time: int) -> np.ndarray:
+    """How many paths have met the hazard by each step, from their first steps.
+
+    Examples
+    --------
+    >>> passage_counts(np.array([0, 2, 3, 3]), 3).tolist()  # 3 = never, on a 3-step grid
+    [1, 1, 2]
+    """
+    return np.cumsum(np.bincount(first, minlength=n_time + 1)[:n_time])
 
 
 def judge(hazards: Sequence[Hazard], values: Mapping[str, np.ndarray], time: np.ndarray) -> Verdicts:
@@ -56,14 +76,12 @@ def judge(hazards: Sequence[Hazard], values: Mapping[str, np.ndarray], time: np.
     >>> v.passage["hot"].tolist(), v.margin["hot"].tolist()
     ([[False, True, True]], [1.0])
     """
-    passage, margin = {}, {}
+    first, margin = {}, {}
     for hazard in hazards:
         if not hazard.uses_outputs:
             continue
-        g = hazard.limit_state(values, time)
-        passage[hazard.name] = np.logical_or.accumulate(g > 0, axis=1)
-        margin[hazard.name] = g.max(axis=1)
-    return Verdicts(passage, margin)
+        first[hazard.name], margin[hazard.name] = hazard.verdict(values, time)
+    return Verdicts(first, margin, len(time))
 
 
 def outputs_needed(hazards: Sequence[Hazard]) -> tuple[str, ...]:

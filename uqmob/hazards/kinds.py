@@ -33,6 +33,7 @@ import numpy as np
 
 from uqmob.errors import UserInputError
 from uqmob.hazards.geometry import Circle, Polygon, Polyline
+from uqmob.hazards.kernels import planar_verdict, window_verdict
 
 #: What a hazard's limit state is when it cannot hold yet (before a deadline, a short window).
 NOT_YET = -np.inf
@@ -62,6 +63,14 @@ class Hazard:
     def limit_state(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> np.ndarray:
         """``g[sample, time]`` from ``values[name]`` of shape ``(sample, time, ...)``."""
         raise NotImplementedError
+
+    def verdict(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(first, margin)`` per sample: the first step with ``g > 0`` (``len(time)`` when never)
+        and ``max_t g``; the same as reducing :meth:`limit_state`, without holding ``g``."""
+        g = self.limit_state(values, time)
+        above = g > 0
+        first = np.where(above.any(axis=1), above.argmax(axis=1), g.shape[1])
+        return first, g.max(axis=1)
 
     def describe(self) -> str:
         """One line for reports."""
@@ -108,6 +117,10 @@ class Obstacle(_PlanarHazard):
         x, y = self._xy(values)
         return self.footprint_radius - self.shape.signed_distance(x, y)
 
+    def verdict(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y = self._xy(values)
+        return _planar(x, y, self.shape, self.footprint_radius, -1.0)
+
 
 @dataclass(frozen=True)
 class Goal(_PlanarHazard):
@@ -142,6 +155,15 @@ class Goal(_PlanarHazard):
         g[:, max(judged, 0) :] = best[:, None]
         return g
 
+    def verdict(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y = self._xy(values)
+        self.limit_state({self.x: x[:1], self.y: y[:1]}, time)  # the deadline's check
+        time = np.asarray(time, dtype=float)
+        judged = max(int(np.count_nonzero(time <= self.deadline_s + 1e-9 * max(1.0, self.deadline_s))) - 1, 0)
+        _, nearest = _planar(x[:, : judged + 1], y[:, : judged + 1], self.region, 0.0, -1.0)
+        margin = -nearest  # the least signed distance up to the deadline
+        return np.where(margin > 0, judged, time.size), margin
+
 
 @dataclass(frozen=True)
 class Corridor(_PlanarHazard):
@@ -162,6 +184,10 @@ class Corridor(_PlanarHazard):
     def limit_state(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> np.ndarray:
         x, y = self._xy(values)
         return self.path.distance(x, y) - self.max_distance
+
+    def verdict(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x, y = self._xy(values)
+        return _planar(x, y, self.path, -self.max_distance, 1.0)
 
 
 @dataclass(frozen=True)
@@ -205,11 +231,50 @@ class Limit(Hazard):
             g = sustained(g, time, self.sustained_s)
         return g
 
+    def verdict(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        value = np.asarray(values[self.output], dtype=float)
+        time = np.asarray(time, dtype=float)
+        if value.ndim == 1:
+            return super().verdict(values, time)
+        g = self._margin(value)
+        if g.ndim > 2:
+            g = g.reshape(g.shape[0], g.shape[1], -1).max(axis=2)
+        start = window_starts(time, self.sustained_s) if self.sustained_s > 0 else np.arange(time.size)
+        return window_verdict(np.ascontiguousarray(g), start)
+
     def _margin(self, value: np.ndarray) -> np.ndarray:
         if self.above is not None:
             return value - self.above
         assert self.below is not None
         return self.below - value
+
+
+def window_starts(time: np.ndarray, duration: float) -> np.ndarray:
+    """For each step, the last step at or before ``t - duration`` (-1 when there is none).
+
+    Examples
+    --------
+    >>> window_starts(np.arange(5.0), 1.5).tolist()
+    [-1, -1, 0, 1, 2]
+    """
+    time = np.asarray(time, dtype=float)
+    tolerance = 1e-9 * max(1.0, float(np.abs(time).max()) if time.size else 1.0)
+    return np.searchsorted(time, time - duration + tolerance, side="right").astype(np.int64) - 1
+
+
+def _planar(
+    x: np.ndarray, y: np.ndarray, shape: Circle | Polygon | Polyline, offset: float, sign: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`uqmob.hazards.kernels.planar_verdict` of ``offset + sign * distance to shape``."""
+    x, y = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float)
+    none = np.zeros(0)
+    if isinstance(shape, Circle):
+        (cx, cy), r = shape.center, shape.radius
+        return planar_verdict(x, y, 0, float(cx), float(cy), float(r), none, none, offset, sign)
+    v = np.asarray(shape.vertices, dtype=float)
+    code = 1 if isinstance(shape, Polygon) else 2
+    vx, vy = np.ascontiguousarray(v[:, 0]), np.ascontiguousarray(v[:, 1])
+    return planar_verdict(x, y, code, 0.0, 0.0, 0.0, vx, vy, offset, sign)
 
 
 def sustained(g: np.ndarray, time: np.ndarray, duration: float) -> np.ndarray:
