@@ -18,7 +18,7 @@ import pytest
 matplotlib.use("Agg")
 
 DOCS = Path(__file__).parents[1] / "docs"
-PAGES = ["uq.md", "uq-sparse.md"]
+PAGES = ["uq.md"]  # uq-sparse.md is written as doctests (its values are asserted)
 
 
 def python_blocks(page: Path) -> list[str]:
