@@ -160,8 +160,9 @@ def test_study_section_records_backend_scenario_parameters_and_methods(quality_r
     assert f"| x3 | uniform | lower = -{PI}, upper = {PI} | rad |" in study
     assert '| poor | pce | 8 | order = 1, samples = 8, design = "latin-hypercube" |' in study
     assert "| mc | monte-carlo | 50 | samples = 50 |" in study
-    assert report.count(PAPER) == 1 and "Kewlani" in PAPER
-    assert report.index(PAPER) < report.index("Table III")
+    # an Ishigami study has none of the paper's rover tables: no paper numbering, no rover notes
+    assert PAPER not in report and "Table III" not in report and "Kewlani" in PAPER
+    assert "## Runs and computation time" in report
 
 
 def test_report_rebuilt_from_the_store_is_the_same(quality_run):

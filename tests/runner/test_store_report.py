@@ -15,6 +15,7 @@ import pytest
 import xarray as xr
 from runner_helpers import read_summary, run_cli, write_study
 
+from uqmob.report.markdown import PAPER
 from uqmob.runner import finish, load_study_run, run_study
 from uqmob.store import ENGINE, read_method_file
 from uqmob.study import load_study
@@ -158,8 +159,16 @@ def test_report_has_every_section_for_a_rover_like_backend(drift_run):
     for heading in ("Table III", "Table IV", "Final position", "Figs. 6-7", "Measured path", "Sobol"):
         assert heading in report
     assert "omitted" not in report
-    for png in ("paths.png", "sobol_pce.png"):
+    assert report.count(PAPER) == 1 and report.index(PAPER) < report.index("Table III")
+    for png in ("paths.png", "final_position.png", "distribution.png", "sobol_pce.png"):
         assert (out / "figures" / png).stat().st_size > 10_000
+        assert (out / "figures" / png).with_suffix(".pdf").stat().st_size > 5_000
+    # the reference's own uncertainty next to each method's distance to it
+    position = (out / "tables" / "final_position.csv").read_text().splitlines()
+    assert "distance to mc [m],mc mean s.e. [m],own mean s.e. [m]" in position[0]
+    mc_row = dict(zip(position[0].split(","), position[1].split(","), strict=True))
+    # sqrt((s_x^2 + s_y^2) / n) with s_x = s_y = 0.1 at t = 1 and n = 200: 0.01
+    assert float(mc_row["mc mean s.e. [m]"]) == pytest.approx(0.1 * math.sqrt(2 / 200), rel=0.15)
     table_iv = (out / "tables" / "orientation_slip.csv").read_text()
     assert "Slip ratio (rear_left)" in table_iv
     # 2 sigma of the rear-left slip ratio, 0.01 * a * 3: 0.06
@@ -187,7 +196,7 @@ def test_report_command_regenerates_the_same_summary(drift_run, plugin_site):
     assert "Table IV" in (out / "report.md").read_text()
 
 
-def test_report_for_a_backend_without_position_notes_what_is_omitted(tmp_path):
+def test_report_for_a_backend_without_position_leaves_the_rover_sections_out(tmp_path):
     from runner_helpers import ishigami_study
 
     study = load_study(
@@ -195,9 +204,10 @@ def test_report_for_a_backend_without_position_notes_what_is_omitted(tmp_path):
     )
     run = run_study(study, tmp_path / "out")
     report = (tmp_path / "out" / "report.md").read_text()
-    assert "Table IV (orientation and wheel slip) omitted" in report
-    assert "Paths omitted" in report and "Final-position comparison omitted" in report
-    assert "sobol_pce.png" in report
+    for rover_only in ("Table IV", "Paths", "Final position", "omitted", "ellipse", "Figs.", "wheel"):
+        assert rover_only not in report
+    assert not (tmp_path / "out" / "tables" / "final_position.csv").exists()
+    assert "sobol_pce.png" in report and "distribution.png" in report
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert "ellipses" not in summary["methods"]["pce"]
     # and it regenerates from the store alone

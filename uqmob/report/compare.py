@@ -9,7 +9,9 @@ every method name the studies share writes into ``DIR/compare.md``
 - the final mean position, its distance from the first study's, and the final ellipses;
 - the final mean and std of every output the studies share,
 
-with ``DIR/figures/compare_paths.png`` and ``DIR/tables/compare_*.csv``.
+with ``DIR/figures/compare_paths.png`` (and ``.pdf``) and ``DIR/tables/compare_*.csv``. A Monte
+Carlo or LHS method's numbers carry their standard errors, so a difference can be told from
+sampling noise.
 """
 
 from __future__ import annotations
@@ -21,15 +23,14 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
 from uqmob.contract import TIME, WHEEL
 from uqmob.ellipses import ellipse_patches
 from uqmob.errors import UserInputError
-from uqmob.report import study_record
-from uqmob.report.figures import _save, _steps
+from uqmob.report import study_record, style
+from uqmob.report.figures import _label, _steps
 from uqmob.report.markdown import FIGURES_DIR, TABLES_DIR, markdown_table
-from uqmob.report.tables import final_ellipses, has_position
+from uqmob.report.tables import SE_NOTE, centre_standard_error, final_ellipses, has_position, standard_errors
 from uqmob.store import atomic_write, atomic_write_text
 
 COMPARE = "compare.md"
@@ -60,6 +61,7 @@ def final_position_comparison(study_runs: Sequence[Any], methods: Sequence[str])
     rows = []
     for method in methods:
         first_xy = None
+        first_se = centre_standard_error(study_runs[0].methods[method])
         for run in study_runs:
             result = run.methods[method].result
             mean = result.mean()
@@ -72,6 +74,8 @@ def final_position_comparison(study_runs: Sequence[Any], methods: Sequence[str])
                 "mean x [m]": x,
                 "mean y [m]": y,
                 "distance to first [m]": math.hypot(x - first_xy[0], y - first_xy[1]),
+                "first's mean s.e. [m]": first_se,
+                "own mean s.e. [m]": centre_standard_error(run.methods[method]),
             }
             ellipses = final_ellipses(run.methods[method], tuple(probabilities))
             for p in probabilities:
@@ -98,9 +102,14 @@ def final_statistics_comparison(study_runs: Sequence[Any], methods: Sequence[str
                 row["output"] += f" ({wheel or str(means[0][WHEEL].values[0])})"
             units = list(dict.fromkeys(str(m[output].attrs.get("units", "")) for m in means))
             row["units"] = units[0] if len(units) == 1 else " / ".join(units) + " (differ!)"
-            for run, mean, std in zip(study_runs, means, stds, strict=True):
+            for run, result, mean, std in zip(study_runs, results, means, stds, strict=True):
+                errors = standard_errors(result)
                 row[f"{label(run)} mean"] = _final_value(mean[output], wheel)
+                if errors is not None:
+                    row[f"{label(run)} mean s.e."] = _final_value(errors[0][output], wheel)
                 row[f"{label(run)} std"] = _final_value(std[output], wheel)
+                if errors is not None:
+                    row[f"{label(run)} std s.e."] = _final_value(errors[1][output], wheel)
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -141,35 +150,45 @@ def study_differences(
 
 
 def paths_comparison_figure(study_runs: Sequence[Any], methods: Sequence[str], path: Path) -> Path:
-    """One panel per shared method: every study's mean path and ellipses, one colour each."""
-    probabilities = sorted(study_runs[0].study.analysis.ellipse_probabilities)
-    fig = Figure(figsize=(4.8 * len(methods), 4.6), layout="constrained")
-    axes = fig.subplots(1, len(methods), squeeze=False)[0]
+    """One panel per shared method on shared axes: every study's mean path and ellipses, one colour
+    each; the larger probability's ellipses solid, the smaller's dashed. Saved as PNG and PDF."""
+    probabilities = sorted(study_runs[0].study.analysis.ellipse_probabilities, reverse=True)
     styles = ["-", "--", ":", "-."]
-    for ax, method in zip(axes, methods, strict=True):
-        for i, run in enumerate(study_runs):
-            colour = f"C{i}"
-            result = run.methods[method].result
-            mean = result.mean()
-            ax.plot(
-                mean["x"].values.ravel(), mean["y"].values.ravel(), color=colour, lw=1.5, label=label(run)
-            )
-            ellipses = result.ellipses("x", "y", probabilities)
+    n = len(methods)
+    cols = min(n, 3)
+    rows = int(np.ceil(n / cols))
+    with style.context():
+        fig = style.new_figure(style.PAGE_WIDTH_IN, 2.8 * rows + 0.3)
+        axes = list(fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True).ravel())
+        for ax in axes[n:]:
+            ax.set_visible(False)
+        units = ""
+        for k, (ax, method) in enumerate(zip(axes, methods, strict=False)):
+            for i, run in enumerate(study_runs):
+                colour = style.colour(i)
+                result = run.methods[method].result
+                mean = result.mean()
+                units = str(mean["x"].attrs.get("units", ""))
+                ax.plot(
+                    mean["x"].values.ravel(), mean["y"].values.ravel(), color=colour, lw=1.2, label=label(run)
+                )
+                ellipses = result.ellipses("x", "y", probabilities)
+                for j, p in enumerate(probabilities):
+                    e = ellipses.sel(probability=p)
+                    if TIME in e.dims:
+                        e = e.isel({TIME: _steps(e.sizes[TIME])})
+                    for patch in ellipse_patches(e, fill=False, edgecolor=colour, lw=0.9, ls=styles[j % 4]):
+                        ax.add_patch(patch)
             for j, p in enumerate(probabilities):
-                e = ellipses.sel(probability=p)
-                if TIME in e.dims:
-                    e = e.isel({TIME: _steps(e.sizes[TIME])})
-                for patch in ellipse_patches(e, fill=False, edgecolor=colour, lw=0.9, ls=styles[j % 4]):
-                    ax.add_patch(patch)
-        for j, p in enumerate(probabilities):
-            ax.plot([], [], color="0.3", lw=0.9, ls=styles[j % 4], label=f"P = {p:.0%} ellipse")
-        ax.set_title(method)
-        ax.set_xlabel("x [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("y [m]")
-    axes[0].legend(fontsize="small")
-    return _save(fig, path)
+                ax.plot([], [], color="0.3", lw=0.9, ls=styles[j % 4], label=f"{p:.0%} ellipse")
+            ax.set_title(method)
+            if k >= n - cols:
+                ax.set_xlabel(_label("x", units))
+            if k % cols == 0:
+                ax.set_ylabel(_label("y", units))
+            ax.set_aspect("equal", adjustable="box")
+            ax.legend(loc="best")
+    return style.save(fig, path)
 
 
 def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
@@ -191,7 +210,6 @@ def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
         listing = "; ".join(f"{d}: {', '.join(r.methods)}" for d, r in zip(dirs, study_runs, strict=True))
         raise UserInputError(f"uqmob compare: the studies share no method name ({listing})")
     out = Path(out_dir)
-    (out / FIGURES_DIR).mkdir(parents=True, exist_ok=True)
     (out / TABLES_DIR).mkdir(parents=True, exist_ok=True)
     parts = ["# Comparison of studies", ""]
     for d, run in zip(dirs, study_runs, strict=True):
@@ -233,7 +251,10 @@ def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
             "",
             markdown_table(position),
             "",
-            "Distances are to the first study's final mean position, method by method.",
+            "Distances are to the first study's final mean position, method by method. Mean s.e.: the rms "
+            "distance of a sampling method's final mean position from the true one, "
+            "sqrt((s_x^2 + s_y^2) / n); a distance within about 2.5 s.e. of both studies is within "
+            "their sampling error.",
             "",
         ]
     else:
@@ -241,6 +262,8 @@ def write_comparison(dirs: Sequence[str | Path], out_dir: str | Path) -> Path:
     stats = final_statistics_comparison(study_runs, methods)
     atomic_write(out / TABLES_DIR / "compare_final_statistics.csv", lambda p: stats.to_csv(p, index=False))
     parts += ["## Final statistics of the shared outputs", "", markdown_table(stats), ""]
+    if any(column.endswith(" s.e.") for column in stats.columns):
+        parts += [SE_NOTE, ""]
     if not np.isfinite(stats.select_dtypes("number").to_numpy()).all():
         parts += ["NaN marks a statistic one of the methods could not compute.", ""]
     path = out / COMPARE

@@ -16,8 +16,8 @@ FIGURES_DIR = "figures"
 TABLES_DIR = "tables"
 
 
-def markdown_table(df: pd.DataFrame) -> str:
-    """A GitHub-flavoured Markdown table; floats with 4 significant digits.
+def markdown_table(df: pd.DataFrame, digits: int = 4) -> str:
+    """A GitHub-flavoured Markdown table; floats with ``digits`` significant digits.
 
     Examples
     --------
@@ -30,14 +30,32 @@ def markdown_table(df: pd.DataFrame) -> str:
     rule = "|" + "|".join("---" for _ in df.columns) + "|"
     lines = [header, rule]
     for row in df.itertuples(index=False):
-        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
+        lines.append("| " + " | ".join(_cell(v, digits) for v in row) + " |")
     return "\n".join(lines)
 
 
-def _cell(value: Any) -> str:
+def _cell(value: Any, digits: int = 4) -> str:
     if isinstance(value, float):
-        return "NaN" if math.isnan(value) else f"{value:.4g}"
+        return "NaN" if math.isnan(value) else f"{value:.{digits}g}"
     return str(value)
+
+
+def digits_to_resolve(values: Any, spread: Any, least: int = 4, most: int = 8) -> int:
+    """Significant digits that tell apart numbers of size ``values`` that differ by ``spread``.
+
+    Examples
+    --------
+    >>> digits_to_resolve([10.0165], [0.0005]), digits_to_resolve([0.23], [0.05])
+    (7, 4)
+    """
+    import numpy as np
+
+    size = np.nanmax(np.abs(np.asarray(values, dtype=float)), initial=0.0)
+    step = np.asarray(spread, dtype=float)
+    step = step[np.isfinite(step) & (step > 0)]
+    if not step.size or size == 0:
+        return least
+    return int(min(max(least, 2 + math.ceil(math.log10(size / step.min()))), most))
 
 
 #: The paper whose table and figure numbers the report's sections carry.
@@ -47,28 +65,75 @@ PAPER = (
 )
 
 
+def rover_like(study_run: Any) -> bool:
+    """Whether the study reports what the paper's tables and figures need (a position ``x``, ``y``
+    or Table IV's orientation and slip): then the report carries the paper's numbering."""
+    first = next(iter(study_run.methods.values()), None)
+    if first is None:
+        return False
+    names = set(map(str, first.result.output_names))
+    return tables.has_position(study_run) or all(key in names for key, _ in tables.TABLE_IV)
+
+
+def run_warnings(study_run: Any) -> list[str]:
+    """The study's own warnings (failed or dropped runs, ...; ``StudyRun.warnings``) as report lines."""
+    lines = []
+    for warning in getattr(study_run, "warnings", None) or []:
+        text = str(warning).strip()
+        lines.append(text if text.startswith("**Warning") else f"**Warning:** {text}")
+    return lines
+
+
 def write_report(study_run: Any) -> Path:
-    """Write ``report.md``, ``figures/*.png`` and ``tables/*.csv`` into the study's folder."""
+    """Write ``report.md``, ``figures/*.png`` and ``*.pdf``, and ``tables/*.csv`` into the study's folder.
+
+    A section whose outputs the study does not have (a path, a wheel, a surrogate) is left out, so
+    the report of any backend holds only what applies to it; ``figures/`` is made only when
+    there is a figure to put in it.
+    """
     out: Path = study_run.out_dir
-    (out / FIGURES_DIR).mkdir(exist_ok=True)
     (out / TABLES_DIR).mkdir(exist_ok=True)
+    figures_dir = out / FIGURES_DIR
     study = study_run.study
+    rover = rover_like(study_run)
+    numbered = (lambda title, number: f"{title} ({number})") if rover else (lambda title, number: title)
     parts = [f"# Study report: {study.name}", ""]
+    # warnings first, so nobody misses them: the study's own (failed or dropped runs), then poor fits
+    warnings = run_warnings(study_run) + tables.surrogate_warnings(study_run)
+    parts += [line for warning in warnings for line in (f"> {warning}", "")]
     if study.description:
         parts += [study.description, ""]
-    parts += [f"Table and figure numbers refer to {PAPER}.", ""]
-    warnings = tables.surrogate_warnings(study_run)
-    parts += [line for warning in warnings for line in (f"> {warning}", "")]
+    if rover:
+        parts += [f"Table and figure numbers refer to {PAPER}.", ""]
 
-    def section(title: str, stem: str, table: tables.Table, level: str = "##") -> None:
+    def section(title: str, stem: str, table: tables.Table, level: str = "##", digits: int = 4) -> None:
         df, note = table
         parts.extend([f"{level} {title}", ""])
         if df is not None:
             csv = out / TABLES_DIR / f"{stem}.csv"
             atomic_write(csv, lambda tmp: df.to_csv(tmp, index=False))
-            parts.extend([markdown_table(df), "", f"{note} (CSV: `{TABLES_DIR}/{csv.name}`)", ""])
+            parts.extend([markdown_table(df, digits), "", f"{note} (CSV: `{TABLES_DIR}/{csv.name}`)", ""])
         else:
             parts.extend([f"_{note}_", ""])
+
+    def optional(title: str, stem: str, table: tables.Table) -> None:
+        """A section only when its table applies."""
+        if table[0] is not None:
+            section(title, stem, table)
+        else:
+            (out / TABLES_DIR / f"{stem}.csv").unlink(missing_ok=True)  # of an earlier report
+
+    def include(pngs: list[Path], alt: str) -> None:
+        for png in pngs:
+            rel = png.relative_to(out).as_posix()
+            parts.extend(
+                [
+                    f"![{alt}]({rel})",
+                    "",
+                    f"(PDF: `{png.with_suffix('.pdf').relative_to(out).as_posix()}`)",
+                    "",
+                ]
+            )
 
     parts += ["## Study", "", *study_record.study_lines(study_run, study_record.backend_setup(study)), ""]
     section(
@@ -90,49 +155,74 @@ def write_report(study_run: Any) -> Path:
         level="###",
     )
 
-    section("Runs and computation time (Table III)", "timing", tables.timing_table(study_run))
+    section(numbered("Runs and computation time", "Table III"), "timing", tables.timing_table(study_run))
     section("Failed runs", "failures", tables.failures_table(study_run))
-    section(
+    optional(
         "Orientation and wheel slip (Table IV)", "orientation_slip", tables.orientation_slip_table(study_run)
     )
-    section("Final position by method", "final_position", tables.final_position_table(study_run))
-
-    parts.extend(["## Paths with confidence ellipses (Figs. 6-7)", ""])
-    png = figures.paths_figure(study_run, _figure_path(out, "paths"))
-    if png is None:
-        parts.extend(["_Paths omitted: the reported outputs lack x and y._", ""])
-    else:
-        parts.extend([f"![paths]({FIGURES_DIR}/paths.png)", ""])
-    section(
-        "Measured path inside the ellipses", "measured_coverage", tables.measured_coverage_table(study_run)
-    )
-
-    section(
-        "Surrogate quality (PCE leave-one-out error)",
-        "surrogate_quality",
-        tables.surrogate_quality_table(study_run),
-    )
-    section("Sobol indices at the last time step", "sobol", tables.sobol_table(study_run))
-    drawn = False
-    for name, run in study_run.methods.items():
-        png = figures.sobol_figure(name, run, study, _figure_path(out, f"sobol_{name}"))
-        if png is not None:
-            parts.extend([f"![Sobol indices of {name}]({FIGURES_DIR}/sobol_{name}.png)", ""])
-            drawn = True
-    if not drawn:
-        parts.extend(["_Sobol indices over time omitted: no PCE method with time-dependent outputs._", ""])
-    parts += interactions.section_lines(study_run, out, FIGURES_DIR, TABLES_DIR)  # intervals, S_ij
-
     section(
         "Final statistics of every reported output",
         "final_statistics",
         tables.final_statistics_table(study_run),
     )
+
+    draws = figures.final_draws(study_run)
+    outputs = figures.distribution_outputs(study_run)
+    distribution = tables.distribution_table(study_run, draws, outputs)
+    if distribution[0] is not None:
+        df = distribution[0]
+        levels = [c for c in df.columns if c.endswith("%")]
+        # enough digits that the quantiles of a narrow output (a roll of 10.0165 +- 0.0003) differ
+        digits = digits_to_resolve(df[levels].to_numpy(), (df[levels[-1]] - df[levels[0]]).to_numpy() / 4)
+        title = (
+            "Distribution at the last time step"
+            if tables.has_time(study_run)
+            else "Distribution of the outputs"
+        )
+        section(title, "distribution", distribution, digits=digits)
+        include(
+            figures.write(figures.distribution_figures(study_run, draws), figures_dir, "distribution"),
+            "densities",
+        )
+
+    if tables.has_position(study_run):
+        section("Final position by method", "final_position", tables.final_position_table(study_run))
+        optional(
+            "Uncertainty of the sampled ellipses",
+            "ellipse_intervals",
+            tables.ellipse_intervals_table(study_run),
+        )
+        parts.extend(["## Paths with confidence ellipses (Figs. 6-7)", ""])
+        include(figures.write(figures.paths_figures(study_run), figures_dir, "paths"), "paths")
+        include(
+            figures.write(figures.final_position_figures(study_run), figures_dir, "final_position"),
+            "final ellipses",
+        )
+        if study.analysis.measured_path is not None:
+            section(
+                "Measured path inside the ellipses",
+                "measured_coverage",
+                tables.measured_coverage_table(study_run),
+            )
+
+    optional(
+        "Surrogate quality (PCE leave-one-out error)",
+        "surrogate_quality",
+        tables.surrogate_quality_table(study_run),
+    )
+    sobol = tables.sobol_table(study_run)
+    if sobol[0] is not None:
+        section(
+            "Sobol indices at the last time step" if tables.has_time(study_run) else "Sobol indices",
+            "sobol",
+            sobol,
+        )
+        for name, run in study_run.methods.items():
+            include(
+                figures.write(figures.sobol_figures(name, run, study), figures_dir, f"sobol_{name}"),
+                f"Sobol indices of {name}",
+            )
+    parts += interactions.section_lines(study_run, out, FIGURES_DIR, TABLES_DIR)  # intervals, S_ij
     path = out / REPORT
     atomic_write_text(path, "\n".join(parts).rstrip() + "\n")
     return path
-
-
-def _figure_path(out: Path, stem: str) -> Path:
-    """Where figure ``stem`` goes."""
-    return out / FIGURES_DIR / f"{stem}.png"

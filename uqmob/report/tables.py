@@ -14,7 +14,7 @@ import pandas as pd
 import xarray as xr
 
 from uqmob.contract import TIME, WHEEL
-from uqmob.results import PARAMETER, UnsupportedQuery
+from uqmob.results import FINAL_QUANTILES, PARAMETER, UnsupportedQuery
 from uqmob.study import Study
 
 Table = tuple[pd.DataFrame | None, str]
@@ -73,11 +73,41 @@ def timing_table(study_run: Any) -> Table:
     return pd.DataFrame(rows), note + f" Speed-up is against {ref!r}."
 
 
+def standard_errors(result: Any) -> tuple[xr.Dataset, xr.Dataset] | None:
+    """The standard errors of the mean and of the std of a sampling method, else None."""
+    try:
+        return result.standard_error(), result.std_standard_error()
+    except UnsupportedQuery:
+        return None
+
+
+def _time_flags(study_run: Any) -> list[bool]:
+    return [
+        TIME in da.dims for run in study_run.methods.values() for da in run.result.mean().data_vars.values()
+    ]
+
+
+def has_time(study_run: Any) -> bool:
+    """Whether any reported output is a time series."""
+    return any(_time_flags(study_run))
+
+
+def at_the_end(study_run: Any) -> str:
+    """Where the tables take their values: "at the last time step" where every output is a time
+    series, "final values (...)" where only some are, "the outputs' values" where none is."""
+    flags = _time_flags(study_run)
+    if flags and all(flags):
+        return "At the last time step"
+    return "Final values (a time series' at its last time step)" if any(flags) else "The outputs' values"
+
+
 def final_statistics_table(study_run: Any) -> Table:
-    """Mean and standard deviation of every reported output at the last time step, per method."""
+    """Mean and standard deviation of every reported output at the last time step, per method,
+    with their standard errors for Monte Carlo and Latin hypercube."""
     rows: dict[str, dict[str, Any]] = {}
     for name, run in study_run.methods.items():
         mean, std = run.result.mean(), run.result.std()
+        errors = standard_errors(run.result)
         for output in run.result.output_names:
             m, s = _final(mean[output]), _final(std[output])
             units = mean[output].attrs.get("units", "")
@@ -90,10 +120,67 @@ def final_statistics_table(study_run: Any) -> Table:
                 key = f"{output}[{label}]" if label else str(output)
                 row = rows.setdefault(key, {"output": key, "units": units})
                 row[f"{name} mean"] = float(mv)
+                if errors is not None:
+                    row[f"{name} mean s.e."] = float(_final(errors[0][output], label))
                 row[f"{name} std"] = float(sv)
+                if errors is not None:
+                    row[f"{name} std s.e."] = float(_final(errors[1][output], label))
     if not rows:
         return None, "No scalar outputs to tabulate."
-    return pd.DataFrame(list(rows.values())), "Values at the last time step."
+    note = at_the_end(study_run) + "."
+    if any(standard_errors(run.result) is not None for run in study_run.methods.values()):
+        note += " " + SE_NOTE
+    return pd.DataFrame(list(rows.values())), note
+
+
+#: What the standard errors of the sampling methods are (one sentence the tables share).
+SE_NOTE = (
+    "s.e.: the standard error of a Monte Carlo or Latin hypercube estimate, its sampling uncertainty "
+    "(mean: s / sqrt(n); std: from the fourth moment); about 95 % of repeated studies would fall within "
+    "2 s.e. A PCE's numbers have no sampling error, only the surrogate's (its LOO error)."
+)
+
+
+def distribution_table(
+    study_run: Any, draws: dict[str, xr.Dataset], outputs: list[tuple[str, str | None]]
+) -> Table:
+    """Quantiles of every output at the last time step, per method; for Monte Carlo and LHS with
+    their 95 % bootstrap intervals (rows ``95 % lower`` and ``95 % upper``)."""
+    levels = list(FINAL_QUANTILES)
+    rows = []
+    for output, wheel in outputs:
+        label = f"{output}[{wheel}]" if wheel else output
+        for name, ds in draws.items():
+            if output not in ds:
+                continue
+            da = ds[output].sel({WHEEL: wheel}) if wheel is not None else ds[output]
+            q = da.quantile(levels, dim="sample").values
+            kind = study_run.methods[name].kind
+            base = {"output": label, "units": str(ds[output].attrs.get("units", "")), "method": name}
+            rows.append({**base, "from": _source(kind, da), **_quantile_cells(q)})
+            try:
+                interval = study_run.methods[name].result.quantile_interval(levels)[output]
+            except UnsupportedQuery:
+                continue
+            interval = _final(interval, wheel)
+            for bound in ("lower", "upper"):
+                cells = _quantile_cells(interval.sel(bound=bound).values)
+                rows.append({**base, "from": f"95 % {bound}", **cells})
+    if not rows:
+        return None, "No scalar outputs to tabulate."
+    return pd.DataFrame(rows), (
+        f"{at_the_end(study_run)}: quantiles of the runs (Monte Carlo, Latin hypercube), with the 95 % "
+        "percentile-bootstrap interval of each (1000 resamples, seeded), or of samples of a PCE's surrogate."
+    )
+
+
+def _source(kind: str, da: xr.DataArray) -> str:
+    n = da.sizes.get("sample", 0)
+    return f"{n} surrogate samples" if kind == "pce" else f"{n} runs"
+
+
+def _quantile_cells(values: Any) -> dict[str, float]:
+    return {f"{q:.0%}": float(v) for q, v in zip(FINAL_QUANTILES, np.asarray(values).ravel(), strict=True)}
 
 
 def orientation_slip_table(study_run: Any) -> Table:
@@ -114,10 +201,18 @@ def orientation_slip_table(study_run: Any) -> Table:
             "units": mean0[key].attrs.get("units", ""),
         }
         for name, run in study_run.methods.items():
+            errors = standard_errors(run.result)
             row[f"{name} mean"] = float(_final(run.result.mean()[key], wheel))
+            if errors is not None:
+                row[f"{name} mean s.e."] = float(_final(errors[0][key], wheel))
             row[f"{name} 2 sigma"] = 2 * float(_final(run.result.std()[key], wheel))
+            if errors is not None:
+                row[f"{name} 2 sigma s.e."] = 2 * float(_final(errors[1][key], wheel))
         rows.append(row)
-    return pd.DataFrame(rows), f"At the last time step; slip of wheel {wheel!r}."
+    note = f"At the last time step; slip of wheel {wheel!r}."
+    if any(standard_errors(run.result) is not None for run in study_run.methods.values()):
+        note += " " + SE_NOTE
+    return pd.DataFrame(rows), note
 
 
 def final_ellipses(run: Any, probabilities: tuple[float, ...]) -> xr.Dataset:
@@ -133,13 +228,24 @@ def has_position(study_run: Any) -> bool:
     )
 
 
+def centre_standard_error(run: Any) -> float:
+    """How far a sampling method's final mean position lies from the true one, rms: the square
+    root of ``(s_x^2 + s_y^2) / n``; NaN for a PCE (no sampling error)."""
+    errors = standard_errors(run.result)
+    if errors is None:
+        return math.nan
+    return math.hypot(float(_final(errors[0]["x"])), float(_final(errors[0]["y"])))
+
+
 def final_position_table(study_run: Any) -> Table:
-    """Final mean position and ellipses of each method, and its distance from the reference method."""
+    """Final mean position and ellipses of each method, its distance from the reference method,
+    and the reference's own sampling uncertainty next to it."""
     if not has_position(study_run):
         return None, "Final-position comparison omitted: the reported outputs lack x and y."
     probabilities = study_run.study.analysis.ellipse_probabilities
     ref = reference_method(study_run) or next(iter(study_run.methods))
     ref_e = final_ellipses(study_run.methods[ref], probabilities)
+    ref_se = centre_standard_error(study_run.methods[ref])
     rows = []
     for name, run in study_run.methods.items():
         e = final_ellipses(run, probabilities)
@@ -152,6 +258,8 @@ def final_position_table(study_run: Any) -> Table:
             "mean x [m]": cx,
             "mean y [m]": cy,
             f"distance to {ref} [m]": math.hypot(dx, dy),
+            f"{ref} mean s.e. [m]": ref_se,
+            "own mean s.e. [m]": centre_standard_error(run),
         }
         for p in probabilities:
             ep = e.sel(probability=p)
@@ -159,7 +267,50 @@ def final_position_table(study_run: Any) -> Table:
             row[f"semi-minor {p:g} [m]"] = float(ep.semi_minor)
             row[f"angle {p:g} [deg]"] = float(ep.angle_deg)
         rows.append(row)
-    return pd.DataFrame(rows), f"Differences are against {ref!r}."
+    note = (
+        f"Differences are against {ref!r}. Mean s.e.: the rms distance of a sampling method's final mean "
+        "position from the true one, sqrt((s_x^2 + s_y^2) / n). A distance to "
+        f"{ref!r} below about 2.5 sqrt(s.e.({ref})^2 + own s.e.^2) (the 95 % radius of a round 2-D normal) "
+        "is within the sampling error. NaN: a PCE, no sampling error."
+    )
+    if math.isnan(ref_se):
+        note = f"Differences are against {ref!r} (a PCE: no sampling error)."
+    return pd.DataFrame(rows), note
+
+
+def ellipse_intervals_table(study_run: Any) -> Table:
+    """95 % bootstrap intervals of the final ellipses of every Monte Carlo and LHS method."""
+    if not has_position(study_run):
+        return None, "No x and y."
+    probabilities = study_run.study.analysis.ellipse_probabilities
+    rows = []
+    for name, run in study_run.methods.items():
+        try:
+            intervals = run.result.ellipse_intervals("x", "y", probabilities)
+        except UnsupportedQuery:
+            continue
+        estimate = final_ellipses(run, probabilities)
+        if TIME in intervals.dims:
+            intervals = intervals.isel({TIME: -1})
+        for p in probabilities:
+            at, est = intervals.sel(probability=p), estimate.sel(probability=p)
+            row: dict[str, Any] = {"method": name, "probability": p}
+            for key, label in (
+                ("semi_major", "semi-major [m]"),
+                ("semi_minor", "semi-minor [m]"),
+                ("angle_deg", "angle [deg]"),
+            ):
+                row[label] = float(est[key])
+                row[f"{label} 95 % lower"] = float(at[key].sel(bound="lower"))
+                row[f"{label} 95 % upper"] = float(at[key].sel(bound="upper"))
+            rows.append(row)
+    if not rows:
+        return None, "No Monte Carlo or Latin hypercube method: no sampling uncertainty to show."
+    return pd.DataFrame(rows), (
+        "Final ellipses of the sampling methods with 95 % percentile-bootstrap intervals (1000 resamples "
+        "of the runs, seeded). For a near-circular ellipse the sample semi-major axis is biased up and "
+        "the semi-minor down, more than these intervals show."
+    )
 
 
 def measured_path(study: Study) -> pd.DataFrame | None:
@@ -282,7 +433,7 @@ def sobol_table(study_run: Any) -> Table:
     if not rows:
         return None, "Sobol indices omitted: no PCE method in the study."
     return pd.DataFrame(rows), (
-        f"At the last time step; NaN for an output that does not vary. Indices of a PCE whose LOO error "
+        f"{at_the_end(study_run)}; NaN for an output that does not vary. Indices of a PCE whose LOO error "
         f"exceeds {LOO_LIMIT:g} are unreliable."
     )
 

@@ -1,0 +1,130 @@
+"""One look for every figure of the report and of ``uqmob compare``: sizes, fonts, colours, files.
+
+Figures are sized for print: :data:`PAGE_WIDTH_IN` is a two-column figure's width (7 in), and
+the fonts (8 pt text, 7 pt ticks, 6.5 pt legends) read at that width, or at a column's width
+(3.5 in) when a two-panel figure is shrunk to one column. Colours are the Okabe-Ito palette,
+which stays distinct for the common colour-vision deficiencies and, with the line styles of
+:data:`LINESTYLES`, in grey-scale print. Every figure is saved as a PNG at :data:`DPI` and as
+a PDF (vector).
+
+Examples
+--------
+>>> with context():
+...     fig = new_figure(PAGE_WIDTH_IN, 2.0)
+...     ax = fig.subplots()
+...     _ = ax.plot([0, 1], [0, 1], color=colour(1))
+>>> colour(1), fig.dpi >= 100
+('#D55E00', True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import matplotlib as mpl
+from cycler import cycler
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from uqmob.store import atomic_write
+
+#: Okabe & Ito's colour-blind-safe palette (blue, vermillion, bluish green, reddish purple,
+#: orange, sky blue, yellow, black): the order keeps the first colours far apart.
+OKABE_ITO = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000")
+#: Line styles cycled with the colours, so curves stay apart in grey-scale print.
+LINESTYLES = ("-", "--", "-.", ":")
+#: Width of a two-column (page-wide) figure, and of one column, in inches.
+PAGE_WIDTH_IN = 7.0
+COLUMN_WIDTH_IN = 3.5
+#: Resolution of the PNG files (dots per inch).
+DPI = 300
+#: The files every figure is written as.
+FORMATS = ("png", "pdf")
+#: Most panels on one page of a figure with one panel per output; more outputs get more pages.
+PANELS_PER_PAGE = 6
+#: Grey of reference lines (a mean path, the runs behind a statistic).
+GREY = "0.35"
+
+RC: dict[str, Any] = {
+    "font.family": "DejaVu Sans",
+    "font.size": 8.0,
+    "axes.titlesize": 8.0,
+    "axes.labelsize": 8.0,
+    "xtick.labelsize": 7.0,
+    "ytick.labelsize": 7.0,
+    "legend.fontsize": 6.5,
+    "legend.framealpha": 0.85,
+    "legend.borderpad": 0.3,
+    "legend.handlelength": 2.2,
+    "figure.titlesize": 9.0,
+    "lines.linewidth": 1.2,
+    "lines.markersize": 3.5,
+    "axes.linewidth": 0.7,
+    "axes.prop_cycle": cycler(color=list(OKABE_ITO)),
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.5,
+    "savefig.dpi": DPI,
+}
+
+
+def colour(i: int) -> str:
+    """The ``i``-th colour of the palette (cycling)."""
+    return OKABE_ITO[i % len(OKABE_ITO)]
+
+
+def linestyle(i: int) -> str:
+    """The ``i``-th line style (cycling)."""
+    return LINESTYLES[i % len(LINESTYLES)]
+
+
+@contextmanager
+def context() -> Iterator[None]:
+    """Draw inside this: matplotlib reads its settings when a figure or artist is made."""
+    with mpl.rc_context(RC):  # type: ignore[arg-type]
+        yield
+
+
+def new_figure(width_in: float, height_in: float) -> Figure:
+    """A figure with constrained layout on an Agg canvas (no pyplot, no display, no global state)."""
+    fig = Figure(figsize=(width_in, height_in), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save(fig: Figure, png: Path) -> Path:
+    """Write ``fig`` as ``png`` (at :data:`DPI`) and as the same name with ``.pdf``; return ``png``."""
+    png.parent.mkdir(parents=True, exist_ok=True)
+    with context():
+        for fmt in FORMATS:
+
+            def draw(tmp: Path, fmt: str = fmt) -> None:
+                fig.savefig(tmp, format=fmt, dpi=DPI, bbox_inches="tight", pad_inches=0.03)
+
+            atomic_write(png.with_suffix(f".{fmt}"), draw)
+    return png
+
+
+def pages(n_items: int, per_page: int = PANELS_PER_PAGE) -> list[range]:
+    """The items of each page: ``n_items`` in pages of at most ``per_page``.
+
+    Examples
+    --------
+    >>> [list(p) for p in pages(8, 6)]
+    [[0, 1, 2, 3, 4, 5], [6, 7]]
+    """
+    return [range(start, min(start + per_page, n_items)) for start in range(0, n_items, per_page)]
+
+
+def page_name(stem: str, page: int) -> str:
+    """File stem of page ``page`` (0-based): ``stem`` for the first, ``stem-2``, ... after it.
+
+    Examples
+    --------
+    >>> page_name("sobol_pce", 0), page_name("sobol_pce", 1)
+    ('sobol_pce', 'sobol_pce-2')
+    """
+    return stem if page == 0 else f"{stem}-{page + 1}"
