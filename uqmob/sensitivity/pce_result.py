@@ -89,6 +89,10 @@ class PCESensitivityResult(PCEResult):
         self._y = y
         self.n_bootstrap = int(self.settings.get("sobol_bootstrap", DEFAULT_PCE_BOOTSTRAP))
 
+    def __repr__(self) -> str:
+        # to a user this is the PCE result (the class only adds queries): print it as one
+        return super().__repr__().replace(type(self).__name__, "PCEResult", 1)
+
     def _indices(self, names: Sequence[str]) -> list[int]:
         problems = [
             unknown_name_message("parameter", n, self.space.names) for n in names if n not in self.space.names
