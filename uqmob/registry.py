@@ -315,6 +315,45 @@ def qualified_name(cls: type) -> str:
     return f"{cls.__module__}:{cls.__qualname__}"
 
 
+def registered_identity(cls: type) -> str:
+    """The code identity of a class registered by :func:`register_backend`, for run-cache keys:
+    its qualified name and a hash of its source (of every class it derives from that is defined
+    outside uqmob; where a class's own source is not kept, as in a notebook or for a class made by
+    :func:`~uqmob.backend.function_backend`, its functions' source and plain class attributes), so
+    that runs of a class edited in a notebook are never reused for the new one.
+
+    Examples
+    --------
+    >>> from uqmob_analytic.ishigami import Ishigami
+    >>> registered_identity(Ishigami).startswith("uqmob_analytic.ishigami:Ishigami source ")
+    True
+    """
+    import hashlib
+
+    texts = []
+    for base in cls.__mro__:
+        if base is object or base.__module__.split(".")[0] == "uqmob":
+            continue
+        try:
+            texts.append(inspect.getsource(base))
+            continue
+        except (OSError, TypeError):  # a notebook keeps its functions' source, not its classes'
+            pass
+        for key, value in sorted(vars(base).items()):
+            function = getattr(value, "__func__", value)
+            spec_function = getattr(value, "function", None)  # a function_backend class's model
+            for code in (function, spec_function):
+                if inspect.isfunction(code):
+                    try:
+                        texts.append(inspect.getsource(code))
+                    except (OSError, TypeError):
+                        texts.append(f"{key}: {code.__qualname__}")
+            if isinstance(value, str | int | float | tuple) and not key.startswith("__"):
+                texts.append(f"{key} = {value!r}")
+    digest = hashlib.sha256("\n".join(texts).encode()).hexdigest()[:16]
+    return f"{qualified_name(cls)} source {digest}"
+
+
 class RegisteredBackend:
     """A backend registered by :func:`register_backend`, as listed (like :class:`BackendEntry`)."""
 
@@ -341,6 +380,8 @@ def backend_distribution(name: str) -> str:
     >>> backend_distribution("ishigami").startswith("uqmob ")
     True
     """
+    if name in _REGISTERED:
+        return f"{qualified_name(_REGISTERED[name])}, registered in Python"
     entry = _discover(GROUP).get(name)
     return entry.distribution if entry is not None else "unknown distribution"
 
@@ -359,6 +400,8 @@ def backend_identity(name: str) -> str:
     """
     from uqmob.identity import distribution_identity, source_hash
 
+    if name in _REGISTERED:
+        return registered_identity(_REGISTERED[name])
     entry = _discover(GROUP).get(name)
     if entry is None:
         return "unknown distribution"

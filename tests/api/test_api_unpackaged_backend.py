@@ -124,3 +124,23 @@ def test_mistakes_in_naming_a_backend_are_clear(clean_registry) -> None:
 @pytest.mark.slow
 def test_a_registered_class_runs_on_dask_workers(clean_registry) -> None:
     check_exact(uqmob.run(study(LinearModel), executor="dask", workers=1))
+
+
+def test_runs_of_an_edited_class_are_not_reused(clean_registry, tmp_path) -> None:
+    out = tmp_path / "out"
+    first = uqmob.run(study(LinearModel), out, report=False)
+    assert first.method_runs["mc"].reused_runs == 0
+    again = uqmob.run(study(LinearModel), out, report=False)  # the same class: every run reused
+    assert again.method_runs["mc"].reused_runs == 40
+
+    class LinearModel3(LinearModel):  # the "same" model, edited: y = a + 3 b
+        name = "api-test-linear"
+
+        def simulate(self, inputs, scenario):
+            out = super().simulate(inputs, scenario)
+            return out.assign(y=out["y"] + inputs["b"].values)
+
+    edited = uqmob.run(study(LinearModel3), out, report=False)
+    assert edited.method_runs["mc"].reused_runs == 0
+    mean = float(edited.statistics("pce")["y"].sel(statistic="mean"))
+    assert mean == pytest.approx(MU_A + 3 * MU_B, abs=1e-12)
