@@ -30,7 +30,8 @@ import numpy as np
 import xarray as xr
 from scipy.stats import qmc
 
-from uqmob.contract import SAMPLE, TIME
+from uqmob.contract import SAMPLE, TIME, is_real_number
+from uqmob.designs import make_design
 from uqmob.errors import UserInputError
 from uqmob.parameters import ParameterSpace
 
@@ -101,6 +102,54 @@ def _d_optimal(psi_now: np.ndarray, psi_pool: np.ndarray, k: int) -> np.ndarray:
     return np.asarray(chosen)
 
 
+def grow_design(
+    space: ParameterSpace,
+    design: xr.Dataset,
+    result: Any,
+    *,
+    seed: int,
+    batch: int,
+    max_runs: int,
+    extension: str = "sobol",
+) -> xr.Dataset | None:
+    """``design`` with up to ``batch`` more points (samples numbered on), or None at ``max_runs``.
+
+    The points depend only on ``seed``, the design's size and (for ``"d-optimal"``) the terms
+    ``result`` (a PCE result) kept, so a search repeated with the same runs makes the same points
+    and a run cache keyed on the points reuses them. ``"sobol"``: points ``n .. n + batch - 1`` of
+    the scrambled Sobol' sequence :func:`uqmob.designs.make_design` draws from ``seed``.
+
+    Examples
+    --------
+    >>> u = {"distribution": "uniform", "lower": 0.0, "upper": 1.0}
+    >>> space = ParameterSpace.from_mapping({"a": u})
+    >>> first = make_design("sobol", space, 4, seed=1)
+    >>> grown = grow_design(space, first, None, seed=1, batch=4, max_runs=6)
+    >>> grown.sizes["sample"], bool((grown["a"] == make_design("sobol", space, 6, seed=1)["a"]).all())
+    (6, True)
+    >>> grow_design(space, grown, None, seed=1, batch=4, max_runs=6) is None
+    True
+    """
+    n = int(design.sizes[SAMPLE])
+    k = min(int(batch), int(max_runs) - n)
+    if k <= 0:
+        return None
+    if extension == "sobol":
+        xi = space.to_standard(make_design("sobol", space, n + k, seed).isel({SAMPLE: slice(n, None)}))
+    elif extension == "d-optimal":
+        engine = qmc.Sobol(space.dimension, scramble=True, rng=np.random.default_rng([seed, n]))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # pool sizes need not be powers of two
+            candidates = space.from_unit_cube(engine.random(POOL_PER_POINT * k).T)
+        basis = result.basis  # the terms the current fit kept
+        picked = _d_optimal(basis.evaluate(space.to_standard(design)), basis.evaluate(candidates), k)
+        xi = candidates[:, picked]
+    else:
+        raise UserInputError(f"extension {extension!r}: must be one of {', '.join(EXTENSIONS)}")
+    added = space.to_dataset(xi).assign_coords({SAMPLE: np.arange(n, n + k)})
+    return xr.concat([design, added], dim=SAMPLE)
+
+
 def adaptive_pce(
     space: ParameterSpace,
     simulate: Callable[[xr.Dataset], xr.Dataset],
@@ -151,9 +200,7 @@ def adaptive_pce(
     problems = []
     if extension not in EXTENSIONS:
         problems.append(f"extension {extension!r}: must be one of {', '.join(EXTENSIONS)}")
-    from uqmob.contract import is_real_number
-
-    if not (is_real_number(target_loo) and target_loo > 0):
+    if not (is_real_number(target_loo) and float(target_loo) > 0):
         problems.append(f"target_loo = {target_loo!r}: must be a number > 0")
     d = space.dimension
     initial = int(initial_runs) if initial_runs is not None else max(10, 2 * (d + 1))
@@ -166,17 +213,7 @@ def adaptive_pce(
         raise UserInputError("adaptive pce: " + "; ".join(problems))
     settings = {k: v for k, v in pce_settings.items() if k not in ("design", "samples")}
     method = make_method("pce", space, **settings, design="sobol")  # the design is grown here
-    rng = np.random.default_rng(seed)
-    sequence = qmc.Sobol(d, scramble=True, rng=rng)
-    pool = qmc.Sobol(d, scramble=True, rng=np.random.default_rng(rng.integers(2**63)))
-
-    def draw(engine: qmc.Sobol, n: int) -> np.ndarray:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # sizes need not be powers of two
-            return space.from_unit_cube(engine.random(n).T)
-
-    xi = draw(sequence, initial)
-    design = space.to_dataset(xi)
+    design = make_design("sobol", space, initial, seed)
     outputs = simulate(design).assign_coords({SAMPLE: design[SAMPLE].values})
     history = AdaptiveHistory()
     while True:
@@ -188,22 +225,15 @@ def adaptive_pce(
         if np.isfinite(loo) and loo <= target_loo:
             history.reached = True
             break
-        n = design.sizes[SAMPLE]
-        k = min(step, max_runs - n)
-        if k <= 0:
+        grown = grow_design(
+            space, design, result, seed=seed, batch=step, max_runs=max_runs, extension=extension
+        )
+        if grown is None:
             break
-        if extension == "sobol":
-            new = draw(sequence, k)
-        else:
-            candidates = draw(pool, POOL_PER_POINT * k)
-            basis = result.basis  # a PCEResult's kept terms
-            new = candidates[:, _d_optimal(basis.evaluate(xi), basis.evaluate(candidates), k)]
-        added = space.to_dataset(new).assign_coords({SAMPLE: np.arange(n, n + k)})
+        added = grown.isel({SAMPLE: slice(design.sizes[SAMPLE], None)})
         new_outputs = simulate(added).assign_coords({SAMPLE: added[SAMPLE].values})
-        xi = np.concatenate([xi, new], axis=1)
-        design = xr.concat([design, added], dim=SAMPLE)
-        outputs = xr.concat([outputs, new_outputs], dim=SAMPLE)
+        design, outputs = grown, xr.concat([outputs, new_outputs], dim=SAMPLE)
     return AdaptiveOutcome(design, outputs, result, history)
 
 
-__all__ = ["EXTENSIONS", "AdaptiveHistory", "AdaptiveOutcome", "adaptive_pce", "worst_loo"]
+__all__ = ["EXTENSIONS", "AdaptiveHistory", "AdaptiveOutcome", "adaptive_pce", "grow_design", "worst_loo"]
