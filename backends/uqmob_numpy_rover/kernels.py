@@ -556,9 +556,14 @@ def _implicit_euler_step_rows(
 # A batch of PARALLEL_MIN_SAMPLES or more samples runs on the thread pool; a smaller one (a single sample
 # at each Bullet step, say) in the calling thread, where waking the pool would cost more than it saves.
 PARALLEL_MIN_SAMPLES = 16
+# Compile time (numba compiles on first use, ~20 s of a fresh clone's first run): the one-thread kernels
+# are plain Python calls of the ``*_rows`` functions, not compiled wrappers, because numba links every
+# callee's code into its caller and compiles it again there. The parallel ones name their parameters
+# (a ``*args`` tuple through a parfor costs ~0.4 s more to compile) and are compiled only for batches
+# that use them. The helpers stay ``inline="always"``: numba does not inline calls between compiled
+# functions itself, and without it the wheel loop ran ~2x slower for ~1 s less compiling.
 
 
-@numba.njit(cache=True)
 def model_states(*args):  # type: ignore[no-untyped-def]
     """The terrain model's inputs of every wheel, in one thread.
 
@@ -568,14 +573,19 @@ def model_states(*args):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(parallel=True, cache=True)
-def model_states_parallel(chunks, *args):  # type: ignore[no-untyped-def]
+def model_states_parallel(
+    chunks, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    creep_speed, out,
+):  # type: ignore[no-untyped-def]  # fmt: skip
     """:func:`model_states` split into ``chunks`` contiguous runs of samples on numba's threads."""
-    n = args[0].shape[0]
+    n = position.shape[0]
     for c in numba.prange(chunks):
-        _model_states_rows(c * n // chunks, (c + 1) * n // chunks, *args)
+        _model_states_rows(
+            c * n // chunks, (c + 1) * n // chunks, position, rotation, velocity, omega, offsets_body,
+            steering, normal, radius, wheel_speed, creep_speed, out,
+        )  # fmt: skip
 
 
-@numba.njit(cache=True)
 def wheel_loads(*args):  # type: ignore[no-untyped-def]
     """Forces, mass matrices and linearisation of every sample, in one thread.
 
@@ -585,14 +595,22 @@ def wheel_loads(*args):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(parallel=True, cache=True)
-def wheel_loads_parallel(chunks, *args):  # type: ignore[no-untyped-def]
+def wheel_loads_parallel(
+    chunks, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    creep_speed, damping, raw, derivatives, mass, inertia_body, spin_inertia, gravity,
+    force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
+):  # type: ignore[no-untyped-def]  # fmt: skip
     """:func:`wheel_loads` split into ``chunks`` contiguous runs of samples on numba's threads."""
-    n = args[0].shape[0]
+    n = position.shape[0]
     for c in numba.prange(chunks):
-        _wheel_loads_rows(c * n // chunks, (c + 1) * n // chunks, *args)
+        _wheel_loads_rows(
+            c * n // chunks, (c + 1) * n // chunks, position, rotation, velocity, omega, offsets_body,
+            steering, normal, radius, wheel_speed, creep_speed, damping, raw, derivatives, mass,
+            inertia_body, spin_inertia, gravity, force, mass_matrix, damping_jacobian, stiffness,
+            wheel_forces, slip_ratio, slip_angle, sinkage,
+        )  # fmt: skip
 
 
-@numba.njit(cache=True)
 def implicit_euler_step(*args):  # type: ignore[no-untyped-def]
     """One implicit Euler step of every sample, in one thread.
 
@@ -602,11 +620,18 @@ def implicit_euler_step(*args):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(parallel=True, cache=True)
-def implicit_euler_step_parallel(chunks, *args):  # type: ignore[no-untyped-def]
+def implicit_euler_step_parallel(
+    chunks, position, rotation, velocity, omega, wheel_angle, force, mass_matrix, damping_jacobian,
+    stiffness, wheel_speed, dt, alive, normal, max_speed, max_angular_speed, max_tilt_deg, codes,
+):  # type: ignore[no-untyped-def]  # fmt: skip
     """:func:`implicit_euler_step` split into ``chunks`` contiguous runs of samples on numba's threads."""
-    n = args[0].shape[0]
+    n = position.shape[0]
     for c in numba.prange(chunks):
-        _implicit_euler_step_rows(c * n // chunks, (c + 1) * n // chunks, *args)
+        _implicit_euler_step_rows(
+            c * n // chunks, (c + 1) * n // chunks, position, rotation, velocity, omega, wheel_angle,
+            force, mass_matrix, damping_jacobian, stiffness, wheel_speed, dt, alive, normal, max_speed,
+            max_angular_speed, max_tilt_deg, codes,
+        )  # fmt: skip
 
 
 # -- the no-Jacobian contact path for a few wheels (bullet-rover) -------------------------------------

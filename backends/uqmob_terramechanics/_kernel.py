@@ -203,7 +203,8 @@ def forces_serial(state, params, nodes, weights, out):
 def forces_parallel(state, params, nodes, weights, out):
     """All wheel states, split over numba's threads."""
     for k in numba.prange(state.shape[1]):
-        wheel_forces(state, params, nodes, weights, out, k)
+        # prange's index is unsigned: cast it so that wheel_forces is forces_serial's compiled one
+        wheel_forces(state, params, nodes, weights, out, np.int64(k))
 
 
 def symmetric_gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:

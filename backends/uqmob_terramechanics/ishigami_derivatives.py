@@ -287,7 +287,10 @@ def forces_and_derivatives_parallel(
 ):  # type: ignore[no-untyped-def]
     """:func:`forces_and_derivatives` with the states split over numba's threads."""
     for q in numba.prange(sinkage.shape[0]):
-        _one_state(q, sinkage, slip_ratio, slip_angle, soil, sample_of, params, nodes, weights, out, d_out)
+        # prange's index is unsigned: cast it so that _one_state is the serial kernel's compiled one
+        _one_state(
+            np.int64(q), sinkage, slip_ratio, slip_angle, soil, sample_of, params, nodes, weights, out, d_out
+        )
 
 
 def prepare_force_derivatives(
