@@ -325,8 +325,31 @@ def _figure(table: dict, cases: list[Case], names: list[str]) -> None:
 
 
 READING = """
-**Reading** (written for the run above; re-read it when the numbers change): see the peer-benchmark
-section of `docs/uq.md` for what each contender is. Where a peer wins, the table says so.
+**Reading** (of the run above: one design per budget, so single numbers are noisy; re-read it when the
+numbers change).
+
+- *Smooth functions, PCE.* On Ishigami uqmob's LARS and OpenTURNS' LARS agree to the digit at 100 runs
+  (the same algorithm on the same design); at 50 runs uqmob's degree search gives a total-index error of
+  0.04 against OpenTURNS' 0.25 at its fixed degree 10, and at 200-400 runs 3e-6 against 1e-4. On the
+  borehole **OpenTURNS wins at 100 runs** (mean error 3e-5 against 8e-4, S_T about equal) and uqmob's
+  LARS at 400 (S_T 1e-4 against 2e-4). Least squares (OLS) needs 400 runs on Ishigami to reach 1e-3.
+- *Kinks (Sobol' g).* No polynomial does well: uqmob's LARS has the smallest S_T error at 50, 100 and
+  400 runs (0.04, 0.008, 0.005), uqmob's kriging at 200 (0.01) and the best mean and std from 100 runs
+  on; OpenTURNS' chaos at degree 3 stays at S_T 0.05-0.08 but has the best mean at 100 runs.
+- *Kriging.* uqmob's (scikit-learn) kriging has the smaller S_T error in 10 of 12 cases and ties one;
+  **OpenTURNS' wins on the g function at 50 runs** (0.07 against 0.19) and is faster up to 100 runs.
+  Part of OpenTURNS' S_T error (a floor near 0.02) is its Saltelli estimate on the metamodel with
+  N = 2048 plain Monte Carlo points, where uqmob uses scrambled Sobol' points. From 200 runs on
+  OpenTURNS' Gaussian-process fit took 2-50 s here, uqmob's 0.6-7 s.
+- *Sampling estimators.* At 400 runs or fewer, sampling-based total indices are off by 0.03-0.4
+  (uqmob) and 0.07-0.9 (SALib): a check for studies of tens of thousands of runs, not a substitute for
+  a surrogate. uqmob's and SALib's are each better in 6 of the 12 cases (SALib rounds the base size
+  down to a power of two, so it used fewer runs at some budgets).
+- *Speed.* uqmob's LARS time includes its degree search (several fits), 0.5-1.6 s at 400 runs,
+  against OpenTURNS' single fixed degree at 1.8-3.0 s. Kriging on 200 runs x 10 outputs (8 inputs):
+  3.0 s of CPU, within the 5 s target; 11 s of wall time on this machine at load 9 on 2 cores.
+- *Not covered:* a rover output (each budget would take minutes of numpy-rover runs); several seeds per
+  budget (the sparse-PCE area does three).
 """
 
 
