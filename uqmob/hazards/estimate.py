@@ -207,71 +207,127 @@ class CheckOutcome:
     details: dict[str, dict[str, Any]]
 
 
+#: Rounds of the surrogate check: each doubles the reruns of a hazard whose band is too narrow.
+CHECK_ROUNDS = 4
+
+
 def surrogate_check(
-    specs: Sequence[HazardSpec], sample: SurrogateSample, surrogate: PathSurrogate, simulate: Simulate
+    specs: Sequence[HazardSpec],
+    sample: SurrogateSample,
+    surrogate: PathSurrogate,
+    simulate: Simulate,
+    rounds: int = CHECK_ROUNDS,
 ) -> CheckOutcome | None:
     """Rerun the true model at the samples nearest each hazard's boundary; correct the counts.
 
-    For each hazard the ``check_runs`` samples with the smallest ``|margin|`` are chosen; the
-    union is simulated once, and every hazard's verdict on every rerun sample (and "any") is taken
-    from the true path instead of the surrogate's. A rerun the backend marks failed keeps the
+    For each hazard the ``check_runs`` samples with the smallest ``|margin|`` are chosen and the
+    union is simulated; every hazard's verdict on every rerun sample (and "any") is then taken from
+    the true path instead of the surrogate's. A rerun the backend marks failed keeps the
     surrogate's verdict and is counted in ``failed_reruns``.
 
-    Per hazard, ``details`` says how many reruns changed sides, the band the reruns covered
-    (``band``: the largest ``|margin|`` among its chosen samples) and the largest surrogate error
-    seen on them (``max_error``: ``|margin_true - margin_surrogate|``): when the error stays below
-    the band, every sample the surrogate may have misjudged was rerun (Li & Xiu's condition).
+    Li & Xiu's hybrid estimator is exact when every sample whose surrogate margin is within the
+    surrogate's error of the boundary is rerun. So per hazard the check compares the band it
+    reran (``band``: the largest ``|margin|`` among its chosen samples) with the largest error it
+    saw there (``max_error``: ``|margin_true - margin_surrogate|``); while the error is not below
+    the band, the hazard's reruns are doubled (at most ``rounds - 1`` times, only new samples are
+    run). ``band_covers_error`` says whether that was reached; ``changed_sides`` counts the
+    reruns whose verdict at the end differs from the surrogate's.
     """
-    chosen: dict[str, np.ndarray] = {}
-    for spec in specs:
-        name = spec.hazard.name
-        if spec.check_runs > 0 and name in sample.margin:
-            k = min(spec.check_runs, sample.n)
-            chosen[name] = np.argpartition(np.abs(sample.margin[name]), k - 1)[:k]
-    if not chosen:
-        return None
-    index = np.unique(np.concatenate(list(chosen.values())))
     hazards = [s.hazard for s in specs if s.hazard.uses_outputs]
-    inputs = surrogate.space.to_dataset(sample.xi[:, index])
-    outputs = simulate(inputs)
-    if SAMPLE in outputs.coords and SAMPLE in inputs.coords:
-        outputs = outputs.sel({SAMPLE: inputs[SAMPLE].values})
+    budget = {
+        s.hazard.name: min(s.check_runs, sample.n)
+        for s in specs
+        if s.check_runs > 0 and s.hazard.name in sample.margin
+    }
+    if not budget:
+        return None
     names = outputs_needed(hazards)
-    ok = _ok_runs(outputs, names)
-    true_values, true_time = path_arrays(outputs.isel({SAMPLE: np.flatnonzero(ok)}), names)
-    if len(true_time) != len(sample.time) or not np.allclose(true_time, sample.time):
-        raise SimulationError(
-            f"surrogate check: the reruns' time grid ({len(true_time)} steps) differs from the fitted runs' "
-            f"({len(sample.time)} steps)"
-        )
-    true = judge(hazards, true_values, true_time)
-    surrogate_verdicts = judge(hazards, surrogate.evaluate(sample.xi[:, index[ok]]), sample.time)
+    n_time = len(sample.time)
+    order = {name: np.argsort(np.abs(sample.margin[name]), kind="stable") for name in budget}
+    done = np.zeros(0, dtype=np.int64)
+    done_ok = np.zeros(0, dtype=bool)
+    true_first = {h.name: np.zeros(0, dtype=np.int64) for h in hazards}
+    true_margin = {h.name: np.zeros(0) for h in hazards}
+    covered: dict[str, bool] = {}
+    chosen: dict[str, np.ndarray] = {}
+    for round_ in range(max(1, rounds)):
+        chosen = {name: order[name][:k] for name, k in budget.items()}
+        new = np.setdiff1d(np.unique(np.concatenate(list(chosen.values()))), done)
+        if new.size:
+            ok, first, margin = _rerun(hazards, names, sample, surrogate, simulate, new)
+            done, done_ok = np.concatenate([done, new]), np.concatenate([done_ok, ok])
+            for name in true_first:
+                true_first[name] = np.concatenate([true_first[name], first[name]])
+                true_margin[name] = np.concatenate([true_margin[name], margin[name]])
+        surrogate_margin = {name: sample.margin[name][done] for name in true_margin}
+        for name in budget:
+            mine = np.isin(done, chosen[name]) & done_ok
+            error = np.abs(true_margin[name][mine] - surrogate_margin[name][mine])
+            band = float(np.max(np.abs(sample.margin[name][chosen[name]])))
+            covered[name] = bool(error.size) and float(error.max()) < band
+        if all(covered.values()) or round_ == rounds - 1:
+            break
+        budget = {name: k if covered[name] else min(2 * k, sample.n) for name, k in budget.items()}
+    good = done[done_ok]
+    surrogate_verdicts = judge(hazards, surrogate.evaluate(sample.xi[:, good]), sample.time)
+    true_ok = {name: f[done_ok] for name, f in true_first.items()}
     counts = {name: c.copy() for name, c in sample.counts.items()}
     details: dict[str, dict[str, Any]] = {}
     for name in counts:
         if name == ANY:
-            s_passage, t_passage = surrogate_verdicts.any_passage(), true.any_passage()
+            s_first, t_first = surrogate_verdicts.any_first(), np.minimum.reduce(list(true_ok.values()))
         else:
-            s_passage, t_passage = surrogate_verdicts.passage[name], true.passage[name]
-        if s_passage is None or t_passage is None:
+            s_first, t_first = surrogate_verdicts.first[name], true_ok[name]
+        if s_first is None:
             continue
-        counts[name] += t_passage.sum(axis=0) - s_passage.sum(axis=0)
-        changed = int(np.count_nonzero(s_passage[:, -1] != t_passage[:, -1]))
-        entry: dict[str, Any] = {"reruns": int(ok.sum()), "changed_sides": changed}
+        counts[name] += passage_counts(t_first, n_time) - passage_counts(s_first, n_time)
+        flipped = (s_first < n_time) != (t_first < n_time)
+        entry: dict[str, Any] = {"reruns": int(good.size), "changed_sides": int(np.count_nonzero(flipped))}
         if name in chosen:
-            mine = np.isin(index[ok], chosen[name])
-            error = np.abs(true.margin[name] - surrogate_verdicts.margin[name])[mine]
+            mine = np.isin(good, chosen[name])
+            error = np.abs(true_margin[name][done_ok] - surrogate_verdicts.margin[name])[mine]
             error = error[np.isfinite(error)]
-            band = float(np.max(np.abs(sample.margin[name][chosen[name]])))
             entry.update(
                 reruns=int(mine.sum()),
-                changed_sides=int(np.count_nonzero(s_passage[mine, -1] != t_passage[mine, -1])),
-                band=band,
+                changed_sides=int(np.count_nonzero(flipped[mine])),
+                band=float(np.max(np.abs(sample.margin[name][chosen[name]]))),
                 max_error=float(error.max()) if error.size else None,
-                band_covers_error=bool(error.size and error.max() < band),
+                band_covers_error=covered[name],
             )
         details[name] = entry
-    return CheckOutcome(counts, int(index.size), int((~ok).sum()), details)
+    return CheckOutcome(counts, int(done.size), int((~done_ok).sum()), details)
+
+
+def _rerun(
+    hazards: Sequence[Hazard],
+    names: Sequence[str],
+    sample: SurrogateSample,
+    surrogate: PathSurrogate,
+    simulate: Simulate,
+    index: np.ndarray,
+) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The true model at the surrogate samples ``index``: which ran, and each hazard's verdict
+    (``n_time`` and NaN where a run failed)."""
+    inputs = surrogate.space.to_dataset(sample.xi[:, index])
+    outputs = simulate(inputs)
+    if SAMPLE in outputs.coords and SAMPLE in inputs.coords:
+        outputs = outputs.sel({SAMPLE: inputs[SAMPLE].values})
+    ok = _ok_runs(outputs, names)
+    n_time = len(sample.time)
+    first = {h.name: np.full(index.size, n_time, dtype=np.int64) for h in hazards}
+    margin = {h.name: np.full(index.size, np.nan) for h in hazards}
+    if ok.any():
+        values, time = path_arrays(outputs.isel({SAMPLE: np.flatnonzero(ok)}), names)
+        if len(time) != n_time or not np.allclose(time, sample.time):
+            raise SimulationError(
+                f"surrogate check: the reruns' time grid ({len(time)} steps) differs from the fitted "
+                f"runs' ({n_time} steps)"
+            )
+        verdicts = judge(hazards, values, time)
+        for name in first:
+            first[name][ok] = verdicts.first[name]
+            margin[name][ok] = verdicts.margin[name]
+    return ok, first, margin
 
 
 def _limit_state_u(hazard: Hazard, surrogate: PathSurrogate) -> Callable[[np.ndarray], np.ndarray]:
@@ -337,9 +393,14 @@ def _pce(
                 n_design,
                 ss.evaluations,
                 cov=ss.cov,
-                details={"levels": len(ss.thresholds), "converged": ss.converged},
+                details={
+                    "levels": len(ss.thresholds),
+                    "converged": ss.converged,
+                    **({} if ss.converged else {"below": float(0.1 ** len(ss.thresholds))}),
+                },
             )
-            report.add(hazard.name, estimate, choose=p_sampled < RARE)
+            # one that ran out of levels is a bound, not an estimate: it never replaces the sampled one
+            report.add(hazard.name, estimate, choose=p_sampled < RARE and ss.converged)
         if run_form:
             report.add(hazard.name, _form_estimate(hazard, g, sample, surrogate, n_design))
     if any(isinstance(h, Failed) for h in hazards):
@@ -421,15 +482,24 @@ def _design_failures(
                     details={"events": n_failed, "samples": n_design},
                 ),
             )
-    if ANY in report.estimates:
-        # P(any) = P(failed) + P(ok) P(any output hazard), the surrogate standing for the runs that succeed
+    if ANY in report.estimates and n_failed:
+        # P(any) = P(failed) + P(ok) P(any output hazard), the surrogate standing for the runs that
+        # succeed; the interval is the sampled one's, so it leaves out the failed fraction's own error
         best = report.best(ANY)
+
+        def combine(p: Any) -> Any:
+            return p_fail + (1 - p_fail) * p
+
+        low_high = best.interval_95
+        combined_interval = None if low_high is None else (combine(low_high[0]), combine(low_high[1]))
         combined = Estimate(
             best.estimator + " and design-run failures",
-            p_fail + (1 - p_fail) * best.probability,
+            combine(best.probability),
             best.model_runs,
             best.surrogate_evaluations,
-            over_time=None if best.over_time is None else p_fail + (1 - p_fail) * best.over_time,
+            interval_95=combined_interval,
+            over_time=None if best.over_time is None else combine(best.over_time),
+            interval_over_time=None if best.interval_over_time is None else combine(best.interval_over_time),
             details={"failed_fraction": p_fail},
         )
         report.add(ANY, combined, choose=True)
