@@ -64,6 +64,7 @@ def _coefficients(path):
     return statistics
 
 
+@pytest.mark.slow  # a whole study with its report (figures)
 def test_fit_on_the_stored_runs_gives_the_runs_coefficients(stored, capsys):
     out = stored / "fitted"
     code = main(

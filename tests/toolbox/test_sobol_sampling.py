@@ -117,6 +117,7 @@ outputs = ["y"]
 """
 
 
+@pytest.mark.slow  # a whole study with its report (figures)
 def test_summary_json_and_report_have_sobol_intervals_and_interactions(tmp_path):
     run_study(parse_study(STUDY), tmp_path, report=True)
     summary = json.loads((tmp_path / "summary.json").read_text())
