@@ -80,7 +80,8 @@ from uqmob.study import Study, parse_study
 from uqmob.study.analysis_outputs import BOOKKEEPING, analysis_output_problems
 from uqmob.summary import SUMMARY
 
-MIN_BATCH = 32
+#: Batches per method, by default (see :func:`default_batch_size`); at most MAX_BATCH runs each.
+BATCHES_PER_METHOD = 8
 MAX_BATCH = 64
 
 
@@ -256,27 +257,33 @@ def failure_warnings(methods: Iterable[Any]) -> list[str]:
 
 
 def default_batch_size(n_runs: int, preferred: int | None = None) -> int:
-    """About 8 batches per method, but at least :data:`MIN_BATCH` and at most :data:`MAX_BATCH` runs;
-    or, for a backend that declares a ``preferred_batch_size``, batches of at most that many runs,
-    as equal as possible.
+    """About :data:`BATCHES_PER_METHOD` batches per method of at most :data:`MAX_BATCH` runs; or,
+    for a backend that declares a ``preferred_batch_size``, batches of at most that many runs; in
+    both cases as equal as possible.
 
-    A vectorised backend (the numpy rover advances all samples of a batch in one array step)
-    costs about the same per batch whatever its size, so batches are made large; 8 of them
-    still give a progress bar, parallel work and fine-grained resumption. The size depends only
-    on the number of runs, never on the executor or the number of workers, so batches -- and so
-    results, even of a backend whose batched arithmetic differs from one-by-one in the last
-    bit -- are the same however the study is run.
+    Eight batches give every worker of a small pool work (a 12-run PCE on a one-sample-at-a-time
+    backend is 6 batches of 2, not one batch on one worker while the others wait), a progress bar
+    and fine-grained resumption; a vectorised backend (the numpy rover advances all samples of a
+    batch in one array step) asks for its large batches with ``preferred_batch_size``, and a
+    one-at-a-time backend that starts up cheaply with ``preferred_batch_size = 1``. The size
+    depends only on the number of runs, never on the executor or the number of workers, so
+    batches -- and so results, even of a backend whose batched arithmetic differs from
+    one-by-one in the last bit -- are the same however the study is run.
 
     Examples
     --------
-    >>> [default_batch_size(n) for n in (12, 100, 500, 2000)]
-    [12, 32, 63, 64]
+    >>> [default_batch_size(n) for n in (1, 12, 100, 500, 2000)]
+    [1, 2, 13, 63, 63]
     >>> [default_batch_size(n, preferred=256) for n in (12, 100, 500, 2000)]
     [12, 100, 250, 250]
+    >>> default_batch_size(12, preferred=1)
+    1
     """
-    if preferred is not None and preferred >= 1:
-        return max(1, math.ceil(n_runs / math.ceil(n_runs / preferred)))
-    return max(1, min(n_runs, max(MIN_BATCH, min(MAX_BATCH, math.ceil(n_runs / 8)))))
+    prefers = preferred is not None and preferred >= 1
+    limit = preferred if prefers and preferred is not None else MAX_BATCH
+    fewest = 1 if prefers else min(BATCHES_PER_METHOD, n_runs)
+    batches = max(math.ceil(n_runs / limit), fewest, 1)
+    return max(1, math.ceil(n_runs / batches))
 
 
 def preferred_batch_size(backend: Any) -> int | None:

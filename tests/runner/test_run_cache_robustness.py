@@ -125,7 +125,10 @@ def test_equivalent_scenarios_share_runs(tmp_path_factory, scenario):
     # whichever variant runs first computes; every later one reuses all 8 runs
     reused = run.methods["mc"].reused_runs
     assert reused in (0, 8)
-    assert len(list((out / "runs").glob("*.nc"))) == 1
+    from uqmob.runner import default_batch_size
+
+    # only the first variant's batches exist: the later ones wrote nothing
+    assert len(list((out / "runs").glob("*.nc"))) == -(-8 // default_batch_size(8))
 
 
 def test_backend_options_are_keyed_with_their_defaults(plugins, tmp_path):
