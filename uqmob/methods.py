@@ -77,7 +77,7 @@ def _is_int(value: Any, low: int) -> bool:
 
 
 def _is_q_norm(value: Any) -> bool:
-    return bool(is_real_number(value) and 0 < value <= 1)
+    return bool(is_real_number(value) and 0 < float(value) <= 1)
 
 
 _SAMPLES = Setting(None, lambda v: _is_int(v, 2), "an integer >= 2", required=True)
