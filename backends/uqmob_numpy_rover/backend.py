@@ -7,13 +7,14 @@ Every sample of a batch advances in the same array operations (sample x wheel x 
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 import xarray as xr
 
-from uqmob.contract import SAMPLE
+from uqmob.contract import SAMPLE, is_real_number
 from uqmob.errors import UserInputError, did_you_mean
 from uqmob_numpy_rover.kernels import PARALLEL_MIN_SAMPLES
 from uqmob_numpy_rover.outputs import trajectory_dataset
@@ -117,7 +118,7 @@ class NumpyRover(RoverBackend):
                     f"{self.name} option {option} = {value!r}: unknown {option}"
                     f"{did_you_mean(str(value), allowed)}; allowed: {', '.join(allowed)}"
                 )
-        integer = isinstance(jacobian_interval, int) and not isinstance(jacobian_interval, bool)
+        integer = isinstance(jacobian_interval, numbers.Integral) and is_real_number(jacobian_interval)
         if not (integer and jacobian_interval >= 1):
             raise UserInputError(
                 f"{self.name} option jacobian_interval = {jacobian_interval!r}: must be an integer >= 1"

@@ -16,12 +16,14 @@ solve are flagged, never NaN:
 from __future__ import annotations
 
 import copy
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import elementwise
 
+from uqmob.contract import is_real_number
 from uqmob.errors import UserInputError
 from uqmob_terramechanics.ishigami_model import IshigamiWheelModel
 from uqmob_terramechanics.protocol import Array, TerrainModel, WheelForces, WheelState
@@ -94,9 +96,9 @@ def sinkage_for_load(
     """
     model = model if model is not None else IshigamiWheelModel()
     w = _checked_load(load)
-    if not (isinstance(maxiter, int) and not isinstance(maxiter, bool) and maxiter >= 1):
+    if not (isinstance(maxiter, numbers.Integral) and is_real_number(maxiter) and maxiter >= 1):
         raise UserInputError(f"maxiter = {maxiter!r}: must be an integer >= 1")
-    if not (isinstance(rtol, float | int) and 0.0 < rtol < 1.0):
+    if not (is_real_number(rtol) and 0.0 < float(rtol) < 1.0):
         raise UserInputError(f"rtol = {rtol!r}: must be a number in (0, 1)")
     h_max = float(wheel.radius if max_sinkage is None else max_sinkage)
     if not (np.isfinite(h_max) and h_max > 0.0):

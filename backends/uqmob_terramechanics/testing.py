@@ -1,25 +1,32 @@
 """Conformance checks every terrain model must pass; third parties run them on their own models.
 
-Each check is a small named function; :func:`check_terrain_model` runs them all and raises
-:class:`uqmob.errors.ConformanceError` naming the first that fails. The project's tests run them
-over every model registered under ``uqmob.terrain_models``.
+Each check is a small named function; :func:`check_terrain_model` runs them all on every preset
+soil (or the soils given) and raises :class:`uqmob.errors.ConformanceError` listing every check
+that fails, on which soil and why; when all pass it returns a :class:`ConformanceReport` saying
+what was checked. The project's tests run them over every model registered under
+``uqmob.terrain_models``.
+
+Among them, :func:`check_no_net_work`: the soil may only take energy from a wheel, apart from its
+vertical spring (see its docstring and docs/terramechanics.md).
 
 Examples
 --------
 >>> from uqmob_terramechanics.bekker_wong import BekkerWongWheelModel
 >>> check_terrain_model(BekkerWongWheelModel())
+ConformanceReport(model='BekkerWongWheelModel', checks=11, soils=('lunar-simulant', 'toyoura-sand'))
 """
 
 from __future__ import annotations
 
 import pickle
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from uqmob.errors import ConformanceError
 from uqmob_terramechanics.protocol import DifferentiableTerrainModel, TerrainModel, WheelForces, WheelState
-from uqmob_terramechanics.soil import Soil, get_soil
+from uqmob_terramechanics.soil import SOIL_PRESETS, Soil, get_soil
 from uqmob_terramechanics.wheel import PAPER_WHEEL, Wheel
 
 Check = Callable[[TerrainModel, Soil, Wheel], None]
@@ -174,6 +181,60 @@ def check_exact_derivatives(model: TerrainModel, soil: Soil, wheel: Wheel) -> No
             )
 
 
+def work_grid() -> tuple[WheelState, np.ndarray, np.ndarray, np.ndarray]:
+    """The states of :func:`check_no_net_work` and a motion that has each: ``(state, vx, vy, rim)``.
+
+    Sinkage 1 um to 45 mm; slip ratio -1 to 1 (finer near 0, where traction builds up); slip
+    angle -60 to 60 deg. The rim speed ``r w`` and the travel ``vx`` follow from the slip ratio
+    (eq. 18: driving ``s = 1 - vx/(r w)``, braking ``s = r w/vx - 1``, scaled so the larger is
+    1 m/s) and the lateral speed from the slip angle (``vy = |vx| tan(beta)``).
+
+    Examples
+    --------
+    >>> state, vx, vy, rim = work_grid()
+    >>> state.shape == vx.shape == rim.shape, float(rim.max()), float(vx.max())
+    (True, 1.0, 1.0)
+    """
+    h = np.array([1e-6, 2e-5, 2e-4, 1e-3, 3e-3, 5e-3, 1e-2, 2e-2, 3e-2, 4.5e-2])[:, None, None]
+    fine = np.linspace(-0.05, 0.05, 21)
+    s = np.unique(np.concatenate([np.linspace(-1.0, 1.0, 41), fine, [-1e-4, 1e-4]]))[None, :, None]
+    beta = np.deg2rad([-60.0, -30.0, -10.0, -2.0, 0.0, 2.0, 10.0, 30.0, 60.0])[None, None, :]
+    h, s, beta = np.broadcast_arrays(h, s, beta)
+    rim = np.where(s >= 0.0, 1.0, 1.0 + s)
+    vx = np.where(s >= 0.0, 1.0 - s, 1.0)
+    vy = np.abs(vx) * np.tan(beta)
+    return WheelState(h, s, beta), vx, vy, rim
+
+
+def check_no_net_work(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
+    """The soil does no net work on a wheel moving with any state of :func:`work_grid`.
+
+    The power of the soil's forces on a wheel whose centre moves at ``(vx, vy)`` in the wheel frame
+    while its rim turns at ``r w`` is ``fx vx + fy vy - (torque / r) r w`` (the normal force's
+    ``fz vz`` is the vertical spring's, zero here: the sinkage is held). A soil can only
+    dissipate: this must not be positive beyond round-off (1e-9 of the sum of the three terms'
+    sizes). A model that does work makes a rover gain energy from nothing, which the rovers'
+    energy audit then reports run by run.
+    """
+    state, vx, vy, rim = work_grid()
+    f = _forces(model, state, soil, wheel)
+    terms = (f.fx * vx, f.fy * vy, -f.torque / wheel.radius * rim)
+    power = terms[0] + terms[1] + terms[2]
+    size = np.abs(terms[0]) + np.abs(terms[1]) + np.abs(terms[2])
+    bad = power > 1e-9 * size + 1e-300
+    if bad.any():
+        worst = np.unravel_index(
+            int(np.argmax(np.where(bad, power / np.maximum(size, 1e-300), -np.inf))), bad.shape
+        )
+        raise ConformanceError(
+            f"the soil does work on the wheel at {int(bad.sum())} of {bad.size} states; e.g. at sinkage "
+            f"{state.sinkage[worst]:.3g} m, slip ratio {state.slip_ratio[worst]:.3g}, slip angle "
+            f"{np.rad2deg(state.slip_angle[worst]):.3g} deg it puts in {power[worst]:.3g} W at 1 m/s "
+            f"(fx = {f.fx[worst]:.3g} N, fy = {f.fy[worst]:.3g} N, torque = {f.torque[worst]:.3g} N m): "
+            "traction or side force in the direction of slip?"
+        )
+
+
 CHECKS: tuple[Check, ...] = (
     check_is_terrain_model,
     check_shapes_broadcast,
@@ -181,6 +242,7 @@ CHECKS: tuple[Check, ...] = (
     check_no_contact_no_force,
     check_normal_force_supports,
     check_side_force_resists_slip,
+    check_no_net_work,
     check_batch_equals_one_by_one,
     check_inputs_not_mutated,
     check_picklable,
@@ -188,13 +250,62 @@ CHECKS: tuple[Check, ...] = (
 )
 
 
+@dataclass(frozen=True)
+class ConformanceReport:
+    """What :func:`check_terrain_model` checked and passed: the model, how many checks, which soils."""
+
+    model: str
+    checks: int
+    soils: tuple[str, ...]
+
+    def __str__(self) -> str:
+        return f"{self.model}: all {self.checks} conformance checks passed on {', '.join(self.soils)}"
+
+
 def check_terrain_model(
-    model: TerrainModel, soil: Soil | str = "lunar-simulant", wheel: Wheel = PAPER_WHEEL
-) -> None:
-    """Run every check in :data:`CHECKS`; raise ConformanceError naming the first failure."""
-    soil = get_soil(soil)
-    for check in CHECKS:
-        try:
-            check(model, soil, wheel)
-        except ConformanceError as exc:
-            raise ConformanceError(f"{type(model).__name__}: {check.__name__}: {exc}") from exc
+    model: TerrainModel, soil: Soil | str | Sequence[Soil | str] | None = None, wheel: Wheel = PAPER_WHEEL
+) -> ConformanceReport:
+    """Run every check in :data:`CHECKS` on every soil; raise ConformanceError listing each failure.
+
+    Parameters
+    ----------
+    model : TerrainModel
+    soil : soil, preset name, or a sequence of them, optional
+        Default: every preset soil (:data:`~uqmob_terramechanics.soil.SOIL_PRESETS`).
+    wheel : Wheel
+
+    Returns
+    -------
+    ConformanceReport
+        When every check passed on every soil (print it to see what was checked).
+
+    Raises
+    ------
+    ConformanceError
+        Naming every failing check with its soil and reason, one per line.
+
+    Examples
+    --------
+    >>> from uqmob_terramechanics.bekker_wong import BekkerWongWheelModel
+    >>> print(check_terrain_model(BekkerWongWheelModel(), "toyoura-sand"))
+    BekkerWongWheelModel: all 11 conformance checks passed on toyoura-sand
+    """
+    if soil is None:
+        soils = [get_soil(name) for name in SOIL_PRESETS]
+    elif isinstance(soil, str | Soil):
+        soils = [get_soil(soil)]
+    else:
+        soils = [get_soil(one) for one in soil]
+    name = type(model).__name__
+    failures = []
+    for one in soils:
+        for check in CHECKS:
+            try:
+                check(model, one, wheel)
+            except ConformanceError as exc:
+                failures.append(f"{name}: {check.__name__} on {one.name}: {exc}")
+                if check is check_is_terrain_model:
+                    raise ConformanceError(failures[-1]) from exc  # nothing else can run
+    if failures:
+        raise ConformanceError("\n".join(failures))
+    return ConformanceReport(name, len(CHECKS), tuple(one.name for one in soils))

@@ -9,13 +9,32 @@ from uqmob.errors import ConformanceError
 from uqmob_terramechanics.ishigami_model import IshigamiWheelModel
 from uqmob_terramechanics.protocol import WheelForces
 from uqmob_terramechanics.registry import list_terrain_models, load_terrain_model
+from uqmob_terramechanics.soil import SOIL_PRESETS
 from uqmob_terramechanics.testing import CHECKS, check_terrain_model
 
 
 @pytest.mark.parametrize("name", sorted(list_terrain_models()))
 @pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
 def test_registered_models_conform(name, soil):
-    check_terrain_model(load_terrain_model(name), soil)
+    report = check_terrain_model(load_terrain_model(name), soil)
+    assert report.soils == (soil,) and report.checks == len(CHECKS)
+
+
+def test_every_preset_soil_is_checked_by_default_and_every_failure_is_listed():
+    report = check_terrain_model(load_terrain_model("bekker-wong"))
+    assert report.soils == tuple(SOIL_PRESETS) and len(report.soils) >= 2
+    assert str(
+        report
+    ) == f"BekkerWongWheelModel: all {len(CHECKS)} conformance checks passed on " + ", ".join(SOIL_PRESETS)
+    with pytest.raises(ConformanceError) as caught:
+        check_terrain_model(LeaksForceWithoutContact())
+    lines = str(caught.value).splitlines()
+    # one line per soil, each naming the model, the check and the soil
+    assert lines == [
+        f"LeaksForceWithoutContact: check_no_contact_no_force on {soil}: non-zero force at zero or "
+        "negative sinkage"
+        for soil in SOIL_PRESETS
+    ]
 
 
 @pytest.mark.parametrize(
@@ -72,14 +91,17 @@ class OtherForcesInItsDerivatives(IshigamiWheelModel):
     [
         (PushesWithTheSlip(), "check_side_force_resists_slip"),
         (LeaksForceWithoutContact(), "check_no_contact_no_force"),
-        (WrongSlopeInSinkage(), "check_exact_derivatives: .* slope of fz in sinkage"),
-        (OtherForcesInItsDerivatives(), "check_exact_derivatives: force_derivatives' fx = .* differs"),
+        (WrongSlopeInSinkage(), "check_exact_derivatives on lunar-simulant: .* slope of fz in sinkage"),
+        (
+            OtherForcesInItsDerivatives(),
+            "check_exact_derivatives on lunar-simulant: force_derivatives' fx = .* differs",
+        ),
     ],
 )
 def test_wrong_models_fail_the_named_check(model, check):
     with pytest.raises(ConformanceError, match=check):
         check_terrain_model(model)
-    assert check.split(":")[0] in {c.__name__ for c in CHECKS}
+    assert check.split(":")[0].split(" on ")[0] in {c.__name__ for c in CHECKS}
 
 
 class RoundOffInItsForces(IshigamiWheelModel):

@@ -1,0 +1,1 @@
+"""Terrain models a third party might write, for the step-size and energy tests."""
