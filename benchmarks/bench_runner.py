@@ -5,7 +5,11 @@
   design, divided by the number of batches;
 - a fully cached re-run of the same study (every run reused);
 - the demo-sized numpy-rover study serial (one thread, and numba's threads) and on 2 local processes
-  (information: numpy-rover parallelises inside its large batches, see the notes).
+  (information: numpy-rover parallelises inside its large batches, see the notes);
+- issue 14's one-sample-at-a-time case, side by side in one run: bullet-rover, order-2 PCE (12 runs,
+  10 s traverse) serial, on 2 local processes and on a Dask cluster of 2 workers started outside
+  uqmob (``--scheduler``); target: both parallel ones at least 1.6x faster than serial, with
+  results identical to serial's.
 
 Run: ``.venv/bin/python benchmarks/bench_runner.py``.
 """
@@ -71,6 +75,84 @@ samples = 256
 """
 
 
+BULLET = """
+[study]
+name = "bench-bullet"
+backend = "bullet-rover"
+seed = 42
+[scenario]
+soil = "toyoura-sand"
+slope_deg = 10.0
+wheel_speed_rad_s = 0.3
+steering_deg = 0.0
+duration_s = 10.0
+[parameters.cohesion]
+distribution = "normal"
+mean = 80.0
+std = 10.0
+[parameters.friction_angle]
+distribution = "normal"
+mean = 38.0
+std = 2.38
+[[methods]]
+name = "srsm"
+kind = "pce"
+order = 2
+"""
+
+
+def bullet_side_by_side() -> list[dict]:
+    """Serial, 2 processes and an external 2-worker Dask cluster on the 12-run bullet-rover PCE."""
+    import logging
+
+    from distributed import LocalCluster
+
+    study = parse_study(BULLET, "bench-bullet.toml")
+    times: dict[str, float] = {}
+    finals: dict[str, list[float]] = {}
+
+    def run(label: str, kind: str, workers: int | None = None, scheduler: str | None = None) -> None:
+        out = Path(tempfile.mkdtemp())
+        try:
+            with make_executor(kind, workers, scheduler) as executor:  # processes start at the 1st batch
+                t0 = time.perf_counter()
+                result = run_study(study, out, executor, report=False)
+                times[label] = time.perf_counter() - t0
+            finals[label] = result.methods["srsm"].runs["x"].isel(time=-1).values.tolist()
+        finally:
+            shutil.rmtree(out)
+
+    run("serial", "serial")
+    run("process", "process", 2)
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+    ) as cluster:  # started outside uqmob, as a user's cluster would be
+        run("dask", "dask", scheduler=cluster.scheduler_address)
+    identical = finals["serial"] == finals["process"] == finals["dask"]
+    rows = [row("bullet-rover PCE 12 runs x 10 s, serial", times["serial"], "s")]
+    for label, what in (("process", "2 processes"), ("dask", "external Dask cluster, 2 workers")):
+        speedup = times["serial"] / times[label]
+        rows.append(
+            row(
+                f"bullet-rover PCE 12 runs, {what}: speed-up vs serial",
+                speedup,
+                "x",
+                ">= 1.6",
+                speedup >= 1.6,
+            )
+        )
+    rows.append(
+        row(
+            "bullet-rover PCE 12 runs: final x identical on all three executors",
+            float(identical),
+            "1",
+            "1",
+            identical,
+        )
+    )
+    return rows
+
+
 def timed(fn) -> float:
     t0 = time.perf_counter()
     fn()
@@ -130,6 +212,7 @@ def main() -> None:
     rows.append(row("numpy-rover 256 runs x 20 s, 2 processes vs that: speed-up", speedup, "x"))
     rows.append(row(f"numpy-rover 256 runs x 20 s, serial on {threads} numba threads", times["serial"], "s"))
     rows.append(row("2 processes vs serial on numba's threads", times["serial"] / times["process"], "x"))
+    rows.extend(bullet_side_by_side())
     write_results(
         "runner",
         rows,
@@ -140,7 +223,9 @@ def main() -> None:
             "threads) and asks for batches of up to 256 runs (preferred_batch_size), so these 256 runs "
             "are one batch and a second process has nothing to take: use the serial executor for it. "
             "The process executor's speed-up is measured where it matters, on bullet-rover (one sample "
-            "at a time; area bullet_rover)."
+            "at a time): its 12-run PCE runs one run per batch (preferred_batch_size = 1), serial, on 2 "
+            "local processes and on an external 2-worker Dask cluster side by side in this run; each "
+            "parallel time includes starting its workers (the Dask cluster's own start is outside)."
         ),
     )
 
