@@ -135,5 +135,6 @@ def test_a_sparse_fit_on_the_papers_srsm_design_at_a_fixed_order() -> None:
     failed = design.sizes["sample"] - 2
     status = np.where(np.arange(design.sizes["sample"]) < failed, "crashed", "ok")
     outputs = xr.Dataset({"y": c.assign_attrs(units="m"), "status": ("sample", status)})
+    tolerant = make_method("pce", space, fit="lars", allow_failed_runs=True)  # else any failure is refused
     with pytest.raises(SimulationError, match=r"only 2 of 12 runs succeeded.*a sparse fit needs at least 3"):
-        method.analyze(design, outputs)
+        tolerant.analyze(design, outputs)
