@@ -26,6 +26,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse, Patch
+from matplotlib.ticker import MaxNLocator
 
 from uqmob.contract import TIME, WHEEL
 from uqmob.ellipses import ellipse_patches
@@ -192,7 +193,7 @@ def final_position_figures(study_run: Any) -> list[Figure]:
 
     units = _units(study_run.methods[ref].result.mean()["x"])
     with style.context():
-        fig = style.new_figure(style.COLUMN_WIDTH_IN * 1.35, 3.4)
+        fig = style.new_figure(style.COLUMN_WIDTH_IN, 3.3)
         ax = fig.subplots()
         handles: list[Any] = []
         ref_run = study_run.methods[ref]
@@ -238,9 +239,10 @@ def final_position_figures(study_run: Any) -> list[Figure]:
         big, across = (big or 1.0) * 1.15, (across or big or 1.0) * 1.35
         ax.set_xlim(-big, big)
         ax.set_ylim(-across, across)
-        ax.set_xlabel(_label(f"along the major axis of {ref}'s {probabilities[0]:.0%} ellipse", units))
+        ax.set_xlabel(_label(f"along {ref}'s {probabilities[0]:.0%} major axis", units))
         ax.set_ylabel(_label("across it", units))
-        ax.set_title("Final position: ellipses at the last time step")
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=4))
+        ax.set_title("Final ellipses, own scales")
         fig.legend(handles=handles, loc="outside lower center", ncols=3)
         fig.get_layout_engine().execute(fig)  # type: ignore[union-attr]
         box = ax.get_position()
@@ -249,7 +251,7 @@ def final_position_figures(study_run: Any) -> list[Figure]:
         ax.text(
             0.01,
             0.02,
-            f"axes to different scales: across magnified about {stretch:.0f}x",
+            f"across magnified {stretch:.0f}x",
             transform=ax.transAxes,
             fontsize=6.5,
             style="italic",
@@ -433,7 +435,8 @@ def distribution_figures(study_run: Any, draws: dict[str, xr.Dataset] | None = N
                 ax.set_ylabel("density")
                 ax.set_ylim(bottom=0)
                 ax.set_xlim(grid[0], grid[-1])
-                ax.ticklabel_format(axis="x", useOffset=False)
+                ax.ticklabel_format(axis="x", useOffset=False)  # values as they are, not "+1.001e1"
+                ax.xaxis.set_major_locator(MaxNLocator(nbins=5))  # long labels of a narrow output
                 ax.legend(loc="best")
             everywhere = tables.at_the_end(study_run) == "At the last time step"
             fig.suptitle(
