@@ -16,7 +16,13 @@ Schema (documented in ``docs/study-files.md``)::
                                       "semi_minor", "angle_deg",    # when x and y are reported
                                       "<key>_interval_95": I}],     # monte-carlo and lhs only
                         "sobol": {"first": {OUTPUT: {PARAMETER: V}}, "total": ...},   # pce only
-                        "loo_error": {OUTPUT: V}}}}                                   # pce only
+                        "loo_error": {OUTPUT: V},                                     # pce only
+                        # from Result.summary_extras() (uqmob.sensitivity, uqmob.kriging):
+                        "sobol_interval_95": {"first": {OUTPUT: {PARAMETER: [lo, hi]}}, "total": ...},
+                        "sobol_second": {OUTPUT: {PARAMETER: {PARAMETER: V}}},        # pce
+                        "condition_number": float,                                    # pce
+                        "kriging": {"kernel", "trend", "components", "kept_variance",
+                                    "mean_predictive_std"}}}}                         # kriging
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
 coordinate value (wheel name); ``I`` is ``{"lower": V, "upper": V}``, a 95 % interval; ``LEVEL``
