@@ -140,21 +140,35 @@ def test_sinkage_solve_carries_the_load(soil_name, model):
     assert np.all(sol.iterations <= 100)
 
 
-def test_paper_rover_static_sinkage_is_about_a_millimetre_on_the_simulant():
+#: docs/terramechanics.md, "Plausibility, paper rover": static sinkage [mm] (ishigami-wheel,
+#: bekker-wong), normal stiffness [kN/m] and natural frequency [rad/s] on a quarter of 13.4 kg,
+#: to the digits printed there.
+DOCUMENTED = {
+    "lunar-simulant": {"sinkage_mm": (0.79, 0.99), "stiffness_kn_m": 62.0, "frequency_rad_s": 136.0},
+    "toyoura-sand": {"sinkage_mm": (7.4, 7.8), "stiffness_kn_m": 9.6, "frequency_rad_s": 54.0},
+}
+
+
+@pytest.mark.parametrize("soil_name", sorted(DOCUMENTED))
+def test_paper_rover_static_sinkage_and_stiffness_are_the_documented_values(soil_name):
     weight = 13.4 * 9.81 / 4
-    lunar = sinkage_for_load(weight, get_soil("lunar-simulant"), PAPER_WHEEL).sinkage
-    sand = sinkage_for_load(weight, get_soil("toyoura-sand"), PAPER_WHEEL).sinkage
-    assert 0.5e-3 < lunar < 1.5e-3 and 3e-3 < sand < 15e-3
-    # Normal stiffness dF_z/dh at the static point: tens of kN/m per wheel on the simulant.
+    soil = get_soil(soil_name)
+    documented = DOCUMENTED[soil_name]
+    ishigami = float(sinkage_for_load(weight, soil, PAPER_WHEEL).sinkage)
+    bekker = float(sinkage_for_load(weight, soil, PAPER_WHEEL, model=BekkerWongWheelModel()).sinkage)
+    digits = 2 if soil_name == "lunar-simulant" else 1  # as printed: 0.79 mm, 7.4 mm
+    assert (round(1e3 * ishigami, digits), round(1e3 * bekker, digits)) == documented["sinkage_mm"]
+    # Normal stiffness dF_z/dh at the static point, by central differences.
     dh = 1e-7
     fz = (
         IshigamiWheelModel()
-        .forces(
-            WheelState(np.array([lunar - dh, lunar + dh]), 0.0, 0.0), get_soil("lunar-simulant"), PAPER_WHEEL
-        )
+        .forces(WheelState(np.array([ishigami - dh, ishigami + dh]), 0.0, 0.0), soil, PAPER_WHEEL)
         .fz
     )
-    assert 1e4 < (fz[1] - fz[0]) / (2 * dh) < 1e5
+    stiffness = (fz[1] - fz[0]) / (2 * dh)
+    printed = documented["stiffness_kn_m"]
+    assert stiffness / 1e3 == pytest.approx(printed, abs=0.5 if printed > 10 else 0.05)
+    assert np.sqrt(stiffness / (13.4 / 4)) == pytest.approx(documented["frequency_rad_s"], abs=0.5)
 
 
 def test_sinkage_solve_rejects_bad_loads_and_handles_array_soils():
