@@ -89,10 +89,12 @@ def test_pce_statistics_and_sobol_indices_match_the_closed_form(results) -> None
 
 
 def test_method_none_stacks_the_methods_that_answer_along_uq_method(results) -> None:
-    stats = results.statistics(quantiles=(0.5,))
+    stats = results.statistics()
     assert stats["uq_method"].values.tolist() == ["pce", "mc"]
     assert stats["kind"].values.tolist() == ["pce", "monte-carlo"]
-    assert stats["statistic"].values.tolist() == ["mean", "std", "q50"]
+    assert stats["statistic"].values.tolist() == ["mean", "std"]
+    median = results.statistics("mc", quantiles=(0.5,))["y"].sel(statistic="q50")
+    assert float(median) == float(np.median(results.runs("mc")["y"]))
     # the Monte Carlo mean agrees with the PCE's within four of its standard errors
     mean, std = stats["y"].sel(statistic="mean"), stats["y"].sel(statistic="std")
     gap = abs(float(mean.sel(uq_method="mc")) - float(mean.sel(uq_method="pce")))
@@ -133,14 +135,22 @@ def test_runs_hold_inputs_outputs_and_status(results) -> None:
     np.testing.assert_allclose(runs["y"].values, ishigami(inputs, 7.0, 0.1))
 
 
-def test_a_stored_study_reopens_with_the_same_numbers(tmp_path: Path, results) -> None:
-    stored = uqmob.run(STUDY, tmp_path / "out", report=False)
+def test_a_stored_study_reopens_with_the_same_numbers(tmp_path: Path) -> None:
+    small = {**STUDY, "methods": [{"name": "pce", "kind": "pce", "order": 3, "sobol_bootstrap": 0},
+                                  {"name": "mc", "kind": "monte-carlo", "samples": 40}]}  # fmt: skip
+    in_memory = uqmob.run(small)
+    stored = uqmob.run(small, tmp_path / "out", report=False)
     again = uqmob.open_results(tmp_path / "out")
     assert isinstance(again, uqmob.StudyResults) and again.methods == ("pce", "mc")
     for query in ("statistics", "sobol"):
         xr.testing.assert_identical(getattr(again, query)(), getattr(stored, query)())
-        xr.testing.assert_identical(getattr(again, query)(), getattr(results, query)())  # = in memory
+        xr.testing.assert_identical(getattr(again, query)(), getattr(in_memory, query)())
+    xr.testing.assert_identical(again.runs("mc")[["x1", "y"]], in_memory.runs("mc")[["x1", "y"]])
     assert (tmp_path / "out" / "summary.json").is_file()
+    # in-memory results stored afterwards reopen the same, without running again
+    saved = in_memory.save(tmp_path / "saved", report=False)
+    assert saved.out_dir == tmp_path / "saved" and not (tmp_path / "saved" / "runs").exists()
+    xr.testing.assert_identical(uqmob.open_results(tmp_path / "saved").statistics(), in_memory.statistics())
 
 
 def test_load_backend_takes_keyword_options() -> None:
