@@ -238,7 +238,7 @@ def _describe_backend(name: str) -> int:
     in_effect = dict(effective()) if callable(effective) else {}
     keyword = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
     options = [p for p in inspect.signature(cls).parameters.values() if p.kind in keyword]
-    sections = [
+    sections: list[tuple[str, list[tuple[str, ...]]]] = [
         (
             "[backend] options (default)",
             [(p.name, _as_toml(in_effect.get(p.name, p.default)), "") for p in options],
@@ -261,6 +261,12 @@ def _describe_backend(name: str) -> int:
     return EXIT_OK
 
 
+def _with_range(info: Any) -> str:
+    """A parameter's description, with its valid range when the backend declares one."""
+    bounded = getattr(info, "bounded", False)
+    return f"{info.description} (valid: {info.range_text()})" if bounded else str(info.description)
+
+
 def _parameter_sections(backend: Any) -> list[tuple[str, list[tuple[str, ...]]]]:
     """The parameters with their units and nominal values: one column per choice of each scenario
     key the backend lists in its optional ``scenario_choices()`` (else the default scenario's)."""
@@ -268,22 +274,22 @@ def _parameter_sections(backend: Any) -> list[tuple[str, list[tuple[str, ...]]]]
     choices = {k: list(v) for k, v in (choices_of() if callable(choices_of) else {}).items() if len(v)}
     default = backend.parameters()
     if not choices:
-        rows = [(p.name, f"{p.units or '-'}, {p.nominal:g}", p.description) for p in default.values()]
+        rows: list[tuple[str, ...]] = [(p.name, f"{p.units or '-'}, {p.nominal:g}", _with_range(p)) for p in default.values()]
         return [("[parameters.NAME] (units, nominal)", rows)]
     sections = []
     for key, values in choices.items():
         nominal = {value: backend.parameters({key: value}) for value in values}
         header = ("", "units", *(str(v) for v in values), "")
-        rows = [
+        table: list[tuple[str, ...]] = [
             (
                 p.name,
                 p.units or "-",
                 *(f"{nominal[v][p.name].nominal:g}" if p.name in nominal[v] else "-" for v in values),
-                p.description,
+                _with_range(p),
             )
             for p in default.values()
         ]
-        sections.append((f"[parameters.NAME] (units, nominal for each [scenario].{key})", [header, *rows]))
+        sections.append((f"[parameters.NAME] (units, nominal for each [scenario].{key})", [header, *table]))
     return sections
 
 
@@ -294,7 +300,7 @@ def _output_section(backend: Any) -> tuple[str, list[tuple[str, ...]]]:
     if not callable(template):
         return "outputs", [("not declared by the backend (no output_template); a run's results list them",)]
     outputs = template({})
-    rows = [
+    rows: list[tuple[str, ...]] = [
         (
             str(var_name),
             "(" + ", ".join(str(d) for d in var.dims if d != "sample") + ")",

@@ -28,8 +28,11 @@ def test_describe_a_backend_lists_its_options_scenario_keys_and_parameters(capsy
         row = next(line for line in lines[start:] if line.split()[:1] == [name])
         # a soil field from each preset; a vehicle field is the same on every soil
         per_soil = [f"{getattr(soil, name, info.nominal):g}" for soil in SOIL_PRESETS.values()]
-        assert " ".join(row.split()) == " ".join([name, info.units, *per_soil, info.description])
-    assert "cohesion Pa 8000 80 soil cohesion c" in [" ".join(line.split()) for line in lines]  # Tables I-II
+        described = f"{info.description} (valid: {info.range_text()})" if info.bounded else info.description
+        assert " ".join(row.split()) == " ".join([name, info.units, *per_soil, described])
+    # Tables I-II, and the valid range validate holds distributions to
+    words = [" ".join(line.split()) for line in lines]
+    assert "cohesion Pa 8000 80 soil cohesion c (valid: [0, inf))" in words
 
 
 def test_describe_a_backend_lists_its_outputs_from_its_template(capsys) -> None:
