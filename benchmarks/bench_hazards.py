@@ -12,6 +12,7 @@ The path is synthetic (smooth, nonlinear in the inputs) so the benchmark needs n
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -136,7 +137,9 @@ def main() -> None:
     notes = (
         f"Surrogate paths: {sampled.n} (2^20) scrambled-Sobol points; shares at 60 s: "
         + ", ".join(f"{k} {v:.3g}" for k, v in shares.items())
-        + f". Subset simulation: {len(ss.thresholds)} levels."
+        + f". Subset simulation: {len(ss.thresholds)} levels. Load average when measured: "
+        + f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (the wall time needs a quiet machine; "
+        + "the CPU time is what this process used)."
     )
     write_results("hazards", rows, notes=notes)
 

@@ -12,12 +12,12 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+import numba
 import numpy as np
 from scipy import special
 
 from uqmob.contract import TERM, TIME
 from uqmob.errors import UserInputError, unknown_name_message
-from uqmob.pce.fit import single_blas_thread
 
 #: Memory budget of one chunk of evaluated paths, in bytes.
 CHUNK_BYTES = 32 * 2**20
@@ -77,24 +77,43 @@ class PathSurrogate:
 
     def evaluate(self, xi: np.ndarray) -> dict[str, np.ndarray]:
         """``{output: array (point, time, ...)}`` at standard points ``xi`` of shape ``(dimension, n)``."""
-        psi = self.basis.evaluate(np.asarray(xi, dtype=float))
+        psi = np.ascontiguousarray(self.basis.evaluate(np.asarray(xi, dtype=float)))
         n = psi.shape[0]
-        with single_blas_thread():
-            # one product per output, so each comes out contiguous for the geometry kernels
-            return {
-                name: (psi @ self._blocks[i]).reshape((n, *shape))
-                for i, (name, shape) in enumerate(zip(self.names, self.shapes, strict=True))
-            }
+        # one product per output, so each comes out contiguous for the hazards' kernels
+        return {
+            name: _product(psi, self._blocks[i]).reshape((n, *shape))
+            for i, (name, shape) in enumerate(zip(self.names, self.shapes, strict=True))
+        }
 
     def chunks(
-        self, xi: np.ndarray, chunk_bytes: int = CHUNK_BYTES
+        self, xi: np.ndarray, chunk_bytes: int | None = None
     ) -> Iterator[tuple[slice, dict[str, np.ndarray]]]:
         """``(points slice, paths)`` over chunks of ``xi`` of at most ``chunk_bytes`` of values."""
         n = xi.shape[1]
-        rows = max(1, int(chunk_bytes // (8 * max(self.n_columns, self.basis.n_terms))))
+        budget = CHUNK_BYTES if chunk_bytes is None else chunk_bytes
+        rows = max(1, int(budget // (8 * max(self.n_columns, self.basis.n_terms))))
         for start in range(0, n, rows):
             sl = slice(start, min(start + rows, n))
             yield sl, self.evaluate(xi[:, sl])
+
+
+@numba.njit(parallel=True, cache=True)
+def _product(psi: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+    """``psi @ coefficients`` for a handful of terms, in parallel over points: a BLAS product with
+    an inner dimension of 6 runs on one thread at a fraction of its speed (and BLAS threads only
+    spin-wait on such products, see :mod:`uqmob.pce.surrogate`)."""
+    n, n_terms = psi.shape
+    n_columns = coefficients.shape[1]
+    out = np.empty((n, n_columns))
+    for i in numba.prange(n):
+        p = psi[i, 0]
+        for j in range(n_columns):
+            out[i, j] = p * coefficients[0, j]
+        for k in range(1, n_terms):
+            p = psi[i, k]
+            for j in range(n_columns):
+                out[i, j] += p * coefficients[k, j]
+    return out
 
 
 def standard_from_normal(space: Any, u: np.ndarray) -> np.ndarray:
