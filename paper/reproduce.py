@@ -124,7 +124,10 @@ MIN_STEP_FRACTION = 1.0 / 16.0
 
 def scenario_dt(backend: Any, scenario: dict[str, Any]) -> float:
     """The integration step the backend resolves ``scenario`` to [s]."""
-    return float(backend.resolve_scenario(scenario)["dt_s"])
+    value = backend.resolve_scenario(scenario)["dt_s"]
+    if value == "auto":  # the rovers' default: the search starts from this step (docs/rover.md)
+        return float(backend.auto_start_step())
+    return float(value)
 
 
 def open_choice_table(study_run: StudyRun, quick: bool) -> list[dict[str, Any]]:

@@ -120,7 +120,10 @@ def check_inputs_not_mutated(model: TerrainModel, soil: Soil, wheel: Wheel) -> N
 def check_picklable(model: TerrainModel, soil: Soil, wheel: Wheel) -> None:
     """A pickled copy computes the same forces (needed to ship models to worker processes)."""
     state = WheelState(np.array([1e-3, 5e-3]), 0.3, -0.2)
-    copy = pickle.loads(pickle.dumps(model))
+    try:
+        copy = pickle.loads(pickle.dumps(model))
+    except (pickle.PicklingError, AttributeError, TypeError) as exc:
+        raise ConformanceError(f"the model cannot be pickled ({type(exc).__name__}: {exc})") from exc
     if not np.array_equal(
         _forces(copy, state, soil, wheel).as_array(), _forces(model, state, soil, wheel).as_array()
     ):

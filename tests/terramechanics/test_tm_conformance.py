@@ -124,3 +124,29 @@ def test_exact_derivatives_are_checked_and_round_off_is_not_a_failure():
     per_sample = soil.replace(cohesion=np.array([[6000.0], [9000.0]]))
     assert IshigamiWheelModel().force_derivatives(per_sample, PAPER_WHEEL, (2, 3)) is not None
     check_exact_derivatives(RoundOffInItsForces(), soil, PAPER_WHEEL)
+
+
+@pytest.mark.parametrize(
+    "options", [{}, {"k_slip_dependent": True}, {"gravity": 1.0}, {"sinkage_ratio": 0.0}, {"nodes": 3}]
+)
+@pytest.mark.parametrize("soil", sorted(SOIL_PRESETS))
+def test_ishigami_wheel_only_dissipates_with_every_open_choice(options, soil):
+    """The no-net-work check holds for the paper's model under each open modelling choice."""
+    from uqmob_terramechanics.soil import get_soil
+    from uqmob_terramechanics.testing import check_no_net_work
+    from uqmob_terramechanics.wheel import PAPER_WHEEL
+
+    check_no_net_work(IshigamiWheelModel(**options), get_soil(soil), PAPER_WHEEL)
+
+
+class TractionWithTheSlip(IshigamiWheelModel):
+    """Traction and torque turned around: the wheel is pushed the way it slips."""
+
+    def forces(self, state, soil, wheel):
+        f = super().forces(state, soil, wheel)
+        return WheelForces(-f.fx, f.fy, f.fz, -f.torque)
+
+
+def test_a_model_that_pushes_along_the_slip_fails_the_no_net_work_check():
+    with pytest.raises(ConformanceError, match="check_no_net_work on lunar-simulant: the soil does work"):
+        check_terrain_model(TractionWithTheSlip(), "lunar-simulant")
