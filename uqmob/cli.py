@@ -274,7 +274,9 @@ def _parameter_sections(backend: Any) -> list[tuple[str, list[tuple[str, ...]]]]
     choices = {k: list(v) for k, v in (choices_of() if callable(choices_of) else {}).items() if len(v)}
     default = backend.parameters()
     if not choices:
-        rows: list[tuple[str, ...]] = [(p.name, f"{p.units or '-'}, {p.nominal:g}", _with_range(p)) for p in default.values()]
+        rows: list[tuple[str, ...]] = [
+            (p.name, f"{p.units or '-'}, {p.nominal:g}", _with_range(p)) for p in default.values()
+        ]
         return [("[parameters.NAME] (units, nominal)", rows)]
     sections = []
     for key, values in choices.items():
