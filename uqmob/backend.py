@@ -24,6 +24,14 @@ A backend
 - may declare ``revision``: a string or number to change whenever the same inputs give other
   outputs (a fixed bug, a changed output grid) while the package version stays the same (a
   development version). It enters the run cache's key, so such runs are never mixed with older ones.
+- may offer ``code_identity() -> list[str]``: the identity of code it runs besides its own
+  package (a plugged-in terrain model: :func:`uqmob.identity.code_identity` of its class gives its
+  distribution, version, source hash when installed from a local directory, and ``revision``).
+  The strings enter the run cache's key next to the backend's own identity
+  (:func:`uqmob.registry.backend_identity`), so an edited plugin is never served old runs.
+- declares each parameter's valid range in its :class:`ParameterInfo` (``lower``, ``upper``):
+  ``uqmob validate`` refuses a distribution that puts more than 0.1 % of its probability outside
+  it (:mod:`uqmob.study.bounds`).
 - may offer ``warm_up(scenario)``: a cheap call that gets the backend ready (a compiled backend
   compiles its kernels, which can take a minute on first use). The runner calls it once, before
   the first batch it has to run and outside every method's timing, so that the first method's
