@@ -244,3 +244,16 @@ kind = "failed"
     _, _, statistics, _ = read_method_file(tmp_path / "pce.nc")
     series = statistics["hazard_probability"].sel(hazard="wall").values
     assert np.max(np.abs(series - exact(Y0))) < 1e-3
+    # the straight drive is where the paper's ellipse reading is exact: no gap to the sampled paths
+    ellipse = summary["methods"]["pce"]["hazards"]["wall"]["estimates"]["ellipse"]
+    assert ellipse["largest_gap_over_time"] < 2e-3
+    # `uqmob report` rebuilds the summary from the store alone: the hazards come back from the netCDF
+    from uqmob.runner import load_study_run
+    from uqmob.summary import summarize
+
+    register_backend(GaussianLine)
+    try:
+        rebuilt = summarize(load_study_run(tmp_path))
+    finally:
+        unregister_backend("test-gaussian-line")
+    assert rebuilt["methods"]["pce"]["hazards"] == summary["methods"]["pce"]["hazards"]

@@ -83,7 +83,11 @@ def estimate_hazards(
     if all(n in result.output_names for n in names):
         report.ellipse = ellipse_probabilities([h for h in hazards if h.uses_outputs], result, report.time)
         for name, series in report.ellipse.items():
-            report.add(name, Estimate("ellipse", float(np.max(series)), 0, 0, over_time=None))
+            sampled = report.best(name)
+            # where the Gaussian reading and the sampled paths disagree: largest gap over time
+            gap = None if sampled.over_time is None else float(np.max(np.abs(series - sampled.over_time)))
+            details = {"sampled": sampled.probability, "largest_gap_over_time": gap}
+            report.add(name, Estimate("ellipse", float(np.max(series)), 0, 0, details=details))
         if report.ellipse:
             report.ellipse[ANY] = np.max(np.stack(list(report.ellipse.values())), axis=0)
     return report
