@@ -56,8 +56,17 @@ def _look(rank_from_largest: int) -> dict[str, Any]:
 
 
 def write(figures: Sequence[Figure], out_dir: Path, stem: str) -> list[Path]:
-    """Save each page as ``stem.png``/``.pdf``, ``stem-2.png``/``.pdf``, ...; return the PNG paths."""
-    return [style.save(fig, out_dir / f"{style.page_name(stem, i)}.png") for i, fig in enumerate(figures)]
+    """Save each page as ``stem.png``/``.pdf``, ``stem-2.png``/``.pdf``, ...; return the PNG paths.
+
+    Pages beyond these left by an earlier report of more outputs are removed, so the folder holds
+    what the report shows.
+    """
+    written = [style.save(fig, out_dir / f"{style.page_name(stem, i)}.png") for i, fig in enumerate(figures)]
+    for old in out_dir.glob(f"{stem}-*.*") if out_dir.is_dir() else ():
+        page = old.stem[len(stem) + 1 :]
+        if old.suffix in (".png", ".pdf") and page.isdigit() and int(page) > len(figures):
+            old.unlink(missing_ok=True)
+    return written
 
 
 def _units(da: xr.DataArray) -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +17,10 @@ FIGURES_DIR = "figures"
 TABLES_DIR = "tables"
 
 
-def markdown_table(df: pd.DataFrame, digits: int = 4) -> str:
-    """A GitHub-flavoured Markdown table; floats with ``digits`` significant digits.
+def markdown_table(df: pd.DataFrame, resolution: Sequence[float] | None = None) -> str:
+    """A GitHub-flavoured Markdown table; floats with 4 significant digits, or, where a row has a
+    ``resolution`` (the spread of its numbers, say), as many more as tell numbers that differ by
+    it apart (at most 8): a roll of 10.0165 deg with a std of 0.00025 deg reads 10.01652, not 10.02.
 
     Examples
     --------
@@ -25,37 +28,51 @@ def markdown_table(df: pd.DataFrame, digits: int = 4) -> str:
     | a | b |
     |---|---|
     | 1.235 | x |
+    >>> print(markdown_table(pd.DataFrame({"mean": [10.016523], "std": [0.00025]}), [0.00025]))
+    | mean | std |
+    |---|---|
+    | 10.01652 | 0.00025 |
     """
     header = "| " + " | ".join(map(str, df.columns)) + " |"
     rule = "|" + "|".join("---" for _ in df.columns) + "|"
     lines = [header, rule]
-    for row in df.itertuples(index=False):
-        lines.append("| " + " | ".join(_cell(v, digits) for v in row) + " |")
+    steps = [math.nan] * len(df) if resolution is None else list(resolution)
+    for row, step in zip(df.itertuples(index=False), steps, strict=True):
+        lines.append("| " + " | ".join(_cell(v, step) for v in row) + " |")
     return "\n".join(lines)
 
 
-def _cell(value: Any, digits: int = 4) -> str:
+def _cell(value: Any, step: float = math.nan) -> str:
     if isinstance(value, float):
-        return "NaN" if math.isnan(value) else f"{value:.{digits}g}"
+        return "NaN" if math.isnan(value) else f"{value:.{digits_to_resolve(value, step)}g}"
     return str(value)
 
 
-def digits_to_resolve(values: Any, spread: Any, least: int = 4, most: int = 8) -> int:
-    """Significant digits that tell apart numbers of size ``values`` that differ by ``spread``.
+def digits_to_resolve(value: float, step: float, least: int = 4, most: int = 8) -> int:
+    """Significant digits that show ``value`` to a resolution of about ``step / 10``.
 
     Examples
     --------
-    >>> digits_to_resolve([10.0165], [0.0005]), digits_to_resolve([0.23], [0.05])
-    (7, 4)
+    >>> digits_to_resolve(10.0165, 0.00025), digits_to_resolve(0.23, 0.05), digits_to_resolve(3e-5, 2e-4)
+    (7, 4, 4)
     """
-    import numpy as np
-
-    size = np.nanmax(np.abs(np.asarray(values, dtype=float)), initial=0.0)
-    step = np.asarray(spread, dtype=float)
-    step = step[np.isfinite(step) & (step > 0)]
-    if not step.size or size == 0:
+    if not (math.isfinite(step) and step > 0 and math.isfinite(value) and value != 0):
         return least
-    return int(min(max(least, 2 + math.ceil(math.log10(size / step.min()))), most))
+    return int(min(max(least, 2 + math.ceil(math.log10(abs(value) / step))), most))
+
+
+def row_resolution(df: pd.DataFrame, spread_suffix: str) -> list[float]:
+    """Per row, the smallest value of the columns ending in ``spread_suffix`` (`` std``, `` 2 sigma``).
+
+    Examples
+    --------
+    >>> df = pd.DataFrame({"a mean": [10.0165, 0.28], "a std": [0.00025, 0.036], "b std": [0.0003, 0.03]})
+    >>> row_resolution(df, " std")
+    [0.00025, 0.03]
+    """
+    columns = [c for c in df.columns if str(c).endswith(spread_suffix)]
+    spreads = df[columns].abs().where(df[columns].abs() > 0)
+    return [float(v) for v in spreads.min(axis=1, skipna=True).fillna(math.nan)]
 
 
 #: The paper whose table and figure numbers the report's sections carry.
@@ -106,20 +123,27 @@ def write_report(study_run: Any) -> Path:
     if rover:
         parts += [f"Table and figure numbers refer to {PAPER}.", ""]
 
-    def section(title: str, stem: str, table: tables.Table, level: str = "##", digits: int = 4) -> None:
+    def section(
+        title: str,
+        stem: str,
+        table: tables.Table,
+        level: str = "##",
+        resolution: Sequence[float] | None = None,
+    ) -> None:
         df, note = table
         parts.extend([f"{level} {title}", ""])
         if df is not None:
             csv = out / TABLES_DIR / f"{stem}.csv"
             atomic_write(csv, lambda tmp: df.to_csv(tmp, index=False))
-            parts.extend([markdown_table(df, digits), "", f"{note} (CSV: `{TABLES_DIR}/{csv.name}`)", ""])
+            parts.extend([markdown_table(df, resolution), "", f"{note} (CSV: `{TABLES_DIR}/{csv.name}`)", ""])
         else:
             parts.extend([f"_{note}_", ""])
 
-    def optional(title: str, stem: str, table: tables.Table) -> None:
+    def optional(title: str, stem: str, table: tables.Table, spread_suffix: str | None = None) -> None:
         """A section only when its table applies."""
         if table[0] is not None:
-            section(title, stem, table)
+            resolution = row_resolution(table[0], spread_suffix) if spread_suffix else None
+            section(title, stem, table, resolution=resolution)
         else:
             (out / TABLES_DIR / f"{stem}.csv").unlink(missing_ok=True)  # of an earlier report
 
@@ -158,12 +182,16 @@ def write_report(study_run: Any) -> Path:
     section(numbered("Runs and computation time", "Table III"), "timing", tables.timing_table(study_run))
     section("Failed runs", "failures", tables.failures_table(study_run))
     optional(
-        "Orientation and wheel slip (Table IV)", "orientation_slip", tables.orientation_slip_table(study_run)
+        "Orientation and wheel slip (Table IV)",
+        "orientation_slip",
+        tables.orientation_slip_table(study_run),
+        spread_suffix=" 2 sigma",
     )
-    section(
+    optional(
         "Final statistics of every reported output",
         "final_statistics",
         tables.final_statistics_table(study_run),
+        spread_suffix=" std",
     )
 
     draws = figures.final_draws(study_run)
@@ -172,14 +200,15 @@ def write_report(study_run: Any) -> Path:
     if distribution[0] is not None:
         df = distribution[0]
         levels = [c for c in df.columns if c.endswith("%")]
-        # enough digits that the quantiles of a narrow output (a roll of 10.0165 +- 0.0003) differ
-        digits = digits_to_resolve(df[levels].to_numpy(), (df[levels[-1]] - df[levels[0]]).to_numpy() / 4)
+        # per output, enough digits that the quantiles of a narrow one (a roll of 10.0165 +- 0.0003) differ
+        spread = {o: float((g[levels[-1]] - g[levels[0]]).abs().max()) / 4 for o, g in df.groupby("output")}
+        resolution = [spread[o] for o in df["output"]]
         title = (
             "Distribution at the last time step"
             if tables.has_time(study_run)
             else "Distribution of the outputs"
         )
-        section(title, "distribution", distribution, digits=digits)
+        section(title, "distribution", distribution, resolution=resolution)
         include(
             figures.write(figures.distribution_figures(study_run, draws), figures_dir, "distribution"),
             "densities",
