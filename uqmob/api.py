@@ -261,6 +261,11 @@ def run(
 
     study = load_study(study)
     if isinstance(executor, Executor):
+        if workers is not None or scheduler is not None:
+            raise UserInputError(
+                "run: workers= and scheduler= make a new executor; the executor given has its own "
+                f"({executor.describe()})"
+            )
         study_run = run_study(
             study, out, executor, batch_size=batch_size, progress=progress, report=report, **options
         )
