@@ -150,11 +150,50 @@ def _fit_ols(psi: np.ndarray, y: np.ndarray) -> Fit:
     coefficients = vt.T @ ((u.T @ y) / s[:, None])
     leverage = np.einsum("ij,ij->i", u, u)
     residual = y - psi @ coefficients
-    with np.errstate(divide="ignore", invalid="ignore"):
-        # With as many runs as terms the fit interpolates (h_ii = 1): LOO is undefined, NaN.
-        loo_residual = np.where((1 - leverage)[:, None] > 1e-10, residual / (1 - leverage)[:, None], np.nan)
-        loo = (loo_residual**2).sum(axis=0) / spread_about_mean(y)
+    loo, interpolates = relative_loo(residual, leverage, spread_about_mean(y))
+    # With as many runs as terms the fit interpolates (h_ii = 1): LOO is undefined, NaN.
+    loo = np.where(interpolates, np.nan, loo)
     return Fit(coefficients, np.where(constant_columns(y), np.nan, loo))
+
+
+#: A run whose leverage is within this of 1 is interpolated: its leave-one-out residual is undefined.
+INTERPOLATION_TOL = 1e-10
+
+
+def relative_loo(
+    residual: np.ndarray, leverage: np.ndarray, spread: np.ndarray | float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The relative leave-one-out error of least-squares fits, from their residuals and leverages.
+
+    The residual of run ``i`` when it is left out of the fit is ``e_i / (1 - h_ii)`` (no refit
+    needed), so the relative LOO error is ``sum_i (e_i / (1 - h_ii))^2 / spread``: the one formula
+    behind the OLS fit, the nested fits of the sparse paths and the LARS stopping rule.
+
+    Parameters
+    ----------
+    residual
+        ``(..., n_runs, n_columns)``: residuals of one or several fits (leading dims: the fits).
+    leverage
+        ``(..., n_runs)``: the diagonal of each fit's hat matrix.
+    spread
+        ``(n_columns,)``: ``sum_i (y_i - mean y)^2`` per column.
+
+    Returns
+    -------
+    loo, interpolates
+        ``(..., n_columns)`` errors (meaningless where ``interpolates``) and ``(...,)`` whether a
+        fit interpolates some run (``h_ii >= 1 - 1e-10``), which each caller treats its own way.
+
+    Examples
+    --------
+    >>> loo, interpolates = relative_loo(np.array([[1.0], [-1.0]]), np.array([0.5, 0.5]), np.array([8.0]))
+    >>> loo.tolist(), bool(interpolates)
+    ([1.0], False)
+    """
+    interpolates = ~np.asarray((leverage < 1 - INTERPOLATION_TOL).all(axis=-1), dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loo = ((residual / (1 - leverage)[..., None]) ** 2).sum(axis=-2) / spread
+    return loo, interpolates
 
 
 #: Values within this many units in the last place of a column's magnitude count as equal.

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from uqmob.pce.fit import relative_loo
+
 #: A candidate whose part orthogonal to the active terms is below this fraction of its norm is
 #: (numerically) in their span and never enters.
 DEPENDENT_RTOL = 1e-10
@@ -121,9 +123,10 @@ def lar_order(
 def _corrected_loo(
     residual: np.ndarray, leverage: np.ndarray, n_terms: int, trace: float, spread: float
 ) -> float:
-    """Relative LOO error times Chapelle's factor (as :func:`uqmob.pce.sparse.nested_loo`)."""
+    """Relative LOO error (:func:`uqmob.pce.fit.relative_loo`) times Chapelle's factor (as
+    :func:`uqmob.pce.sparse.nested_loo`)."""
     n = residual.size
-    if n_terms >= n or (leverage >= 1 - 1e-10).any():
+    loo, interpolates = relative_loo(residual[:, None], leverage, spread)
+    if n_terms >= n or interpolates:
         return np.inf
-    loo = float(((residual / (1 - leverage)) ** 2).sum()) / spread
-    return loo * n / (n - n_terms) * (1 + trace)
+    return float(loo[0]) * n / (n - n_terms) * (1 + trace)

@@ -41,7 +41,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 from sklearn.linear_model import orthogonal_mp
 
-from uqmob.pce.fit import Fit, constant_columns, single_blas_thread, spread_about_mean
+from uqmob.pce.fit import Fit, constant_columns, relative_loo, single_blas_thread, spread_about_mean
 from uqmob.pce.lar import lar_order
 
 #: A path step whose new column is this close to the span of the earlier ones adds no information.
@@ -144,10 +144,9 @@ def nested_loo(psi: np.ndarray, y: np.ndarray, corrected: bool = True) -> np.nda
     residual = y[None, :, :] - np.cumsum(q.T[:, :, None] * projections[:, None, :], axis=0)
     leverage = np.cumsum(q.T**2, axis=0)  # (K, n)
     spread = spread_about_mean(y)
+    loo, interpolates = relative_loo(residual, leverage, spread)
+    loo = np.where(interpolates[:, None], np.inf, loo)
     with np.errstate(divide="ignore", invalid="ignore"):
-        loo = ((residual / (1 - leverage)[:, :, None]) ** 2).sum(axis=1) / spread
-        interpolates = ~np.asarray((leverage < 1 - 1e-10).all(axis=1), dtype=bool)
-        loo = np.where(interpolates[:, None], np.inf, loo)
         if corrected:
             safe_r = r + np.diag(np.where(singular, 1.0, 0.0))
             r_inverse = solve_triangular(safe_r, np.eye(k_max))
