@@ -2,7 +2,8 @@
 
 Usage: ``python benchmarks/run_all.py [bench_name ...]`` (default: all). Each script writes its
 own JSON file in benchmarks/results/; the page is rebuilt from all JSON files present, so a
-partial run keeps the other areas' last results (each with its own date).
+partial run keeps the other areas' last results (each with its own date). ``first_run`` clones this
+repository and installs it from the package registry (a few minutes, with the network).
 """
 
 from __future__ import annotations
@@ -46,16 +47,21 @@ def render() -> str:
         "",
     ]
     for path in sorted((HERE / "results").glob("*.json")):
-        data = json.loads(path.read_text())
-        lines += [f"## {data['area']} (measured {data['date']})", ""]
-        lines += ["| what | measured | target | status |", "|---|---|---|---|"]
-        for r in data["rows"]:
-            status = "" if r["ok"] is None else ("pass" if r["ok"] else "**miss**")
-            lines.append(f"| {r['what']} | {r['measured']:.4g} {r['unit']} | {r['target']} | {status} |")
-        if data.get("notes"):
-            lines += ["", data["notes"]]
-        lines.append("")
+        lines += render_area(json.loads(path.read_text()))
     return "\n".join(lines)
+
+
+def render_area(data: dict) -> list[str]:
+    """One area's section of the page (lines), from its results JSON."""
+    lines = [f"## {data['area']} (measured {data['date']})", ""]
+    lines += ["| what | measured | target | status |", "|---|---|---|---|"]
+    for r in data["rows"]:
+        status = "" if r["ok"] is None else ("pass" if r["ok"] else "**miss**")
+        lines.append(f"| {r['what']} | {r['measured']:.4g} {r['unit']} | {r['target']} | {status} |")
+    if data.get("notes"):
+        lines += ["", data["notes"]]
+    lines.append("")
+    return lines
 
 
 def main(argv: list[str]) -> int:
