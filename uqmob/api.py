@@ -260,6 +260,8 @@ def run(
     from uqmob.runner import run_study
 
     study = load_study(study)
+    if out is not None and Path(out).exists() and not Path(out).is_dir():
+        raise UserInputError(f"run: out = {str(out)!r} exists and is not a folder; give a folder (created)")
     if isinstance(executor, Executor):
         if workers is not None or scheduler is not None:
             raise UserInputError(
