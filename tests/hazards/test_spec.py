@@ -204,3 +204,21 @@ def test_polygon_signed_distance_matches_a_brute_force_reference():
     inside = winding != 0
     assert np.array_equal(sd < 0, inside)
     assert np.allclose(np.abs(sd), distance, atol=3e-3)
+
+
+def test_a_hazard_on_an_output_the_methods_do_not_fit_is_reported(mapped):
+    problems = problems_of(
+        """
+[analysis]
+outputs = ["x"]
+[[hazards]]
+name = "wall"
+kind = "obstacle"
+center = [0.0, 0.0]
+radius = 1.0
+"""
+    )
+    assert problems == [
+        "h.toml: hazards[0] (name 'wall'): reads output 'y', which [analysis].outputs leaves out of the "
+        "fitted outputs (x): add it there"
+    ]

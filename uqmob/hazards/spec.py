@@ -198,6 +198,7 @@ def parse_hazards(
     *,
     outputs: Sequence[str] | None = None,
     extent: tuple[float, float, float, float] | None = None,
+    analysis_outputs: Sequence[str] | None = None,
 ) -> tuple[tuple[HazardSpec, ...], list[str]]:
     """The hazards of a study file's ``hazards`` array, and one line per problem found.
 
@@ -211,6 +212,9 @@ def parse_hazards(
         The backend's output names when known: a hazard reading another output is a problem.
     extent
         ``(xmin, xmax, ymin, ymax)`` of the terrain when known: a goal outside it is a problem.
+    analysis_outputs
+        ``[analysis].outputs`` when given: the outputs the methods fit. A PCE estimates hazards
+        on its surrogate, so a hazard reading an output left out of them is a problem.
 
     Examples
     --------
@@ -238,6 +242,14 @@ def parse_hazards(
             entry.problem("name", f"duplicate; hazards[{seen[name]}] has the same name")
         if isinstance(name, str):
             seen.setdefault(name, index)
+        if spec is not None and analysis_outputs is not None:
+            for output in spec.hazard.outputs:
+                if output not in analysis_outputs:
+                    entry.problem(
+                        None,
+                        f"reads output {output!r}, which [analysis].outputs leaves out of the fitted "
+                        f"outputs ({', '.join(analysis_outputs)}): add it there",
+                    )
         problems.extend(entry.problems)
         if spec is not None and not entry.problems:
             specs.append(spec)
@@ -382,6 +394,7 @@ def study_hazard_problems(
     backend: str | None,
     options: Mapping[str, Any] | None,
     scenario: Mapping[str, Any] | None,
+    analysis_outputs: Sequence[str] | None = None,
 ) -> tuple[tuple[HazardSpec, ...], list[str]]:
     """:func:`parse_hazards` with the outputs and terrain extent the backend declares, if any.
 
@@ -406,4 +419,4 @@ def study_hazard_problems(
                 extent = None if found is None else tuple(float(v) for v in found)  # type: ignore[assignment]
         except Exception:
             outputs, extent = None, None
-    return parse_hazards(raw, source, outputs=outputs, extent=extent)
+    return parse_hazards(raw, source, outputs=outputs, extent=extent, analysis_outputs=analysis_outputs)

@@ -221,8 +221,9 @@ def parse_study(
     from uqmob.hazards.spec import study_hazard_problems
 
     hazards, hazard_problems = study_hazard_problems(
-        raw_hazards, source, backend_name if check_backend else None, sections.backend, sections.scenario
-    )
+        raw_hazards, source, backend_name if check_backend else None, sections.backend, sections.scenario,
+        sections.analysis.outputs if sections.analysis is not None else None,
+    )  # fmt: skip
     problems.extend(hazard_problems)
     correlation = _correlation(raw_correlation, parameters, source, problems)
     if isinstance(raw.get("calibration"), Mapping) and raw["calibration"]:  # for `uqmob calibrate`
