@@ -320,6 +320,8 @@ def test_method_plans_runs_and_designs() -> None:
         "quantile_seed": 0,
         "stored_quantile_samples": 10_000,
         "stored_quantile_steps": 101,
+        "allow_failed_runs": False,  # a failed design point stops the fit (issue 14)
+        "sobol_bootstrap": 200,  # resamples behind the Sobol intervals
     }
     assert pce.n_runs == 12 and pce.design(0).sizes["sample"] == 12
     assert make_method("pce", SPACE, order=3, samples=25).n_runs == 25
