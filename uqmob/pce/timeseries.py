@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from uqmob.pce.fit import constant_columns, single_blas_thread, spread_about_mean
+from uqmob.pce.fit import constant_columns, relative_loo, single_blas_thread, spread_about_mean
 from uqmob.pce.sparse import (
     DEPENDENT_RTOL,
     SparseFit,
@@ -158,8 +158,7 @@ def _fit_shared(psi: np.ndarray, y: np.ndarray, energy: float) -> SparseFit:
     leverage = (q**2).sum(axis=1)
     spread = spread_about_mean(y)
     trace = float((solve_triangular(r, np.eye(k)) ** 2).sum())
-    with np.errstate(divide="ignore", invalid="ignore"):
-        loo = ((residual / (1 - leverage)[:, None]) ** 2).sum(axis=0) / spread
+    loo, _ = relative_loo(residual, leverage, spread)  # as before: an interpolated run gives inf
     loo = loo * correction_factor(n, np.array(k), np.array(trace))
     kept = np.zeros((p, m), dtype=bool)
     kept[chosen] = True
