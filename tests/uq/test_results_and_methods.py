@@ -40,7 +40,8 @@ def _rover_like(design: xr.Dataset, n_time: int = 6) -> xr.Dataset:
 
 
 def test_failed_runs_are_dropped_counted_and_the_fit_uses_the_rest() -> None:
-    method = make_method("pce", SPACE, order=1, samples=10, design="latin-hypercube")
+    # allow_failed_runs: a PCE refuses failed design points unless told to fit on the rest
+    method = make_method("pce", SPACE, order=1, samples=10, design="latin-hypercube", allow_failed_runs=True)
     design = method.design(0)
     outputs = _rover_like(design)
     outputs["status"][[1, 4]] = "diverged"
@@ -97,7 +98,13 @@ def test_monte_carlo_lhs_and_pce_agree_and_share_one_api() -> None:
         np.testing.assert_allclose(q["x"].isel(time=-1).values, expected, rtol=0.02)
         assert float(result.probability_above("x", 5.0).isel(time=-1)) == pytest.approx(0.5, abs=0.03)
     pce = results["pce"]
-    assert float(pce.mean()["stuck"]) == pytest.approx(float(results["monte-carlo"].mean()["stuck"]), abs=0.1)
+    # P(stuck) = P(c > 1 std) = 1 - Phi(1) exactly. A 4000-run sample estimates it with the binomial
+    # standard error sqrt(p (1 - p) / 4000) = 0.0058 (an LHS with no more); the 12-run PCE (a fit of
+    # an indicator, measured 0.0159 off) is held to the same 3 standard errors.
+    p_stuck = 1.0 - stats.norm.cdf(1.0)
+    three_se = 3.0 * np.sqrt(p_stuck * (1.0 - p_stuck) / 4000)
+    for kind in ("monte-carlo", "latin-hypercube", "pce"):
+        assert float(results[kind].mean()["stuck"]) == pytest.approx(p_stuck, abs=three_se), kind
     with pytest.raises(UnsupportedQuery) as info:
         results["monte-carlo"].sobol_total()
     assert str(info.value) == "the monte-carlo method cannot answer sobol_total(); pce can"
@@ -296,7 +303,7 @@ def test_bad_queries_and_points_are_user_errors_naming_the_value() -> None:
         ),
         ("monte-carlo", {}, "setting 'samples' is required"),
         ("latin-hypercube", {"samples": 2.5}, "setting samples = 2.5: must be an integer >= 2"),
-        ("kriging", {}, "unknown method 'kriging'"),
+        ("neural-net", {}, "unknown method 'neural-net'"),
     ],
 )
 def test_invalid_settings_name_setting_value_and_what_is_allowed(
