@@ -165,7 +165,7 @@ def from_source(dist: metadata.Distribution) -> bool:
     return not dist.read_text("RECORD")
 
 
-@functools.lru_cache(maxsize=1)
+@functools.lru_cache(maxsize=8)
 def _packages_distributions(path_key: tuple[str, ...]) -> dict[str, list[str]]:
     # keyed on sys.path: a plugin directory added later (a test, a notebook) is seen
     return dict(metadata.packages_distributions())
