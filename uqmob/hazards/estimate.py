@@ -79,7 +79,12 @@ def estimate_hazards(
     if getattr(result, "kind", "") == "pce":
         report = _pce(specs, result, runs, simulate, surrogate_samples, seed, subset_samples)
     else:
-        report = _sampled(hazards, runs, names)
+        kind = getattr(result, "kind", "")
+        # other designs (Saltelli's, a kriging's space-filling one) follow the input distribution
+        # only run by run: the fraction is fair, its binomial interval assumes independence
+        independent = kind in ("monte-carlo", "latin-hypercube")
+        estimator = "fraction of runs" if independent else "fraction of design runs"
+        report = _sampled(hazards, runs, names, estimator)
     if all(n in result.output_names for n in names):
         report.ellipse = ellipse_probabilities([h for h in hazards if h.uses_outputs], result, report.time)
         for name, series in report.ellipse.items():
@@ -117,7 +122,9 @@ def _fraction_estimate(
     )
 
 
-def _sampled(hazards: Sequence[Hazard], runs: xr.Dataset, names: Sequence[str]) -> HazardReport:
+def _sampled(
+    hazards: Sequence[Hazard], runs: xr.Dataset, names: Sequence[str], estimator: str = "fraction of runs"
+) -> HazardReport:
     n_runs = int(runs.sizes[SAMPLE])
     ok = _ok_runs(runs, names)
     status_failed = (
@@ -129,7 +136,6 @@ def _sampled(hazards: Sequence[Hazard], runs: xr.Dataset, names: Sequence[str]) 
     values, time = path_arrays(good, names)
     report = HazardReport(time)
     verdicts = judge(hazards, values, time)
-    estimator = "fraction of runs"
     for hazard in hazards:
         if hazard.uses_outputs:
             report.add(
