@@ -151,7 +151,8 @@ def study_differences(
 
 def paths_comparison_figure(study_runs: Sequence[Any], methods: Sequence[str], path: Path) -> Path:
     """One panel per shared method on shared axes: every study's mean path and ellipses, one colour
-    each; the larger probability's ellipses solid, the smaller's dashed. Saved as PNG and PDF."""
+    each; the larger probability's ellipses solid, the smaller's dashed; one legend for all panels
+    below them. Saved as PNG and PDF."""
     probabilities = sorted(study_runs[0].study.analysis.ellipse_probabilities, reverse=True)
     styles = ["-", "--", ":", "-."]
     n = len(methods)
@@ -187,7 +188,10 @@ def paths_comparison_figure(study_runs: Sequence[Any], methods: Sequence[str], p
             if k % cols == 0:
                 ax.set_ylabel(_label("y", units))
             ax.set_aspect("equal", adjustable="box")
-            ax.legend(loc="best")
+        # one legend for every panel (the same studies and probabilities in each), below them: a
+        # study's label is long, and inside a panel it would hide the paths
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncols=min(len(labels), 3))
     return style.save(fig, path)
 
 
