@@ -175,6 +175,7 @@ def test_the_style_is_colour_blind_safe_and_print_sized():
     assert style.PAGE_WIDTH_IN == 7.0 and style.RC["font.size"] >= 7
 
 
+@pytest.mark.slow  # writes a whole second report (figures at 300 dpi and PDF)
 def test_the_study_s_warnings_open_the_report(ishigami_run, tmp_path):
     """``StudyRun.warnings`` (failed or dropped runs) come first, before anything but the title."""
     import dataclasses
