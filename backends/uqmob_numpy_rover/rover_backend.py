@@ -217,8 +217,6 @@ class RoverBackend(BaseBackend):
         self.gravity = check_number_option(self.name, "gravity", gravity, positive=True)
         self.step_tolerance_m = check_number_option(self.name, "step_tolerance_m", step_tolerance_m, True)
         self.min_step_s = check_number_option(self.name, "min_step_s", min_step_s, positive=True)
-        #: The steps chosen (or the search's error), by scenario (see :meth:`step_choice`).
-        self._step_choices: dict[str, StepChoice | StepSizeError] = {}
         try:
             get_terrain_model_class(str(terrain_model))
         except UserInputError as exc:
@@ -329,7 +327,7 @@ class RoverBackend(BaseBackend):
     def step_choice(
         self, scenario: Mapping[str, Any] | None = None, inputs: xr.Dataset | None = None
     ) -> StepChoice:
-        """The step ``scenario`` runs with and how it was found (searched once per scenario and kept).
+        """The step ``scenario`` runs with and how it was found (searched once and kept, per process).
 
         With ``dt_s = "auto"``: the longest step from :attr:`AUTO_START_S` (fitted to the output
         interval) down, halving, at which halving moves every probe run's final position by less
@@ -352,8 +350,10 @@ class RoverBackend(BaseBackend):
         """
         resolved = self.resolve_scenario(scenario)
         sc = parse_scenario(resolved)
-        key = _scenario_key(resolved)
-        known = self._step_choices.get(key)
+        # Shared by every instance with these options in this process: the runner's warmed-up
+        # backend and the one that runs the batches are two instances.
+        key = _scenario_key({"backend": self.name, "options": self.effective_options(), "scenario": resolved})
+        known = _STEP_CHOICES.get(key)
         if known is None or inputs is not None:
             probes = inputs if inputs is not None else nominal_inputs(self, 1, resolved)
             self.check_inputs(probes, resolved)
@@ -373,7 +373,7 @@ class RoverBackend(BaseBackend):
                 known = exc
             if isinstance(known, StepChoice) and not sc.dt_auto:
                 known = dataclasses.replace(known, dt_s=sc.dt_s)
-            self._step_choices[key] = known
+            _STEP_CHOICES[key] = known
         if isinstance(known, StepSizeError):
             raise StepSizeError(str(known))
         return known
@@ -463,6 +463,10 @@ class RoverBackend(BaseBackend):
     def __repr__(self) -> str:
         options = ", ".join(f"{name}={getattr(self, name)!r}" for name in self.OPTIONS)
         return f"{type(self).__name__}({options})"
+
+
+#: The steps :meth:`RoverBackend.step_choice` found (or its error), by backend, options and scenario.
+_STEP_CHOICES: dict[str, StepChoice | StepSizeError] = {}
 
 
 def _scenario_key(resolved: Mapping[str, Any]) -> str:
