@@ -13,8 +13,20 @@ import numpy as np
 
 
 @numba.njit(inline="always")
-def _chain_point(px: float, py: float, vx: np.ndarray, vy: np.ndarray, closed: bool) -> float:
-    """Distance from a point to a chain of segments; negative inside when ``closed`` (even-odd)."""
+def _chain_point(
+    px: float,
+    py: float,
+    vx: np.ndarray,
+    vy: np.ndarray,
+    inv_length2: np.ndarray,
+    slope: np.ndarray,
+    closed: bool,
+) -> float:
+    """Distance from a point to a chain of segments; negative inside when ``closed`` (even-odd).
+
+    ``inv_length2[e]`` is ``1 / |edge e|^2`` (0 for a zero-length edge) and ``slope[e]`` its
+    ``dx / dy``: precomputed, so the loop over edges has no division.
+    """
     m = vx.size
     edges = m if closed else m - 1
     best = np.inf
@@ -24,16 +36,13 @@ def _chain_point(px: float, py: float, vx: np.ndarray, vy: np.ndarray, closed: b
         j = e + 1 if e + 1 < m else 0
         bx, by = vx[j], vy[j]
         dx, dy = bx - ax, by - ay
-        length2 = dx * dx + dy * dy
-        t = 0.0
-        if length2 > 0.0:
-            t = min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy) / length2))
+        t = min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy) * inv_length2[e]))
         ex, ey = px - (ax + t * dx), py - (ay + t * dy)
         d2 = ex * ex + ey * ey
         if d2 < best:
             best = d2
         if closed and ((ay > py) != (by > py)):
-            if px < ax + (py - ay) * dx / dy:
+            if px < ax + (py - ay) * slope[e]:
                 parity = not parity
     d = np.sqrt(best)
     return -d if parity else d
@@ -64,6 +73,16 @@ def planar_verdict(
     # the box away, so where even that bound cannot raise the margin nor start a passage, the
     # exact distance is not needed (g = offset - d only: a lower bound of d bounds g from above)
     prune = shape != 0 and sign < 0
+    m = vx.size
+    inv_length2 = np.zeros(m)
+    slope = np.zeros(m)
+    for e in range(m):
+        j = e + 1 if e + 1 < m else 0
+        dx, dy = vx[j] - vx[e], vy[j] - vy[e]
+        if dx * dx + dy * dy > 0.0:
+            inv_length2[e] = 1.0 / (dx * dx + dy * dy)
+        if dy != 0.0:
+            slope[e] = dx / dy
     xmin = vx.min() if vx.size else 0.0
     xmax = vx.max() if vx.size else 0.0
     ymin = vy.min() if vy.size else 0.0
@@ -84,7 +103,7 @@ def planar_verdict(
             if shape == 0:
                 d = np.sqrt((px - cx) ** 2 + (py - cy) ** 2) - radius
             else:
-                d = _chain_point(px, py, vx, vy, shape == 1)
+                d = _chain_point(px, py, vx, vy, inv_length2, slope, shape == 1)
             g = offset + sign * d
             if g > best:
                 best = g
