@@ -169,8 +169,13 @@ def paths_figures(study_run: Any) -> list[Figure]:
             fig.text(
                 0.5,
                 -0.01,
-                f"The ellipses are up to {ratio:.0f} times longer than wide; the final ones, with the "
-                "minor axis drawn to its own scale, are in the final-position figure.",
+                (
+                    f"The ellipses are up to {ratio:.0f} times longer than wide"
+                    if np.isfinite(ratio)
+                    else "Some ellipses have no width (an output that does not vary)"
+                )
+                + "; the final ones, with the minor axis drawn to its own scale, are in the final-position "
+                "figure.",
                 ha="center",
                 va="top",
                 fontsize=6.5,
