@@ -409,7 +409,10 @@ class SampleResult(Result):
         """
         self._check_output(x)
         self._check_output(y)
-        moments = ss.bootstrap_moments(self.samples[x], self.samples[y])
+        samples = self.samples[[x, y]]
+        if SAMPLE in samples.coords:  # a resample picks positions: the same runs in any order, same result
+            samples = samples.sortby(SAMPLE)
+        moments = ss.bootstrap_moments(samples[x], samples[y])
         replicates = confidence_ellipses(
             moments["mean_a"],
             moments["mean_b"],

@@ -469,3 +469,17 @@ def test_pce_final_samples_are_the_surrogate_at_the_last_step() -> None:
     assert float(draws["x"].std()) == pytest.approx(5 * np.sqrt(0.0125), rel=0.03)
     with pytest.raises(UnsupportedQuery, match="pce method cannot answer quantile_interval"):
         result.quantile_interval(0.5)
+
+
+def test_the_intervals_do_not_depend_on_the_order_of_the_runs() -> None:
+    """A study reread from its store may list its runs in another order: the same summary."""
+    rng = np.random.default_rng(4)
+    ds = xr.Dataset(
+        {"x": ("sample", rng.normal(size=60)), "y": ("sample", rng.normal(size=60))},
+        coords={"sample": np.arange(60)},
+    )
+    shuffled = ds.isel(sample=rng.permutation(60))
+    a, b = (SampleResult("monte-carlo", d, 60, 0, {}) for d in (ds, shuffled))
+    for query in ("ellipse_intervals", "std_interval"):
+        xr.testing.assert_allclose(getattr(a, query)(), getattr(b, query)(), rtol=1e-12)
+    xr.testing.assert_equal(a.quantile_interval([0.05, 0.5]), b.quantile_interval([0.05, 0.5]))
