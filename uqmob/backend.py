@@ -35,7 +35,9 @@ A backend
 - may offer ``warm_up(scenario)``: a cheap call that gets the backend ready (a compiled backend
   compiles its kernels, which can take a minute on first use). The runner calls it once, before
   the first batch it has to run and outside every method's timing, so that the first method's
-  time (the paper's Table III) is not the compiler's.
+  time (the paper's Table III) is not the compiler's. It may return a mapping of scenario values
+  it chose (a rover's ``{"dt_s": step}`` for ``dt_s = "auto"``): the runner sends them with every
+  batch, so worker processes run with the choice instead of making it again each.
 
 Subclass :class:`BaseBackend` for the checks every backend needs, or wrap a plain one-sample
 function with :func:`function_backend`.

@@ -296,10 +296,18 @@ def preferred_batch_size(backend: Any) -> int | None:
 WARM_UP_NOTE_AFTER_S = 2.0
 
 
-def warm_up_backend(backend: Any, scenario: Mapping[str, Any], progress: Any | None = None) -> float:
+def warm_up_backend(
+    backend: Any,
+    scenario: Mapping[str, Any],
+    progress: Any | None = None,
+    chosen: dict[str, Any] | None = None,
+) -> float:
     """Call the backend's optional ``warm_up(scenario)`` (see :mod:`uqmob.backend`); its wall time [s].
 
     If it takes more than :data:`WARM_UP_NOTE_AFTER_S`, ``progress.note`` says so while it runs.
+    When the warm-up returns a mapping of scenario values it chose (a rover's ``{"dt_s": step}``
+    for ``dt_s = "auto"``), they are put in ``chosen``: the runner sends them with every batch,
+    so that worker processes run with them instead of each choosing again.
     """
     warm_up = getattr(backend, "warm_up", None)
     if not callable(warm_up):
@@ -313,7 +321,10 @@ def warm_up_backend(backend: Any, scenario: Mapping[str, Any], progress: Any | N
         timer.start()
     t0 = time.perf_counter()
     try:
-        warm_up(dict(scenario))
+        returned = warm_up(dict(scenario))
+        if chosen is not None and isinstance(returned, Mapping):
+            keys = backend.scenario_keys() if callable(getattr(backend, "scenario_keys", None)) else {}
+            chosen.update({str(k): v for k, v in returned.items() if str(k) in keys})  # scenario values only
     except Exception as exc:  # only the timing is at stake: the real batches report a real fault
         message = f"{name}: warm-up failed ({type(exc).__name__}: {exc}); running without it"
         if progress is not None and hasattr(progress, "note"):
@@ -396,6 +407,7 @@ def run_study(
         cache.ignore_stored()  # every run is made again; its batch files replace the old ones
     outputs_checked = False
     warmed_up = False
+    batch_scenario = dict(study.scenario)
     study_run = StudyRun(study, out, executor=executor.describe())
 
     for spec in study.methods:
@@ -406,7 +418,9 @@ def run_study(
         done = cache.available(keys)
         if not warmed_up and any(k not in done for k in keys):
             # outside the method's time; process workers then load the kernels numba cached on disk
-            t0 += warm_up_backend(backend, study.scenario, progress)
+            chosen: dict[str, Any] = {}
+            t0 += warm_up_backend(backend, study.scenario, progress, chosen)
+            batch_scenario.update(chosen)  # e.g. the step dt_s = "auto" chose, for every worker
             warmed_up = True
         retried = len(cache.failed(keys))
         if retried and progress is not None and hasattr(progress, "note"):
@@ -418,7 +432,7 @@ def run_study(
             BatchTask(
                 study.backend,
                 options_json,
-                dict(study.scenario),
+                dict(batch_scenario),
                 design.isel({SAMPLE: todo[i : i + size]}),
                 tuple(keys[j] for j in todo[i : i + size]),
                 backend_class,

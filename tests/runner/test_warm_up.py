@@ -110,3 +110,39 @@ def test_a_failing_warm_up_is_noted_and_the_study_runs(plugins, tmp_path):
     assert notes == [
         "test-warm: warm-up failed (ValueError: sleep length must be non-negative); running without it"
     ]
+
+
+def test_what_the_warm_up_chose_is_sent_with_every_batch(tmp_path):
+    """A warm-up that chooses a scenario value (a rover's dt_s = "auto" step) hands it to the batches,
+    so worker processes run with it instead of each choosing again."""
+    import numpy as np
+
+    from uqmob.backend import OutputInfo, ParameterInfo, ScenarioKey, function_backend
+    from uqmob.registry import register_backend, unregister_backend
+
+    @function_backend(
+        "test-chooser",
+        [ParameterInfo("a", "1", 0.0, "input")],
+        {"y": OutputInfo("1")},
+        scenario_keys=[ScenarioKey("step", "a step, or 'auto'", "auto")],
+    )
+    def Chooser(params, scenario):
+        if scenario["step"] == "auto":
+            raise ValueError("the step was chosen again")  # what a worker without the choice does
+        return {"y": params["a"] * scenario["step"]}
+
+    Chooser.warm_up = lambda self, scenario: {"step": 0.5, "not_a_scenario_key": 1}
+    register_backend(Chooser)
+    try:
+        study = parse_study(
+            '[study]\nname = "c"\nbackend = "test-chooser"\nseed = 1\n'
+            '[parameters.a]\ndistribution = "uniform"\nlower = 0.0\nupper = 1.0\n'
+            '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 4\n',
+            "c.toml",
+        )
+        run = run_study(study, tmp_path, report=False)
+    finally:
+        unregister_backend("test-chooser")
+    mc = run.methods["mc"]
+    assert mc.failed_runs == 0
+    np.testing.assert_array_equal(mc.runs["y"].values, 0.5 * mc.design["a"].values)
