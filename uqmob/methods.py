@@ -23,7 +23,11 @@
     (default 200; 0 = none): resamples of the runs, each refitted, behind the 95 % intervals of
     the Sobol indices at the last time step (:mod:`uqmob.sensitivity.bootstrap`); the result
     also gives second-order and closed indices
-    (:class:`uqmob.sensitivity.pce_result.PCESensitivityResult`).
+    (:class:`uqmob.sensitivity.pce_result.PCESensitivityResult`). ``target_loo`` (a number in
+    (0, 1), default ``None``) makes the design adaptive: the study runner adds ``batch`` runs at a
+    time (default half the first round's ``samples``) by ``extension`` (``"sobol"`` (default) or
+    ``"d-optimal"``) until the worst LOO error at the last step is at most ``target_loo`` or
+    ``max_runs`` (required then) is reached (:mod:`uqmob.adaptive_runs`).
 
 ``sobol-sampling``
     Saltelli's design and estimators, settings ``samples`` (base size N, required; N (d + 2)
@@ -80,6 +84,10 @@ def _is_q_norm(value: Any) -> bool:
     return bool(is_real_number(value) and 0 < float(value) <= 1)
 
 
+def _is_loo_target(value: Any) -> bool:
+    return bool(is_real_number(value) and 0 < float(value) < 1)
+
+
 _SAMPLES = Setting(None, lambda v: _is_int(v, 2), "an integer >= 2", required=True)
 _PCE_SETTINGS = {
     "order": Setting(2, lambda v: _is_int(v, 1), "an integer >= 1"),
@@ -104,6 +112,11 @@ _PCE_SETTINGS = {
     "sobol_bootstrap": Setting(
         DEFAULT_PCE_BOOTSTRAP, lambda v: _is_int(v, 0), "an integer >= 0 (0: no Sobol intervals)"
     ),
+    # an adaptive design (uqmob.adaptive_runs): runs added in rounds until the LOO target or max_runs
+    "target_loo": Setting(None, lambda v: v is None or _is_loo_target(v), "a number in (0, 1), or None"),
+    "max_runs": Setting(None, lambda v: v is None or _is_int(v, 2), "an integer >= samples, or None"),
+    "batch": Setting(None, lambda v: v is None or _is_int(v, 1), "an integer >= 1, or None"),
+    "extension": Setting("sobol", lambda v: v in ("sobol", "d-optimal"), "one of sobol, d-optimal"),
 }
 _SOBOL_SAMPLING_SETTINGS = {
     "samples": Setting(
@@ -326,6 +339,7 @@ class PCEMethod(Method):
                 "polynomials, where higher terms vanish): set design = 'latin-hypercube', 'sobol' or "
                 "'monte-carlo'"
             )
+        problems += adaptive_setting_problems(settings)
         top = max(order, max_order or order)
         if number_of_terms(space.dimension, top) > MAX_CANDIDATE_TERMS:
             setting = "order" if max_order is None else "max_order"
@@ -345,6 +359,15 @@ class PCEMethod(Method):
         samples = settings["samples"]
         if samples is not None and samples < self.min_runs:
             raise UserInputError(f"pce: setting samples = {samples}: must be >= {self._runs_needed()}")
+        if settings.get("max_runs") is not None and settings["max_runs"] < self.n_runs:
+            raise UserInputError(
+                f"pce: setting max_runs = {settings['max_runs']}: must be >= the {self.n_runs} runs of the "
+                "first round (samples, or twice the terms at order when samples is not given)"
+            )
+        if settings.get("target_loo") is None:
+            # a fixed design: its settings (stored with the results, shown in the report) stay as
+            # they were before adaptive designs existed
+            self.settings = {k: v for k, v in settings.items() if k not in ADAPTIVE_SETTINGS}
 
     def _runs_needed(self) -> str:
         order = self.settings["order"]
@@ -430,6 +453,49 @@ class PCEMethod(Method):
             psi=psi[:, used],  # kept for the bootstrap intervals of the Sobol indices
             y=y,
         )
+
+
+#: The PCE settings of an adaptive design (kept in ``Method.settings`` only when ``target_loo`` is set).
+ADAPTIVE_SETTINGS = ("target_loo", "max_runs", "batch", "extension")
+
+
+def adaptive_setting_problems(settings: Mapping[str, Any]) -> list[str]:
+    """What is wrong with a PCE's ``target_loo``, ``max_runs``, ``batch`` and ``extension`` together.
+
+    ``target_loo`` makes the design adaptive (:mod:`uqmob.adaptive_runs`): it needs a run budget
+    ``max_runs`` and a space-filling first design; the other three mean nothing without it.
+
+    Examples
+    --------
+    >>> base = {"design": "sobol", "target_loo": 1e-3, "max_runs": None, "batch": None, "extension": "sobol"}
+    >>> adaptive_setting_problems(base)
+    ['setting target_loo = 0.001: needs max_runs, the most runs the search may make (an integer >= samples)']
+    >>> adaptive_setting_problems({**base, "max_runs": 100})
+    []
+    """
+    target = settings.get("target_loo")
+    if target is None:
+        given = [k for k in ("max_runs", "batch") if settings.get(k) is not None]
+        given += ["extension"] if settings.get("extension", "sobol") != "sobol" else []
+        return [f"setting {k} = {settings[k]!r}: needs target_loo (an adaptive design)" for k in given]
+    problems = []
+    if settings.get("max_runs") is None:
+        problems.append(
+            f"setting target_loo = {target!r}: needs max_runs, the most runs the search may make "
+            "(an integer >= samples)"
+        )
+    if settings.get("design") == "srsm":
+        problems.append(
+            f"setting target_loo = {target!r}: an adaptive design grows a space-filling design; the "
+            "'srsm' collocation points are built for one order: set design = 'sobol' (or "
+            "'latin-hypercube' or 'monte-carlo' with extension = 'd-optimal')"
+        )
+    elif settings.get("extension") == "sobol" and settings.get("design") != "sobol":
+        problems.append(
+            f"setting extension = 'sobol' with design = {settings.get('design')!r}: the Sobol' extension "
+            "continues a Sobol' design; set design = 'sobol', or extension = 'd-optimal'"
+        )
+    return problems
 
 
 def failed_points(design: xr.Dataset, outputs: xr.Dataset) -> list[str]:

@@ -58,6 +58,7 @@ from typing import Any, Protocol
 import numpy as np
 import xarray as xr
 
+from uqmob.adaptive_runs import grow_method_run, is_adaptive, with_loo_history
 from uqmob.contract import OK, SAMPLE, STATUS, contract_problems, failure_reasons
 from uqmob.errors import SimulationError, StudyError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
@@ -189,6 +190,8 @@ class MethodRun:
     statistics: xr.Dataset | None = None
     #: The hazard probabilities (:class:`uqmob.hazards.HazardReport`) when the study declares hazards.
     hazards: Any = None
+    #: An adaptive PCE's runs, LOO error and degree per round (:mod:`uqmob.adaptive_runs`); else None.
+    loo_history: xr.Dataset | None = None
 
     @property
     def n_runs(self) -> int:
@@ -375,6 +378,12 @@ def run_study(
     SimulationError
         When a batch breaks the output contract or too few runs of a method succeed.
     """
+    if study.route_studies:  # [[scenarios]]: each route run as a study of its own, then ranked
+        from uqmob.routes_run import run_routes
+
+        return run_routes(  # type: ignore[return-value]  # a RoutesRun, see uqmob.routes_run
+            study, out_dir, executor, batch_size=batch_size, progress=progress, report=report, fresh=fresh
+        )
     out = Path(out_dir) if out_dir is not None else None
     if out is not None and out.exists() and not out.is_dir():
         raise UserInputError(f"--out {out}: exists and is not a folder; give a folder (it is created)")
@@ -455,6 +464,13 @@ def run_study(
                 check_outputs(study, runs)
                 outputs_checked = True
             run = _analyze_method(study, spec, method, design, runs, reused, t0)
+            if is_adaptive(method):  # target_loo: more runs, round by round, through the same cache
+                run = grow_method_run(
+                    study, spec, method, run, cache=cache, executor=executor, context=context,
+                    options_json=options_json, backend_class=backend_class, batch_size=batch_size,
+                    preferred=preferred_batch_size(backend), progress=progress, t0=t0,
+                )  # fmt: skip
+                design = run.design
         except SimulationError as exc:  # one failing method must not take the others with it
             study_run.errors[spec.name] = str(exc)
             study_run.kinds[spec.name] = spec.kind
@@ -479,7 +495,7 @@ def run_study(
                 method_path(out, spec.name),
                 design,
                 run.runs,
-                with_hazards(run.result.to_dataset(), run.hazards),
+                with_loo_history(with_hazards(run.result.to_dataset(), run.hazards), run.loo_history),
                 provenance(study, run, study_run.executor),
             )
         if progress:

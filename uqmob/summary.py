@@ -22,7 +22,11 @@ Schema (documented in ``docs/study-files.md``)::
                         "sobol_second": {OUTPUT: {PARAMETER: {PARAMETER: V}}},        # pce
                         "condition_number": float,                                    # pce
                         "kriging": {"kernel", "trend", "components", "kept_variance",
-                                    "mean_predictive_std"}}}}                         # kriging
+                                    "mean_predictive_std"},                           # kriging
+                        # a pce with target_loo (uqmob.adaptive_runs), one item per round:
+                        "loo_history": {"target_loo": float, "max_runs": int, "extension": str,
+                                        "target_reached": bool, "runs": [int],
+                                        "loo_error": [V], "degree": [int]}}}}
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
 coordinate value (wheel name); ``I`` is ``{"lower": V, "upper": V}``, a 95 % interval; ``LEVEL``
@@ -38,6 +42,7 @@ from typing import Any
 
 import xarray as xr
 
+from uqmob.adaptive_runs import loo_history_entry
 from uqmob.contract import TERM, TIME
 from uqmob.hazards.report import hazards_entry
 from uqmob.results import FINAL_QUANTILES, PARAMETER, UnsupportedQuery
@@ -113,6 +118,7 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
     # sobol_interval_95, sobol_second, ... of the methods that have them (uqmob.sensitivity, uqmob.kriging)
     entry.update(getattr(result, "summary_extras", dict)())
     entry.update(hazards_entry(run))  # "hazards" per hazard and "any", when the study has [[hazards]]
+    entry.update(loo_history_entry(run))  # "loo_history": an adaptive PCE's rounds (uqmob.adaptive_runs)
     try:
         first, total, loo = result.sobol_first(), result.sobol_total(), result.loo_error()
     except UnsupportedQuery:

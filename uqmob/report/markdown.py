@@ -9,7 +9,7 @@ from typing import Any
 
 import pandas as pd
 
-from uqmob.report import figures, interactions, study_record, tables
+from uqmob.report import adaptive, figures, interactions, study_record, tables
 from uqmob.store import atomic_write, atomic_write_text
 
 REPORT = "report.md"
@@ -234,6 +234,9 @@ def write_report(study_run: Any) -> Path:
                 tables.measured_coverage_table(study_run),
             )
 
+    from uqmob.report.hazards_section import section_lines as hazard_lines  # [[hazards]]: per method
+
+    parts += hazard_lines(study_run, out, FIGURES_DIR, TABLES_DIR)
     optional(
         "Surrogate quality (PCE leave-one-out error)",
         "surrogate_quality",
@@ -252,6 +255,7 @@ def write_report(study_run: Any) -> Path:
                 f"Sobol indices of {name}",
             )
     parts += interactions.section_lines(study_run, out, FIGURES_DIR, TABLES_DIR)  # intervals, S_ij
+    parts += adaptive.section_lines(study_run, out, FIGURES_DIR, TABLES_DIR)  # LOO error against runs
     path = out / REPORT
     atomic_write_text(path, "\n".join(parts).rstrip() + "\n")
     return path
