@@ -310,7 +310,9 @@ def warm_up_backend(
     If it takes more than :data:`WARM_UP_NOTE_AFTER_S`, ``progress.note`` says so while it runs.
     When the warm-up returns a mapping of scenario values it chose (a rover's ``{"dt_s": step}``
     for ``dt_s = "auto"``), they are put in ``chosen``: the runner sends them with every batch,
-    so that worker processes run with them instead of each choosing again.
+    so that worker processes run with them instead of each choosing again. A
+    :class:`~uqmob.errors.UserInputError` from the warm-up (no step converged) stops the study;
+    any other failure is noted and the study runs without the warm-up.
     """
     warm_up = getattr(backend, "warm_up", None)
     if not callable(warm_up):
@@ -328,6 +330,8 @@ def warm_up_backend(
         if chosen is not None and isinstance(returned, Mapping):
             keys = backend.scenario_keys() if callable(getattr(backend, "scenario_keys", None)) else {}
             chosen.update({str(k): v for k, v in returned.items() if str(k) in keys})  # scenario values only
+    except UserInputError:  # the study cannot run as given (no step converged): say so, stop
+        raise
     except Exception as exc:  # only the timing is at stake: the real batches report a real fault
         message = f"{name}: warm-up failed ({type(exc).__name__}: {exc}); running without it"
         if progress is not None and hasattr(progress, "note"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 
+import pytest
 from runner_helpers import ishigami_study
 
 from uqmob.runner import run_study, warm_up_backend
@@ -146,3 +147,32 @@ def test_what_the_warm_up_chose_is_sent_with_every_batch(tmp_path):
     mc = run.methods["mc"]
     assert mc.failed_runs == 0
     np.testing.assert_array_equal(mc.runs["y"].values, 0.5 * mc.design["a"].values)
+
+
+def test_a_warm_up_that_finds_the_study_cannot_run_stops_it(tmp_path):
+    """A UserInputError from the warm-up (a rover whose step search found no converged step) is
+    the study's error, not a note: nothing runs."""
+    from uqmob.backend import OutputInfo, ParameterInfo, function_backend
+    from uqmob.errors import ScenarioError
+    from uqmob.registry import register_backend, unregister_backend
+
+    @function_backend("test-unrunnable", [ParameterInfo("a", "1", 0.0, "input")], {"y": OutputInfo("1")})
+    def Unrunnable(params, scenario):
+        raise AssertionError("no batch may run")
+
+    def refuse(self, scenario):
+        raise ScenarioError("scenario dt_s = 'auto': no step converged down to 0.0001 s")
+
+    Unrunnable.warm_up = refuse
+    register_backend(Unrunnable)
+    try:
+        study = parse_study(
+            '[study]\nname = "u"\nbackend = "test-unrunnable"\nseed = 1\n'
+            '[parameters.a]\ndistribution = "uniform"\nlower = 0.0\nupper = 1.0\n'
+            '[[methods]]\nname = "mc"\nkind = "monte-carlo"\nsamples = 4\n',
+            "u.toml",
+        )
+        with pytest.raises(ScenarioError, match="no step converged"):
+            run_study(study, tmp_path, report=False)
+    finally:
+        unregister_backend("test-unrunnable")
