@@ -125,3 +125,38 @@ def test_validate_reports_calibration_and_correlation_problems_with_the_rest() -
     assert "c.toml: [calibration].noise_std.y = -0.1: must be a number > 0" in text
     assert "c.toml: [calibration].walkers = 7: must be even" in text
     assert "c.toml: [correlation].pairs[0].pair: 'x9' is not a parameter" in text
+
+
+def test_posterior_for_a_next_study_keeps_the_prior_support() -> None:
+    """A bounded prior's posterior stays inside the prior's support in the next study."""
+    from uqmob.calibration.posterior import summarize_posterior
+    from uqmob.calibration.workflow import CalibrationResult
+    from uqmob.parameters import ParameterSpace
+
+    space = ParameterSpace.from_mapping(
+        {
+            "u": {"distribution": "uniform", "lower": 0.0, "upper": 1.0},
+            "k": {"distribution": "lognormal", "mean": 1.0, "std": 0.1},
+            "n": {"distribution": "normal", "mean": 0.0, "std": 1.0},
+        }
+    )
+    rng = np.random.default_rng(0)
+    draws = xr.Dataset(
+        {
+            "u": ("sample", 0.02 + 0.01 * rng.standard_normal(500)),  # pressed against the lower bound
+            "k": ("sample", 1.0 + 0.05 * rng.standard_normal(500)),
+            "n": ("sample", rng.standard_normal(500)),
+        }
+    )
+    result = CalibrationResult(summarize_posterior(space, draws), draws, None, np.empty((0, 0, 0)))  # type: ignore[arg-type]
+    definitions = result.posterior_parameters()
+    assert definitions["u"]["distribution"] == "truncated-normal"
+    assert (definitions["u"]["lower"], definitions["u"]["upper"]) == (0.0, 1.0)
+    assert definitions["k"]["distribution"] == "truncated-normal" and definitions["k"]["lower"] == 0.0
+    assert definitions["n"] == {
+        "distribution": "normal",
+        "mean": pytest.approx(0.0, abs=0.1),
+        "std": pytest.approx(1.0, rel=0.1),
+    }
+    # the definitions make a valid parameter space (the next study's)
+    ParameterSpace.from_mapping(definitions)

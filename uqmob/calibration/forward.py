@@ -9,7 +9,9 @@ normals, so the polynomial is accurate where the posterior is rather than over t
 
 Its error enters the likelihood: the leave-one-out residuals give each observed value's mean
 squared surrogate error, added to the noise variance (a Gaussian surrogate-error model, as in
-UQLab's Bayesian module with a discrepancy term).
+UQLab's Bayesian module with a discrepancy term). That is the error averaged over the runs the
+surrogate was fitted on, not at the posterior itself: :func:`uqmob.calibration.workflow.calibrate`
+therefore also reruns the true model at posterior draws and reports the surrogate's error there.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from uqmob.errors import SimulationError
 from uqmob.parameters import ParameterSpace, UncertainParameter
 from uqmob.pce.basis import Basis, number_of_terms
-from uqmob.pce.fit import fit_ols, spread_about_mean
+from uqmob.pce.fit import constant_columns, fit_ols, spread_about_mean
 
 
 def local_space(dimension: int) -> ParameterSpace:
@@ -117,7 +119,16 @@ def fit_observed_surrogate(
         basis = Basis(local_space(d), order)
         z = scipy.linalg.solve_triangular(cholesky, xi - centre[:, None], lower=True)
     fit = fit_ols(basis.evaluate(z), values)
-    relative = np.nan_to_num(fit.loo_error, nan=0.0)
+    # A column whose runs all agree (the start of a path) has no LOO error: the surrogate is exact
+    # there. Any other NaN means the fit interpolates its runs and its error is unknown: refuse it.
+    constant = constant_columns(values)
+    unknown = np.isnan(fit.loo_error) & ~constant
+    if unknown.any():
+        raise SimulationError(
+            f"calibration: the degree-{order} surrogate interpolates its {n} runs, so its error is unknown "
+            f"for {int(unknown.sum())} observed values: give more runs ([calibration].runs, refine_runs)"
+        )
+    relative = np.where(constant, 0.0, fit.loo_error)
     mse = relative * spread_about_mean(values) / n
     return ObservedSurrogate(
         basis, fit.coefficients, np.asarray(centre), np.asarray(cholesky), mse, relative, n

@@ -59,6 +59,7 @@ def summarize_posterior(space: ParameterSpace, draws: xr.Dataset) -> dict[str, A
             "units": space[name].units,
             "prior_mean": float(prior.mom(1)),
             "prior_std": float(np.sqrt(prior.mom(2) - prior.mom(1) ** 2)),
+            "prior_support": [float(b) for b in space[name].support],
         }
     rho = np.corrcoef(matrix) if len(names) > 1 else np.ones((1, 1))
     correlation = {a: {b: float(rho[i, j]) for j, b in enumerate(names)} for i, a in enumerate(names)}
@@ -150,8 +151,10 @@ def plot_predictive(
     posterior_band: Mapping[str, np.ndarray],
     units: Mapping[str, str],
     path: Path,
+    noise_std: Mapping[str, float] | None = None,
 ) -> list[Path]:
-    """Observations with the prior and posterior 95 % bands of the model, one panel per output."""
+    """Observations (with their noise as error bars) and the prior and posterior 95 % bands of the
+    model itself (the noise is not in the bands), one panel per output."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -161,9 +164,13 @@ def plot_predictive(
     fig, axes = plt.subplots(len(names), 1, figsize=(6.5, 2.2 * len(names) + 0.4), squeeze=False)
     for ax, name in zip(axes[:, 0], names, strict=True):
         t = times[name]
-        ax.fill_between(t, *prior_band[name], color="#E69F00", alpha=0.3, label="prior 95 %")
-        ax.fill_between(t, *posterior_band[name], color="#0072B2", alpha=0.5, label="posterior 95 %")
-        ax.plot(t, observed[name], "o", ms=3, color="black", label="observed")
+        ax.fill_between(t, *prior_band[name], color="#E69F00", alpha=0.3, label="model, prior 95 %")
+        ax.fill_between(t, *posterior_band[name], color="#0072B2", alpha=0.5, label="model, posterior 95 %")
+        noise = noise_std.get(name) if noise_std else None
+        ax.errorbar(
+            t, observed[name], yerr=None if noise is None else 1.96 * noise, fmt="o", ms=3, color="black",
+            elinewidth=0.8, capsize=1.5, label="observed" + ("" if noise is None else " +- 1.96 noise std"),
+        )  # fmt: skip
         unit = f" [{units.get(name, '')}]" if units.get(name) else ""
         ax.set_ylabel(name.replace("_", " ") + unit, fontsize=8)
         ax.tick_params(labelsize=7)

@@ -1,12 +1,12 @@
 """Drawing the posterior: emcee's affine-invariant ensemble sampler, run until it has converged.
 
 The walkers start in a small ball around the posterior's mode (found by Nelder-Mead from the
-prior's centre), and the chain grows in blocks until it is :attr:`target` integrated
-autocorrelation times long for every coordinate (Goodman & Weare 2010; emcee's estimator, Sokal's
-automatic window) and the estimate of that time has settled (changed by less than 5 % over the last
-block), or until ``max_steps``. The first two autocorrelation times (at least a tenth of the chain)
-are dropped as burn-in; the rest is thinned by half an autocorrelation time.
-The effective sample size is ``walkers x kept steps / tau`` per coordinate.
+prior's centre), and the chain grows in blocks until, after its burn-in, it is :attr:`target`
+integrated autocorrelation times long for every coordinate (Goodman & Weare 2010; emcee's
+estimator, Sokal's automatic window) and the estimate of that time has settled (changed by less
+than 5 % over the last block), or until ``max_steps``. The burn-in is two autocorrelation times (at
+least a tenth of the chain); the rest is thinned by half an autocorrelation time. The effective
+sample size is ``walkers x kept steps / tau`` per coordinate.
 
 A chain that stops short of the target says so (:attr:`EnsembleDraws.warning`): its intervals
 are then less certain than they look.
@@ -52,6 +52,11 @@ class EnsembleDraws:
     diagnostics: dict[str, Any] = field(default_factory=dict)
     warning: str = ""
     chain: np.ndarray = field(default_factory=lambda: np.empty((0, 0, 0)))
+
+
+def burn_in_steps(tau: float, steps: int) -> int:
+    """Steps dropped at the start: two autocorrelation times, and at least a tenth of the chain."""
+    return int(max(2 * tau, 0.1 * steps)) if np.isfinite(tau) else steps // 2
 
 
 def find_mode(log_probability: Callable[[np.ndarray], np.ndarray], start: np.ndarray) -> np.ndarray:
@@ -105,13 +110,14 @@ def sample_posterior(
         state = sampler.run_mcmc(state, min(BLOCK_STEPS, max_steps - sampler.iteration), progress=False)
         tau = np.asarray(sampler.get_autocorr_time(tol=0), dtype=float)
         settled = np.all(np.abs(previous_tau - tau) < SETTLED * tau)
-        if np.all(np.isfinite(tau)) and sampler.iteration >= target * tau.max() and settled:
+        kept = sampler.iteration - burn_in_steps(float(tau.max()), sampler.iteration)
+        if np.all(np.isfinite(tau)) and kept >= target * tau.max() and settled:
             converged = True
             break
         previous_tau = tau
     steps = sampler.iteration
     tau_max = float(np.nanmax(tau)) if np.any(np.isfinite(tau)) else float(steps)
-    burn_in = int(max(2 * tau_max, 0.1 * steps))
+    burn_in = burn_in_steps(tau_max, steps)
     thin = max(1, int(tau_max / 2))
     chain = sampler.get_chain(discard=burn_in, thin=thin, flat=True)
     log_prob = sampler.get_log_prob(discard=burn_in, thin=thin, flat=True)

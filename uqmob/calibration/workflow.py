@@ -20,6 +20,7 @@ come from the surrogates sampled at 2000 prior and posterior draws.
 
 from __future__ import annotations
 
+import math
 import tempfile
 import tomllib
 from collections.abc import Mapping
@@ -90,12 +91,26 @@ class CalibrationResult:
     warnings: list[str] = field(default_factory=list)
     out: Path | None = None
 
-    def posterior_parameters(self) -> dict[str, dict[str, float]]:
-        """Each input's posterior as a normal (mean, std), e.g. for a next study's ``[parameters]``."""
-        return {
-            name: {"distribution": "normal", "mean": p["mean"], "std": p["std"]}  # type: ignore[dict-item]
-            for name, p in self.summary["parameters"].items()
-        }
+    def posterior_parameters(self) -> dict[str, dict[str, Any]]:
+        """Each input's posterior as a ``[parameters]`` definition for a next study.
+
+        A normal with the posterior's mean and standard deviation, truncated to the prior's support
+        where the prior is bounded (a uniform, beta or truncated normal, or a lognormal's ``x > 0``):
+        the posterior can put no mass where the prior has none, and a normal near a bound would.
+        """
+        definitions: dict[str, dict[str, Any]] = {}
+        for name, p in self.summary["parameters"].items():
+            lower, upper = p.get("prior_support", [-math.inf, math.inf])
+            lower = -math.inf if lower is None else lower
+            upper = math.inf if upper is None else upper
+            if math.isfinite(lower) or math.isfinite(upper):
+                definitions[name] = {
+                    "distribution": "truncated-normal", "mean": p["mean"], "std": p["std"],
+                    "lower": lower, "upper": upper,
+                }  # fmt: skip
+            else:
+                definitions[name] = {"distribution": "normal", "mean": p["mean"], "std": p["std"]}
+        return definitions
 
 
 def study_calibration_table(study: Any) -> Mapping[str, Any]:
@@ -243,7 +258,7 @@ def _calibrate(
     }
     result = CalibrationResult(summary, draws, surrogate, final.chain, warnings, folder)
     if folder is not None:
-        _write(folder, study.name, space, result, observations, global_surrogate, rng)
+        _write(folder, study.name, space, result, observations, global_surrogate, rng, settings.noise_std)
     return result
 
 
@@ -432,6 +447,7 @@ def _write(
     observations: Observations,
     prior_surrogate: ObservedSurrogate,
     rng: np.random.Generator,
+    settings_noise: Mapping[str, float] | None,
 ) -> None:
     write_posterior(folder, result.summary, result.draws)
     figures = folder / "figures"
@@ -455,7 +471,11 @@ def _write(
         prior_band[name] = np.quantile(prior_values[:, where], [0.025, 0.975], axis=0)
         posterior_band[name] = np.quantile(posterior_values[:, where], [0.025, 0.975], axis=0)
         units[name] = str(observations.data[name].attrs.get("units", ""))
-    plot_predictive(times, observed, prior_band, posterior_band, units, figures / "predictive")
+    noise = result.summary.get("noise_std")
+    noise_std = (
+        {k: float(v["mean"]) for k, v in noise.items()} if isinstance(noise, Mapping) else settings_noise
+    )
+    plot_predictive(times, observed, prior_band, posterior_band, units, figures / "predictive", noise_std)
     shown = ["figures/corner.png", "figures/predictive.png"] + (
         ["figures/trace.png"] if result.chain.size else []
     )
