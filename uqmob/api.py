@@ -225,8 +225,12 @@ def run(
     progress: Any | None = None,
     report: bool = True,
     **options: Any,
-) -> StudyResults:
+) -> Any:
     """Run every method of ``study`` and return its results.
+
+    A study with ``[[scenarios]]`` runs every route (:mod:`uqmob.routes_run`) and returns a
+    :class:`~uqmob.routes_run.RoutesRun` instead: ``routes`` (each route's run), ``summary``
+    and ``ranking``.
 
     Parameters
     ----------
@@ -271,7 +275,7 @@ def run(
         study_run = run_study(
             study, out, executor, batch_size=batch_size, progress=progress, report=report, **options
         )
-        return StudyResults(study_run)
+        return _results(study_run)
     if not isinstance(executor, str):
         raise UserInputError(
             f"run: executor = {executor!r}: give 'serial', 'process', 'dask' or an uqmob.executors.Executor"
@@ -280,7 +284,15 @@ def run(
         study_run = run_study(
             study, out, made, batch_size=batch_size, progress=progress, report=report, **options
         )
-    return StudyResults(study_run)
+    return _results(study_run)
+
+
+def _results(study_run: Any) -> Any:
+    """A :class:`StudyResults`; for a study with ``[[scenarios]]``, the
+    :class:`uqmob.routes_run.RoutesRun` (each route's run and the ranking)."""
+    from uqmob.routes_run import RoutesRun
+
+    return study_run if isinstance(study_run, RoutesRun) else StudyResults(study_run)
 
 
 def open_results(out: str | Path) -> StudyResults:

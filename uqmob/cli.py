@@ -339,7 +339,12 @@ def _run(args: argparse.Namespace) -> int:
             )
         finally:
             progress.stop()
-    for name, method_run in result.method_runs.items():
+    if not hasattr(result, "method_runs"):  # [[scenarios]]: a RoutesRun (uqmob.routes_run), safest first
+        for row in result.ranking:
+            interval = row.get("interval_95")
+            shown = f" (95 %: {interval[0]:.3g} to {interval[1]:.3g})" if interval else ""
+            print(f"{row['rank']}. {row['scenario']}: P(any hazard) = {row['probability']}{shown}")
+    for name, method_run in getattr(result, "method_runs", {}).items():
         print(
             f"{name}: {method_run.n_runs} runs ({method_run.failed_runs} failed, "
             f"{method_run.reused_runs} reused from the cache), {method_run.wall_time_s:.2f} s"

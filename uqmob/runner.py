@@ -382,6 +382,12 @@ def run_study(
     SimulationError
         When a batch breaks the output contract or too few runs of a method succeed.
     """
+    if study.route_studies:  # [[scenarios]]: each route run as a study of its own, then ranked
+        from uqmob.routes_run import run_routes
+
+        return run_routes(  # type: ignore[return-value]  # a RoutesRun, see uqmob.routes_run
+            study, out_dir, executor, batch_size=batch_size, progress=progress, report=report, fresh=fresh
+        )
     out = Path(out_dir) if out_dir is not None else None
     if out is not None and out.exists() and not out.is_dir():
         raise UserInputError(f"--out {out}: exists and is not a folder; give a folder (it is created)")

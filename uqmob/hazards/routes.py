@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,6 +38,8 @@ class Route:
 
     name: str
     overrides: Mapping[str, Any]
+    #: The index of the ``[[scenarios]]`` entry it comes from (a sweep gives several routes).
+    entry: int = 0
 
 
 def _label(value: Any) -> str:
@@ -88,12 +90,12 @@ def parse_routes(raw: Any, source: str = "<study>") -> tuple[tuple[Route, ...], 
                 problems.append(f"{where}.values: missing; a sweep needs values = [...] (at least one)")
                 continue
             for value in values:
-                routes.append(Route(f"{name}-{_label(value)}", {**keys, key: value}))
+                routes.append(Route(f"{name}-{_label(value)}", {**keys, key: value}, i))
         else:
             if not keys:
                 problems.append(f"{where}: sets no [scenario] key; give the keys that differ, or a sweep")
                 continue
-            routes.append(Route(name, keys))
+            routes.append(Route(name, keys, i))
     seen: dict[str, int] = {}
     for route in routes:
         seen[route.name] = seen.get(route.name, 0) + 1
@@ -135,19 +137,82 @@ def route_study_texts(text: str, routes: tuple[Route, ...]) -> dict[str, str]:
     return out
 
 
+def route_source(source: str, route: Route) -> str:
+    """What a route's messages start with: the file, the ``[[scenarios]]`` entry and the route.
+
+    Examples
+    --------
+    >>> route_source("s.toml", Route("h-15", {"heading_deg": 15}, 1))
+    "s.toml: scenarios[1] (route 'h-15')"
+    """
+    return f"{source}: scenarios[{route.entry}] (route {route.name!r})"
+
+
+def route_problems(
+    text: str,
+    raw: Any,
+    source: str,
+    problems: list[str],
+    parse: Callable[[str, str], Any],
+) -> tuple[tuple[Route, ...], dict[str, Any]]:
+    """The routes of ``raw`` (a study's ``scenarios`` array) and each route's study, checked.
+
+    ``parse(route_text, route_source)`` validates one route's study (the loader's ``parse_study``)
+    and raises :class:`~uqmob.errors.StudyError`. Every problem is appended to ``problems``, once:
+    a route's line that the study itself already has (a bad method is every route's) is left
+    out, and within a sweep an unknown key is named by its first route only.
+    """
+    from uqmob.errors import StudyError
+
+    routes, found = parse_routes(raw, source)
+    problems.extend(found)
+    studies: dict[str, Any] = {}
+    if not routes:
+        return routes, studies
+    try:
+        texts = route_study_texts(text, routes)
+    except (ValueError, TypeError) as exc:  # a value study_toml cannot write (it came from TOML: rare)
+        problems.append(f"{source}: [[scenarios]]: cannot write the routes as studies: {exc}")
+        return routes, studies
+    seen: set[tuple[int, str]] = set()
+    for route in routes:
+        where = route_source(source, route)
+        try:
+            studies[route.name] = parse(texts[route.name], where)
+        except StudyError as exc:
+            for line in exc.problems:
+                rest = line.removeprefix(f"{where}: ")
+                if f"{source}: {rest}" in problems:
+                    continue  # the study's own problem, reported once already
+                signature = re.sub(r"^(\[scenario\]\.\w+) = [^:]*: unknown", r"\1: unknown", rest)
+                if (route.entry, signature) in seen:
+                    continue
+                seen.add((route.entry, signature))
+                problems.append(line)
+    return routes, studies
+
+
 def _number(value: Any) -> float:
     return float(value) if isinstance(value, int | float) and value is not None else math.inf
 
 
+#: Outputs a route's ranking row reports (mean, 90 % and, when given, 95 % range) where they exist.
+RANKED_OUTPUTS = ("time_to_goal", "energy")
+
+
 def rank_routes(
-    summaries: Mapping[str, Mapping[str, Any]], method: str | None = None
+    summaries: Mapping[str, Mapping[str, Any]],
+    method: str | None = None,
+    ranges: Mapping[str, Mapping[str, Mapping[str, Any]]] | None = None,
 ) -> list[dict[str, Any]]:
     """The routes, safest first: by the probability of any hazard, then by its upper bound.
 
     ``summaries`` maps each route to its ``summary.json`` content; ``method`` picks the method
     whose estimates rank (default: the first method with hazards). Each row has the route, the
     method, ``probability`` and ``interval_95`` (or ``cov``) of "any", every hazard's probability and,
-    where the route reports it, the final ``energy`` (mean and 5-95 % range).
+    for each of :data:`RANKED_OUTPUTS` the route reports (``energy``, ``time_to_goal``), its final
+    mean and 5-95 % range (``range_90``) and, from ``ranges[route][method][output]`` (the 2.5 and
+    97.5 % quantiles, which ``summary.json`` does not store), ``range_95``.
 
     Examples
     --------
@@ -176,14 +241,19 @@ def rank_routes(
         for key in ("interval_95", "cov", "estimator"):
             if key in union:
                 row[key] = union[key]
-        energy = entry.get("final", {}).get("energy")
-        if isinstance(energy, Mapping):
-            quantiles = energy.get("quantiles", {})
-            row["energy"] = {
-                "units": energy.get("units"),
-                "mean": energy.get("mean"),
+        for output in RANKED_OUTPUTS:
+            final = entry.get("final", {}).get(output)
+            if not isinstance(final, Mapping):
+                continue
+            quantiles = final.get("quantiles", {})
+            row[output] = {
+                "units": final.get("units"),
+                "mean": final.get("mean"),
                 "range_90": [quantiles.get("0.05"), quantiles.get("0.95")],
             }
+            given = ((ranges or {}).get(route, {}).get(chosen or "", {})).get(output)
+            if given is not None:
+                row[output]["range_95"] = [float(v) for v in given]
         rows.append(row)
 
     def order(row: dict[str, Any]) -> tuple[float, float]:

@@ -70,6 +70,10 @@ class Study:
     hazards: tuple[Any, ...] = ()
     #: The ``[correlation]`` matrix of the Gaussian copula over ``parameters`` (in their order), or None.
     correlation: tuple[tuple[float, ...], ...] | None = None
+    #: The ``[[scenarios]]`` routes (:class:`uqmob.hazards.routes.Route`), in file order; () without.
+    routes: tuple[Any, ...] = ()
+    #: Each route as a validated study of its own, by route name (run by :mod:`uqmob.routes_run`).
+    route_studies: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def sha256(self) -> str:
@@ -174,6 +178,7 @@ def parse_study(
         raise StudyError([f"{source}: not valid TOML: {exc}"]) from exc
     raw_hazards = raw.pop("hazards", None)  # [[hazards]]: parsed and checked by uqmob.hazards.spec
     raw_correlation = raw.pop("correlation", None)  # [correlation]: checked by uqmob.dependence
+    raw_scenarios = raw.pop("scenarios", None)  # [[scenarios]]: routes, checked as studies below
     problems: list[str] = []
     try:
         parsed = StudyFile.model_validate(raw)
@@ -230,6 +235,18 @@ def parse_study(
         from uqmob.calibration.settings import calibration_problems
 
         problems.extend(calibration_problems(raw["calibration"], source))
+    route_studies: dict[str, Study] = {}
+    if raw_scenarios is not None:  # each route is checked as the study it stands for (uqmob.hazards.routes)
+        from uqmob.hazards.routes import route_problems
+
+        routes, route_studies = route_problems(
+            text, raw_scenarios, source, problems,
+            lambda route_text, where: parse_study(
+                route_text, where, base_dir, check_backend=check_backend, check_files=check_files
+            ),
+        )  # fmt: skip
+    else:
+        routes = ()
     if problems:
         raise StudyError(problems)
     assert sections.study is not None and sections.backend is not None and sections.scenario is not None
@@ -249,6 +266,8 @@ def parse_study(
         warnings=tuple(warnings),
         hazards=hazards,
         correlation=correlation,
+        routes=routes,
+        route_studies=route_studies,
     )
 
 
