@@ -129,28 +129,32 @@ class SoilSpring:
         fz = np.asarray(normal_force(np.broadcast_to(self.grid, (n, points)).copy()), dtype=np.float64)
         self.fz = np.maximum(fz, 0.0)  # (n, points): the total normal force never pulls
         steps = np.diff(self.grid)
+        self._widths = steps
+        self._fz_flat = self.fz.ravel()
+        self._row_start = (np.arange(n) * points)[:, None]
         self.stored = np.concatenate(
             [np.zeros((n, 1)), np.cumsum(0.5 * (self.fz[:, 1:] + self.fz[:, :-1]) * steps, axis=1)], axis=1
         )
 
-    def _locate(
-        self, sinkage: Array
-    ) -> tuple[Array, Array, Array, Array, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-        h = np.clip(np.nan_to_num(sinkage, nan=0.0), 0.0, self.grid[-1])
-        j = np.clip(np.searchsorted(self.grid, h, side="right") - 1, 0, self.grid.size - 2)
-        rows = np.arange(h.shape[0])[:, None]
-        h0 = self.grid[j]
-        return h - h0, self.grid[j + 1] - h0, self.fz[rows, j], self.fz[rows, j + 1], rows, j
+    def _locate(self, sinkage: Array) -> tuple[Array, Array, Array, Array, npt.NDArray[np.intp]]:
+        # The grid is r (j / (m - 1))^2, so the interval of h is found by arithmetic, not a search:
+        # this runs at every integration step.
+        top = self.grid[-1]
+        h = np.fmin(np.fmax(sinkage, 0.0), top)  # fmax takes NaN (a failed run) to 0
+        j = np.minimum((np.sqrt(h / top) * (self.grid.size - 1)).astype(np.intp), self.grid.size - 2)
+        flat = j + self._row_start[: j.shape[0]]
+        fz = self._fz_flat
+        return h - self.grid[j], self._widths[j], fz[flat], fz[flat + 1], flat
 
     def energy(self, sinkage: Array) -> Array:
         """The stored energy summed over the wheels, (n,), from their sinkages (n, k) [m]."""
-        d, width, f0, f1, rows, j = self._locate(sinkage)
-        stored = self.stored[rows, j] + f0 * d + 0.5 * (f1 - f0) / width * d * d
+        d, width, f0, f1, j = self._locate(sinkage)
+        stored = self.stored.ravel()[j] + f0 * d + 0.5 * (f1 - f0) / width * d * d
         return np.asarray(np.sum(np.where(np.isfinite(sinkage), stored, np.nan), axis=1))
 
     def normal_force(self, sinkage: Array) -> Array:
         """The tabulated no-slip normal force [N] at sinkages (n, k) [m] (linear between grid points)."""
-        d, width, f0, f1, _, _ = self._locate(sinkage)
+        d, width, f0, f1, _ = self._locate(sinkage)
         return np.asarray(f0 + (f1 - f0) * d / width)
 
 
@@ -218,17 +222,19 @@ class EnergyAudit:
         self.energy = np.full((n, n_out), np.nan)  # the motors' work at the output times [J]
         self._start: Array | None = None
         self._last: tuple[Array, Array, Array] | None = None
+        speed = np.asarray(wheel_speed, dtype=np.float64)
+        self._speed = speed if speed.shape == (4,) else None  # one drive for every run: a matmul
 
     def step(self, dt: float, torque: Array, fz: Array, sinkage: Array, alive: Mask) -> None:
         """Add the stretch since the previous call, from the wheels' torques, the model's normal
         forces (no damper) and the sinkages at this step, each (n, 4)."""
-        power = np.sum(torque * self.wheel_speed, axis=1)
+        power = torque @ self._speed if self._speed is not None else np.sum(torque * self.wheel_speed, axis=1)
         beyond = fz if self.spring is None else fz - self.spring.normal_force(sinkage)
         if self._last is not None:
             last_power, last_beyond, last_sinkage = self._last
-            self.work += np.where(alive, 0.5 * dt * (last_power + power), 0.0)
-            extra = np.sum(0.5 * (last_beyond + beyond) * (sinkage - last_sinkage), axis=1)
-            self.extra += np.where(alive, extra, 0.0)
+            extra = np.sum((last_beyond + beyond) * (sinkage - last_sinkage), axis=1)
+            self.work += (0.5 * dt) * (last_power + power) * alive
+            self.extra += 0.5 * np.nan_to_num(extra) * alive
         self._last = (power, beyond, np.array(sinkage, dtype=np.float64))
 
     def record(self, k: int, mechanical: Array, sinkage: Array, alive: Mask) -> None:
