@@ -155,3 +155,58 @@ def test_netcdf_inputs_outside_the_support_are_refused(stored, capsys):
                  str(stored / "out-outside")])  # fmt: skip
     assert code == 2
     assert "parameter 'x1' = 4.0 (sample 2) is outside its support" in capsys.readouterr().err
+
+
+def test_output_units_other_than_the_backends_are_refused_all_at_once(tmp_path):
+    from uqmob.errors import UserInputError
+    from uqmob.fitting.runs import read_runs
+    from uqmob.parameters import ParameterSpace
+
+    space = ParameterSpace.from_mapping({"k": {"distribution": "uniform", "lower": 0, "upper": 1}})
+    path = tmp_path / "runs.csv"
+    path.write_text("k,y [km],z [s],w [m]\n0.2,1,2,3\n0.6,2,3,4\n")
+    with pytest.raises(UserInputError) as caught:
+        read_runs(path, space, output_units={"y": "1", "z": "m", "w": "m"})
+    lines = str(caught.value).splitlines()
+    assert lines == [
+        f"--runs {path}: output column 'y' is in km; the backend's output y is in 1",
+        f"--runs {path}: output column 'z' is in s; the backend's output z is in m",
+    ]
+    _, runs = read_runs(path, space, output_units={"y": "km", "z": "s", "w": "m"})  # the same units
+    assert set(runs.data_vars) == {"y", "z", "w", "status"}
+    _, runs = read_runs(path, space)  # a backend that declares no outputs: nothing to compare
+    assert runs["y"].attrs["units"] == "km"
+
+
+ROVER_STUDY = """
+[study]
+name = "rover-fit"
+backend = "numpy-rover"
+seed = 1
+[scenario]
+soil = "toyoura-sand"
+duration_s = 1.0
+[parameters.cohesion]
+distribution = "uniform"
+lower = 100.0
+upper = 900.0
+[[methods]]
+name = "pce"
+kind = "pce"
+order = 1
+[analysis]
+outputs = ["energy", "x"]
+"""
+
+
+@pytest.mark.slow  # builds the rover backend for its output template
+def test_uqmob_fit_checks_output_units_against_the_backends_template(tmp_path, capsys):
+    (tmp_path / "rover.toml").write_text(ROVER_STUDY)
+    path = tmp_path / "runs.csv"
+    rows = "\n".join(f"{c},{c / 100},{c / 1000}" for c in (150.0, 300.0, 450.0, 600.0, 750.0))
+    path.write_text("cohesion [Pa],energy [kJ],x [km]\n" + rows + "\n")  # the template: J and m
+    code = main(["fit", str(tmp_path / "rover.toml"), "--runs", str(path), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert f"--runs {path}: output column 'energy' is in kJ; the backend's output energy is in J" in err
+    assert f"--runs {path}: output column 'x' is in km; the backend's output x is in m" in err

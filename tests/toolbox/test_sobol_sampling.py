@@ -11,6 +11,7 @@ import xarray as xr
 from toolbox_cases import ishigami_outputs, ishigami_space
 
 from uqmob.methods import make_method
+from uqmob.parameters import ParameterSpace
 from uqmob.runner import run_study
 from uqmob.study import parse_study
 from uqmob_analytic.functions import ishigami_statistics
@@ -134,3 +135,65 @@ def test_summary_json_and_report_have_sobol_intervals_and_interactions(tmp_path)
     assert "## Sobol indices with 95 % intervals" in report and "| saltelli | y | x3 |" in report
     assert "![Interactions of pce](figures/interactions_pce.png)" in report
     assert (tmp_path / "figures" / "interactions_pce.png").stat().st_size > 1000
+
+
+def _plain_centred_intervals(y: np.ndarray, d: int, n_boot: int, seed: int = 0):
+    """An independent plain-numpy Saltelli 2010 / Jansen bootstrap, written out per resample and
+    per parameter: resample k takes rows ``rng.integers(0, N, N)`` of ``default_rng(seed)`` (the
+    documented resampling), centres by the resample's mean of f(A) and f(B), percentiles 2.5/97.5."""
+    n = y.size // (d + 2)
+    blocks = y.reshape(d + 2, n)
+    rng = np.random.default_rng(seed)
+    first = np.empty((n_boot, d))
+    total = np.empty((n_boot, d))
+    for k in range(n_boot):
+        rows = rng.integers(0, n, n)
+        fa, fb = blocks[0][rows], blocks[1][rows]
+        m = np.mean(np.concatenate([fa, fb]))
+        v = np.var(np.concatenate([fa, fb]), ddof=1)
+        for i in range(d):
+            fab = blocks[2 + i][rows]
+            first[k, i] = np.mean((fb - m) * ((fab - m) - (fa - m))) / v
+            total[k, i] = 0.5 * np.mean((fa - fab) ** 2) / v
+    return (np.percentile(first, [2.5, 97.5], axis=0), np.percentile(total, [2.5, 97.5], axis=0))
+
+
+def _bounds(ds: xr.Dataset, name: str = "y") -> np.ndarray:
+    return ds[name].transpose("bound", "parameter").values
+
+
+def test_an_offset_leaves_indices_and_intervals_unchanged():
+    # y = offset + 2 a + b, a and b uniform: S_a = S_Ta = 0.8, S_b = S_Tb = 0.2 (closed form)
+    u = {"distribution": "uniform", "lower": 0.0, "upper": 1.0}
+    space = ParameterSpace.from_mapping({"a": u, "b": u})
+    method = make_method("sobol-sampling", space, samples=4096, design="monte-carlo", bootstrap=200)
+    design = method.design(seed=4)
+    results = {}
+    for offset in (0.0, 1e3):
+        y = (offset + 2 * design["a"] + design["b"]).assign_attrs(units="m")
+        results[offset] = method.analyze(design, xr.Dataset({"y": y}))
+    plain, shifted = results[0.0], results[1e3]
+    for get in (lambda r: r.sobol_first(), lambda r: r.sobol_total()):
+        np.testing.assert_allclose(get(shifted)["y"].values, get(plain)["y"].values, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(get(shifted)["y"].values, [0.8, 0.2], atol=0.05)
+    for ds_plain, ds_shifted in zip(plain.sobol_interval_95(), shifted.sobol_interval_95(), strict=True):
+        np.testing.assert_allclose(_bounds(ds_shifted), _bounds(ds_plain), rtol=0, atol=1e-9)
+        width = _bounds(ds_shifted)[1] - _bounds(ds_shifted)[0]
+        assert np.all(width < 0.1), width  # 0.18 wide uncentred at offset 0, 114 at offset 1000
+        assert np.all((_bounds(ds_shifted)[0] <= [0.8, 0.2]) & ([0.8, 0.2] <= _bounds(ds_shifted)[1]))
+
+
+def test_ishigami_intervals_are_those_of_an_independent_centred_estimator():
+    method = make_method("sobol-sampling", ishigami_space(), samples=1024, bootstrap=200)
+    design = method.design(seed=6)
+    outputs = ishigami_outputs(design)
+    first, total = method.analyze(design, outputs).sobol_interval_95()
+    shifted_first, shifted_total = method.analyze(design, outputs + 1e3).sobol_interval_95()
+    ref_first, ref_total = _plain_centred_intervals(outputs["y"].values, 3, 200)
+    for ds, shifted, ref, exact in (
+        (first, shifted_first, ref_first, EXACT.first),
+        (total, shifted_total, ref_total, EXACT.total),
+    ):
+        np.testing.assert_allclose(_bounds(ds), ref, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(_bounds(shifted), ref, rtol=0, atol=1e-9)
+        assert np.all((_bounds(ds)[0] <= exact) & (exact <= _bounds(ds)[1]))

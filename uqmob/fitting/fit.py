@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from uqmob.errors import SimulationError, UserInputError
-from uqmob.fitting.runs import read_runs
+from uqmob.fitting.runs import declared_output_units, read_runs
 from uqmob.runner import MethodRun, StudyRun, analysis_outputs, finish, provenance
 from uqmob.store import method_path, write_method_file
 from uqmob.study import Study
@@ -77,7 +77,7 @@ def fit_study(
             f"{study.source}: uqmob fit fits pce and kriging methods; this study has only {kinds}"
         )
     space = study.parameter_space()
-    design, runs = read_runs(runs_path, space, study.analysis.outputs)
+    design, runs = read_runs(runs_path, space, study.analysis.outputs, _output_units(study))
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -106,6 +106,19 @@ def fit_study(
     if study_run.errors:
         raise SimulationError("; ".join(f"{name}: {message}" for name, message in study_run.errors.items()))
     return study_run
+
+
+def _output_units(study: Study) -> dict[str, str] | None:
+    """The units the study's backend declares for its outputs, ``None`` where it declares none.
+
+    The runs were made elsewhere, so the backend need not be installed here: then (or when its
+    template cannot be built) the output units go unchecked, as for a backend without a template.
+    """
+    try:
+        backend = study.make_backend()
+        return declared_output_units(backend, study.resolved_scenario or study.scenario)
+    except Exception:  # not installed here, or options that fail: nothing declared to check against
+        return None
 
 
 __all__ = ["FITTED_KINDS", "fit_study"]

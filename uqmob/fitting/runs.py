@@ -7,7 +7,8 @@ in ``attrs["units"]``; a uqmob method file (``DIR/<method>.nc`` of ``uqmob run``
 ``design`` and ``runs``) is read as its design and runs.
 
 Checked, all problems at once in one :class:`~uqmob.errors.UserInputError`: every parameter of the
-study has a column; a column's units, where given, are the parameter's; parameters and outputs
+study has a column; a column's units, where given, are the parameter's (an output's: those the
+backend declares in its ``output_template``, where it has one); parameters and outputs
 are numbers without NaN (a failed run says so in ``status``); the inputs lie in the support of
 their distributions; ``[analysis].outputs`` are present.
 """
@@ -15,6 +16,7 @@ their distributions; ``[analysis].outputs`` are present.
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -71,7 +73,10 @@ def _read_netcdf(path: Path) -> xr.Dataset:
 
 
 def read_runs(
-    path: str | Path, space: ParameterSpace, outputs: tuple[str, ...] | None = None
+    path: str | Path,
+    space: ParameterSpace,
+    outputs: tuple[str, ...] | None = None,
+    output_units: Mapping[str, str] | None = None,
 ) -> tuple[xr.Dataset, xr.Dataset]:
     """The design (parameters along ``sample``) and the runs (outputs and ``status``) in ``path``.
 
@@ -83,6 +88,10 @@ def read_runs(
         The study's parameters: the names, units and supports the file must match.
     outputs
         The outputs the study reports (``[analysis].outputs``); ``None``: every other numeric column.
+    output_units
+        The units the backend declares for its outputs (:func:`declared_output_units`); an output
+        column whose units are given (CSV ``name [units]``, netCDF ``attrs["units"]``) must have
+        these. ``None``: the backend declares none, nothing to check.
 
     Examples
     --------
@@ -146,6 +155,13 @@ def read_runs(
         problems.append(f"{where}: no output column besides the parameters {', '.join(space.names)}")
     for name in names:
         problems += _number_problems(where, f"output {name!r}", data[name], ok)
+        given = data[name].attrs.get("units")
+        expected = None if output_units is None else output_units.get(name)
+        if given is not None and expected is not None and str(given) != expected:
+            problems.append(
+                f"{where}: output column {name!r} is in {given or 'no units'}; the backend's output "
+                f"{name} is in {expected or 'no units'}"
+            )
     if problems:
         raise UserInputError("\n".join(problems))
     design = xr.Dataset(
@@ -163,6 +179,24 @@ def read_runs(
     runs = data[names].drop_vars([c for c in data[names].coords if c != SAMPLE and SAMPLE in data[c].dims])
     runs[STATUS] = (SAMPLE, status.astype(object))
     return design, runs
+
+
+def declared_output_units(backend: object, scenario: Mapping[str, Any]) -> dict[str, str] | None:
+    """Output name -> units from the backend's optional ``output_template(scenario)``; else ``None``.
+
+    Examples
+    --------
+    >>> class Declares:
+    ...     def output_template(self, scenario):
+    ...         return xr.Dataset({"y": ("sample", np.empty(0), {"units": "m"}), "status": ("sample", [])})
+    >>> declared_output_units(Declares(), {}), declared_output_units(object(), {})
+    ({'y': 'm'}, None)
+    """
+    template = getattr(backend, "output_template", None)
+    if not callable(template):
+        return None
+    declared = template(dict(scenario))
+    return {str(n): str(v.attrs.get("units", "")) for n, v in declared.data_vars.items() if n != STATUS}
 
 
 def _status(data: xr.Dataset) -> np.ndarray:
@@ -189,4 +223,4 @@ def _number_problems(where: str, what: str, var: xr.DataArray, ok: np.ndarray) -
     ]
 
 
-__all__ = ["BOOKKEEPING_COLUMNS", "read_runs"]
+__all__ = ["BOOKKEEPING_COLUMNS", "declared_output_units", "read_runs"]

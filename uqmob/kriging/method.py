@@ -39,6 +39,7 @@ from uqmob.pce.fit import ColumnLayout, constant_columns, spread_about_mean
 from uqmob.pce.statistics import deterministic
 from uqmob.results import PARAMETER, QUANTILE, Result, _squared, quantile_levels, thinned_steps
 from uqmob.sensitivity.final import final_step_layout, nested_values
+from uqmob.sensitivity.saltelli import saltelli_indices, saltelli_unit_points
 
 #: Surrogate values computed at once when quantiles need the columns themselves.
 _CHUNK_VALUES = 5_000_000
@@ -312,38 +313,21 @@ class KrigingResult(Result):
 
     @cached_property
     def _sobol(self) -> tuple[np.ndarray, np.ndarray]:
-        """Saltelli 2010 (first) and Jansen (total) estimators on the predictor, per column."""
+        """Saltelli 2010 (first) and Jansen (total) estimators on the predictor, per column.
+
+        The estimators (:func:`~uqmob.sensitivity.saltelli.saltelli_indices`) run on the
+        components and map through each output's basis, so a long time series costs no more
+        than its few components.
+        """
         d, n = self.space.dimension, self.sobol_samples
-        engine = qmc.Sobol(2 * d, scramble=True, rng=np.random.default_rng(self.quantile_seed + 2))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            u = engine.random(n)
-        a, b = u[:, :d], u[:, d:]
-        blocks = [a, b]
-        for i in range(d):
-            ab = a.copy()
-            ab[:, i] = b[:, i]
-            blocks.append(ab)
-        z_all = self._components(self._unit_points(np.concatenate(blocks)))
+        u = saltelli_unit_points(d, n, np.random.default_rng(self.quantile_seed + 2))
+        z_all = self._components(self._unit_points(u))
         first, total = [], []
         for basis, z in zip(self.bases, z_all, strict=True):
             zs = z.reshape(d + 2, n, -1)
-            za, zb = zs[0], zs[1]
-            w = basis.vectors
-            both = np.concatenate([za, zb])
-            var = np.einsum("kc,kl,lc->c", w, np.atleast_2d(np.cov(both, rowvar=False)), w)
-            zb_c = zb - both.mean(axis=0)
-            f, t = [], []
-            for i in range(d):
-                diff = zs[2 + i] - za
-                m_first = zb_c.T @ diff / n
-                m_first = 0.5 * (m_first + m_first.T)
-                m_total = 0.5 * diff.T @ diff / n
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    f.append(np.einsum("kc,kl,lc->c", w, m_first, w) / var)
-                    t.append(np.einsum("kc,kl,lc->c", w, m_total, w) / var)
-            first.append(np.array(f))
-            total.append(np.array(t))
+            f, t = saltelli_indices(zs[0], zs[1], zs[2:], vectors=basis.vectors)
+            first.append(f)
+            total.append(t)
         first_all, total_all = np.concatenate(first, axis=1), np.concatenate(total, axis=1)
         first_all[:, self._deterministic] = np.nan
         total_all[:, self._deterministic] = np.nan

@@ -5,8 +5,10 @@ Settings: ``samples`` (the base sample size ``N``, required; runs ``N (d + 2)``)
 (resamples behind the 95 % intervals, default 500; 0 = none). See :mod:`uqmob.sensitivity.saltelli`.
 
 The statistics (mean, std, quantiles, ellipses) are those of the runs of the two base samples
-``A`` and ``B`` (``2N`` independent points); the indices use the rows whose ``d + 2`` runs all
-succeeded. Indices are estimated at every time step; intervals at the last one.
+``A`` and ``B``, treated as ``2N`` independent points: with scrambled Sobol' base samples (the
+default) that is conservative, their standard errors and intervals being wider than the points'
+true error. The indices use the rows whose ``d + 2`` runs all succeeded. Indices are estimated at
+every time step; intervals at the last one.
 """
 
 from __future__ import annotations
