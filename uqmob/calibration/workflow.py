@@ -280,6 +280,8 @@ class _DesignRunner:
         runs_dir.mkdir(parents=True, exist_ok=True)
         self.cache = RunCache(runs_dir)
         self.warmed_up = False
+        #: scenario values the warm-up chose (a rover's step for dt_s = "auto"), sent with every batch
+        self.chosen: dict[str, Any] = {}
 
     def run(self, design: xr.Dataset) -> xr.Dataset:
         from uqmob.runner import (
@@ -296,14 +298,14 @@ class _DesignRunner:
         first_of_key = {k: i for i, k in reversed(list(enumerate(keys)))}  # each distinct run once
         todo = sorted(i for k, i in first_of_key.items() if k not in done)
         if todo and not self.warmed_up:
-            warm_up_backend(self.backend, self.study.scenario)
+            warm_up_backend(self.backend, self.study.scenario, chosen=self.chosen)  # e.g. dt_s = "auto"
             self.warmed_up = True
         size = default_batch_size(len(keys), preferred_batch_size(self.backend))
         tasks = [
             BatchTask(
                 self.study.backend,
                 self.options_json,
-                dict(self.study.scenario),
+                {**self.study.scenario, **self.chosen},
                 design.isel({SAMPLE: todo[i : i + size]}),
                 tuple(keys[j] for j in todo[i : i + size]),
                 self.backend_class,
