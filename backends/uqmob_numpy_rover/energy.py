@@ -28,8 +28,10 @@ The energy the motors put in is also an output (``energy``, J, cumulative from t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -221,21 +223,28 @@ class EnergyAudit:
         self.gain = np.full(n, -np.inf)  # the largest E(t) + S(t) - E(0) - S(0) - W(t) [J]
         self.energy = np.full((n, n_out), np.nan)  # the motors' work at the output times [J]
         self._start: Array | None = None
-        self._last: tuple[Array, Array, Array] | None = None
-        speed = np.asarray(wheel_speed, dtype=np.float64)
-        self._speed = speed if speed.shape == (4,) else None  # one drive for every run: a matmul
+        self._speeds = np.ascontiguousarray(self.wheel_speed)
+        # The no-slip spring's table (a zero force when there is none), for the compiled step.
+        self._grid = spring.grid if spring is not None else np.array([0.0, 1.0])
+        self._table = np.ascontiguousarray(spring.fz if spring is not None else np.zeros((n, 2)))
+        self._last_power = np.zeros(n)
+        self._last_beyond = np.zeros((n, 4))
+        self._last_sinkage = np.zeros((n, 4))
+        self._started = False
 
     def step(self, dt: float, torque: Array, fz: Array, sinkage: Array, alive: Mask) -> None:
         """Add the stretch since the previous call, from the wheels' torques, the model's normal
-        forces (no damper) and the sinkages at this step, each (n, 4)."""
-        power = torque @ self._speed if self._speed is not None else np.sum(torque * self.wheel_speed, axis=1)
-        beyond = fz if self.spring is None else fz - self.spring.normal_force(sinkage)
-        if self._last is not None:
-            last_power, last_beyond, last_sinkage = self._last
-            extra = np.sum((last_beyond + beyond) * (sinkage - last_sinkage), axis=1)
-            self.work += (0.5 * dt) * (last_power + power) * alive
-            self.extra += 0.5 * np.nan_to_num(extra) * alive
-        self._last = (power, beyond, np.array(sinkage, dtype=np.float64))
+        forces (no damper) and the sinkages at this step, each (n, 4).
+
+        Called at every integration step: compiled (:func:`_audit_step`), a few microseconds.
+        """
+        _audit_step(
+            dt, np.ascontiguousarray(torque, dtype=np.float64), np.ascontiguousarray(fz, dtype=np.float64),
+            np.ascontiguousarray(sinkage, dtype=np.float64), np.ascontiguousarray(alive), self._speeds,
+            self._grid, self._table, self._last_power, self._last_beyond, self._last_sinkage, self.work,
+            self.extra, self._started,
+        )  # fmt: skip
+        self._started = True
 
     def record(self, k: int, mechanical: Array, sinkage: Array, alive: Mask) -> None:
         """Output time ``k``: the runs' mechanical energy (n,) and wheel sinkages (n, 4) now."""
@@ -258,3 +267,48 @@ class EnergyAudit:
                 f"put in (allowed: {allowed[i]:.2g} J): a step too long for the wheel forces, or a "
                 "terrain model that does work"
             )
+
+
+@numba.njit(cache=True)
+def _audit_step(  # type: ignore[no-untyped-def]
+    dt,
+    torque,
+    fz,
+    sinkage,
+    alive,
+    speeds,
+    grid,
+    table,
+    last_power,
+    last_beyond,
+    last_sinkage,
+    work,
+    extra,
+    started,
+):
+    """:meth:`EnergyAudit.step` for every run, in place: the motors' power (trapezoidal) and the
+    slip part of the normal force (its excess over the tabulated no-slip spring) over the sinkage."""
+    m = grid.shape[0]
+    top = grid[m - 1]
+    for i in range(torque.shape[0]):
+        power = 0.0
+        acc = 0.0
+        for k in range(torque.shape[1]):
+            power += torque[i, k] * speeds[i, k]
+            h = sinkage[i, k]
+            inside = min(max(h, 0.0), top) if h == h else 0.0
+            j = min(int(math.sqrt(inside / top) * (m - 1)), m - 2)
+            spring = table[i, j] + (table[i, j + 1] - table[i, j]) * (inside - grid[j]) / (
+                grid[j + 1] - grid[j]
+            )
+            beyond = fz[i, k] - spring
+            if started:
+                d = (last_beyond[i, k] + beyond) * (h - last_sinkage[i, k])
+                if d == d:  # a NaN sinkage (a failed run) adds nothing
+                    acc += d
+            last_beyond[i, k] = beyond
+            last_sinkage[i, k] = h
+        if started and alive[i]:
+            work[i] += 0.5 * dt * (last_power[i] + power)
+            extra[i] += 0.5 * acc
+        last_power[i] = power
