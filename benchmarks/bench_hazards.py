@@ -144,5 +144,76 @@ def main() -> None:
     write_results("hazards", rows, notes=notes)
 
 
+#: The heading sweep of the must-show "the sweep over headings ranks them the same way the Monte Carlo
+#: does" (issue 17): numpy-rover on the paper's 10 deg Toyoura slope, a 20 s drive, a half-plane
+#: obstacle just downhill of the straight (heading 0) mean path; headings toward downhill raise the
+#: probability. Also the worked example of docs/hazards.md (its figure: docs/figures/hazards/).
+HEADINGS = [-4.0, 0.0, 4.0]
+
+
+def heading_study(mc_samples: int = 4000) -> dict[str, object]:
+    """The heading-sweep study: an order-2 PCE (with the surrogate check) and a Monte Carlo."""
+    methods: list[dict[str, object]] = [{"name": "pce", "kind": "pce", "order": 2}]
+    if mc_samples:
+        methods.append({"name": "mc", "kind": "monte-carlo", "samples": mc_samples})
+    return {
+        "study": {"name": "heading-sweep", "backend": "numpy-rover", "seed": 7},
+        "scenario": {"soil": "toyoura-sand", "slope_deg": 10.0, "wheel_speed_rad_s": 0.3, "duration_s": 20.0},
+        "parameters": {
+            "cohesion": {"distribution": "normal", "mean": 80.0, "std": 10.0},
+            "friction_angle": {"distribution": "normal", "mean": 38.0, "std": 2.38},
+        },
+        "methods": methods,
+        "analysis": {"outputs": ["x", "y", "energy"]},
+        "hazards": [
+            {"name": "ditch", "kind": "obstacle",
+             "vertices": [[-1.0, -0.11], [1.0, -0.11], [1.0, -1.0], [-1.0, -1.0]]},
+            {"name": "lane", "kind": "corridor", "path": [[0.0, 0.0], [0.3, 0.0]], "max_distance": 0.2},
+        ],
+        "scenarios": [{"name": "heading", "sweep": "heading_deg", "values": HEADINGS}],
+    }  # fmt: skip
+
+
+def heading_sweep_ranking(out: Path | None = None, mc_samples: int = 4000) -> None:
+    """Rank the heading routes by an order-2 PCE (with its surrogate check) and by a Monte Carlo of
+    ``mc_samples`` runs per route, side by side; the two rankings must agree."""
+    import json
+
+    import uqmob
+
+    out = out or Path(__file__).parent / "results" / "hazard_routes"
+    t0 = time.perf_counter()
+    uqmob.run(heading_study(mc_samples), out, executor="process")
+    wall = time.perf_counter() - t0
+    summary = json.loads((out / "summary.json").read_text())
+    from uqmob.hazards.routes import rank_routes
+
+    scenarios = summary["scenarios"]
+    by = {m: rank_routes(scenarios, method=m) for m in ("pce", "mc")}
+    order = {m: [r["scenario"] for r in rows] for m, rows in by.items()}
+    inside = all(
+        mc["interval_95"][0] <= pce["probability"] <= mc["interval_95"][1]
+        for pce in by["pce"]
+        for mc in by["mc"]
+        if mc["scenario"] == pce["scenario"]
+    )
+    rows = [
+        row(f"heading sweep ({len(HEADINGS)} routes, pce order 2 + mc {mc_samples}) wall time", wall, "s"),
+        row("  PCE ranking equals the Monte Carlo's", float(order["pce"] == order["mc"]), "", "1", None),
+        row("  every PCE P(any) inside the MC's 95 % interval", float(inside), "", "1", None),
+    ]
+    notes = "; ".join(
+        f"{r['scenario']}: pce {r['probability']:.4g}, mc {m['probability']:.4g} "
+        f"[{m['interval_95'][0]:.4g}, {m['interval_95'][1]:.4g}]"
+        for r in by["pce"]
+        for m in by["mc"]
+        if m["scenario"] == r["scenario"]
+    ) + f". Rankings: pce {order['pce']}, mc {order['mc']}. Load {os.getloadavg()[0]:.1f}."
+    write_results("hazard_routes", rows, notes=notes)
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["routes"]:  # the heading sweep against a 4000-run Monte Carlo (minutes)
+        heading_sweep_ranking()
+    else:
+        main()
