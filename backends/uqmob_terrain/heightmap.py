@@ -24,7 +24,6 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -33,9 +32,8 @@ import xarray as xr
 from uqmob.errors import did_you_mean
 from uqmob_terrain.interpolation import METHODS, GridInterpolant, Method
 from uqmob_terrain.protocol import Array, TerrainError, normal_from_gradient
+from uqmob_terrain.raster import METRE_UNITS, NETCDF_SUFFIXES, is_metres, read_netcdf_variable, xy_increasing
 
-METRE_UNITS = ("m", "metre", "metres", "meter", "meters")
-NETCDF_SUFFIXES = (".nc", ".nc4", ".netcdf", ".cdf")
 GEOTIFF_SUFFIXES = (".tif", ".tiff")
 #: Relative spread of the cell sizes along an axis above which the grid is not uniform (float32
 #: coordinates of a 0.25 m grid a few km from the origin scatter by ~1e-6 of a cell).
@@ -196,10 +194,7 @@ def read_elevation(path: Path, variable: str = "elevation") -> tuple[Array, Arra
             f"terrain file {path}: unknown format {suffix!r}; allowed: netCDF "
             f"({', '.join(NETCDF_SUFFIXES)}) or GeoTIFF ({', '.join(GEOTIFF_SUFFIXES)})"
         )
-    da = da.transpose("x", "y")
-    for name in ("x", "y"):
-        if da.sizes[name] >= 2 and float(da[name][1] - da[name][0]) < 0:
-            da = da.isel({name: slice(None, None, -1)})
+    da = xy_increasing(da)
     return (
         np.asarray(da["x"].values, dtype=np.float64),
         np.asarray(da["y"].values, dtype=np.float64),
@@ -207,23 +202,8 @@ def read_elevation(path: Path, variable: str = "elevation") -> tuple[Array, Arra
     )
 
 
-def _is_metres(units: Any) -> bool:
-    return isinstance(units, str) and units.strip().lower() in METRE_UNITS
-
-
 def _read_netcdf(path: Path, variable: str) -> xr.DataArray:
-    try:
-        ds = xr.open_dataset(path)
-    except Exception as exc:  # a corrupt file raises whatever its engine raises
-        raise TerrainError(f"terrain file {path}: cannot be read as netCDF ({exc})") from exc
-    with ds:
-        if variable not in ds.data_vars:
-            names = [str(n) for n in ds.data_vars]
-            raise TerrainError(
-                f"terrain file {path}: no variable {variable!r}{did_you_mean(variable, names)}; "
-                f"variables in the file: {', '.join(names) or 'none'}"
-            )
-        da = ds[variable].load()
+    da = read_netcdf_variable(path, variable, "terrain file")
     problems = []
     if set(da.dims) != {"x", "y"}:
         problems.append(f"variable {variable!r} has dims {da.dims}, must be ('y', 'x') or ('x', 'y')")
@@ -231,12 +211,12 @@ def _read_netcdf(path: Path, variable: str) -> xr.DataArray:
         for name in ("x", "y"):
             if name not in da.coords:
                 problems.append(f"coordinate {name!r} is missing")
-            elif not _is_metres(da[name].attrs.get("units")):
+            elif not is_metres(da[name].attrs.get("units")):
                 problems.append(
                     f"coordinate {name!r} has units {da[name].attrs.get('units')!r}, must be metres "
                     f"({', '.join(METRE_UNITS)}); a projected map in metres is needed"
                 )
-    if not _is_metres(da.attrs.get("units")):
+    if not is_metres(da.attrs.get("units")):
         problems.append(
             f"variable {variable!r} has units {da.attrs.get('units')!r}, must be metres "
             f"({', '.join(METRE_UNITS)})"
@@ -269,13 +249,13 @@ def _read_geotiff(path: Path) -> xr.DataArray:
             "supported; reproject the map to a projected CRS in metres (e.g. UTM, with gdalwarp -t_srs or "
             "rioxarray's .rio.reproject)"
         )
-    if not crs.is_projected or not _is_metres(crs.linear_units):
+    if not crs.is_projected or not is_metres(crs.linear_units):
         raise TerrainError(
             f"terrain file {path}: CRS {crs.to_string()} has linear units {crs.linear_units!r}; "
             "a projected CRS in metres is needed"
         )
     units = da.attrs.get("units")
-    if units is not None and not _is_metres(units):
+    if units is not None and not is_metres(units):
         raise TerrainError(f"terrain file {path}: elevation units {units!r}, must be metres")
     return da.isel(band=0, drop=True).load()
 

@@ -30,8 +30,9 @@ import xarray as xr
 from scipy.interpolate import RegularGridInterpolator
 
 from uqmob.errors import UserInputError, did_you_mean
-from uqmob_terrain.heightmap import METRE_UNITS, NETCDF_SUFFIXES, grid_problems
+from uqmob_terrain.heightmap import grid_problems
 from uqmob_terrain.protocol import Array, TerrainError
+from uqmob_terrain.raster import NETCDF_SUFFIXES, is_metres, open_netcdf, read_netcdf_variable, xy_increasing
 from uqmob_terramechanics.soil import NUMERIC_FIELDS, Soil, get_soil, soil_fields
 
 
@@ -222,7 +223,8 @@ class SoilFieldMaps:
         base_soil = get_soil(base)
         units = {f.name: f.units for f in soil_fields(base_soil.pressure_sinkage)}
         if variables is None:
-            with xr.open_dataset(path) as ds:
+            _check_file(path)
+            with open_netcdf(path, "soil map") as ds:
                 variables = {name: name for name in ds.data_vars if name in NUMERIC_FIELDS}
         arrays: dict[str, Array] = {}
         x = y = np.zeros(0)
@@ -244,32 +246,25 @@ class SoilFieldMaps:
         return cls(base_soil, x, y, arrays, source=str(path))
 
 
-def _read_raster(path: Path, variable: str) -> xr.DataArray:
-    """A 2-D variable over ``x``, ``y`` in metres, transposed to ``(x, y)`` with increasing axes."""
+def _check_file(path: Path) -> None:
     if not path.is_file():
         raise TerrainError(f"soil map {path}: not found")
     if path.suffix.lower() not in NETCDF_SUFFIXES:
         raise TerrainError(f"soil map {path}: must be netCDF ({', '.join(NETCDF_SUFFIXES)})")
-    with xr.open_dataset(path) as ds:
-        if variable not in ds.data_vars:
-            names = [str(n) for n in ds.data_vars]
-            raise TerrainError(
-                f"soil map {path}: no variable {variable!r}{did_you_mean(variable, names)}; "
-                f"variables in the file: {', '.join(names) or 'none'}"
-            )
-        da = ds[variable].load()
+
+
+def _read_raster(path: Path, variable: str) -> xr.DataArray:
+    """A 2-D variable over ``x``, ``y`` in metres, transposed to ``(x, y)`` with increasing axes."""
+    _check_file(path)
+    da = read_netcdf_variable(path, variable, "soil map")
     if set(da.dims) != {"x", "y"} or any(n not in da.coords for n in ("x", "y")):
         raise TerrainError(
             f"soil map {path}: variable {variable!r} must be over coordinates x and y, has {da.dims}"
         )
     for name in ("x", "y"):
-        if str(da[name].attrs.get("units", "")).lower() not in METRE_UNITS:
+        if not is_metres(da[name].attrs.get("units")):
             raise TerrainError(
                 f"soil map {path}: coordinate {name!r} has units {da[name].attrs.get('units')!r}, "
                 "must be metres"
             )
-    da = da.transpose("x", "y")
-    for name in ("x", "y"):
-        if da.sizes[name] >= 2 and float(da[name][1] - da[name][0]) < 0:
-            da = da.isel({name: slice(None, None, -1)})
-    return da
+    return xy_increasing(da)

@@ -100,3 +100,29 @@ def test_field_maps_from_file_check_units(tmp_path: Path) -> None:
     with pytest.raises(TerrainError, match="variable 'cohesion' has units 'kPa', cohesion is in 'Pa'"):
         SoilFieldMaps.from_file(tmp_path / "bad.nc", "lunar-simulant")
     assert dataclasses.is_dataclass(maps.base)
+
+
+def test_soil_and_elevation_maps_read_metres_and_files_alike(tmp_path: Path) -> None:
+    """The soil map accepts coordinate units the elevation map accepts (' Metres', case and spaces
+    aside), flips a decreasing axis the same way, and a file that is not netCDF is one TerrainError."""
+    from uqmob_terrain.heightmap import read_elevation
+
+    values = 1000.0 + 100.0 * X[None, :] + 10.0 * Y[:, None]
+    coords = {"x": ("x", X, {"units": " Metres"}), "y": ("y", Y[::-1], {"units": "m "})}
+    ds = xr.Dataset(
+        {
+            "cohesion": (("y", "x"), values[::-1], {"units": "Pa"}),
+            "elevation": (("y", "x"), values[::-1] / 1000.0, {"units": "m"}),
+        },
+        coords=coords,
+    )
+    ds.to_netcdf(tmp_path / "map.nc", engine="h5netcdf")
+    maps = SoilFieldMaps.from_file(tmp_path / "map.nc", "lunar-simulant")
+    # bilinear is exact on this plane: 1000 + 100 x + 10 y at (2.5, 1.0)
+    assert maps.soil_at(np.array([2.5]), np.array([1.0])).cohesion.tolist() == pytest.approx([1260.0])
+    x, y, z = read_elevation(tmp_path / "map.nc")
+    assert np.all(np.diff(y) > 0) and z[5, 8] == pytest.approx((1000.0 + 100.0 * x[5] + 10.0 * y[8]) / 1000.0)
+    (tmp_path / "broken.nc").write_bytes(b"not a netCDF file")
+    for read in (lambda p: SoilFieldMaps.from_file(p, "lunar-simulant"), read_elevation):
+        with pytest.raises(TerrainError, match=r"broken\.nc: cannot be read as netCDF"):
+            read(tmp_path / "broken.nc")

@@ -82,3 +82,31 @@ def test_pce_bootstrap_intervals_bracket_the_estimate_and_the_truth():
     extras = result.summary_extras()
     assert extras["sobol_interval_95"]["total"]["y"]["x3"] == pytest.approx([low[2], high[2]])
     assert extras["sobol_second"]["y"]["x1"]["x3"] == pytest.approx(ISHIGAMI_S13, abs=0.02)
+
+
+def test_closed_subset_index_is_the_group_closed_index_and_both_match_a_plain_sum():
+    from uqmob.pce.groups import group_closed_indices, group_total_indices
+    from uqmob.pce.interactions import subset_index
+
+    rng = np.random.default_rng(3)
+    alpha = np.array([[0, 0, 0], [1, 0, 0], [0, 2, 0], [1, 1, 0], [0, 1, 1], [1, 0, 3], [1, 1, 1]])
+    c = rng.normal(size=(len(alpha), 4))
+    det = np.array([False, False, True, False])
+    var = (c[1:] ** 2).sum(axis=0)
+    for subset in ([0], [0, 1], [1, 2], [0, 1, 2]):
+        active = [set(np.flatnonzero(a)) for a in alpha]
+        inside = [j for j, s in enumerate(active) if s and s <= set(subset)]
+        exact = [j for j, s in enumerate(active) if s == set(subset)]
+        touching = [j for j, s in enumerate(active) if s & set(subset)]
+        expected = np.where(det, np.nan, (c[inside] ** 2).sum(axis=0) / var)
+        closed = subset_index(alpha, c, subset, det, closed=True)
+        np.testing.assert_allclose(closed, expected, rtol=1e-13)
+        grouped = group_closed_indices(c, alpha, {"u": subset}, det)["u"]
+        np.testing.assert_allclose(grouped, closed, rtol=1e-13)
+        np.testing.assert_allclose(
+            subset_index(alpha, c, subset, det), np.where(det, np.nan, (c[exact] ** 2).sum(axis=0) / var)
+        )
+        np.testing.assert_allclose(
+            group_total_indices(c, alpha, {"u": subset}, det)["u"],
+            np.where(det, np.nan, (c[touching] ** 2).sum(axis=0) / var),
+        )

@@ -22,7 +22,18 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 
-def _masks(multi_indices: np.ndarray, dims: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+def group_masks(multi_indices: np.ndarray, dims: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+    """``(n_terms,)`` masks of the terms that touch ``dims``, and of those that touch nothing else.
+
+    The second is the closed index's set (the active set lies inside ``dims`` and is not empty);
+    :func:`uqmob.pce.interactions.subset_index` uses both.
+
+    Examples
+    --------
+    >>> alpha = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 0, 1]])
+    >>> [m.tolist() for m in group_masks(alpha, [0])]
+    [[False, True, False, True], [False, True, False, False]]
+    """
     active = np.asarray(multi_indices) > 0
     inside = np.zeros(active.shape[1], dtype=bool)
     inside[list(dims)] = True
@@ -31,13 +42,26 @@ def _masks(multi_indices: np.ndarray, dims: Sequence[int]) -> tuple[np.ndarray, 
     return np.asarray(touches), np.asarray(only_inside)
 
 
-def _shares(coefficients: np.ndarray, mask: np.ndarray, is_deterministic: np.ndarray | None) -> np.ndarray:
+def variance_shares(
+    coefficients: np.ndarray, masks: np.ndarray, is_deterministic: np.ndarray | None = None
+) -> np.ndarray:
+    """Share of the variance ``sum_{j > 0} c_j^2`` in the terms of each mask.
+
+    ``coefficients`` ``(n_terms,)`` or ``(n_terms, n_columns)``, the first term the constant;
+    ``masks`` ``(n_terms,)`` or ``(k, n_terms)``; the result has the masks' leading shape then
+    the columns'. Columns in ``is_deterministic`` (no spread) get NaN.
+
+    Examples
+    --------
+    >>> variance_shares(np.array([5.0, 1.0, 2.0]), np.array([[False, True, False], [False, True, True]]))
+    array([0.2, 1. ])
+    """
     squared = np.asarray(coefficients, dtype=np.float64) ** 2
-    var = squared[1:].sum(axis=0) if squared.ndim == 2 else squared[1:].sum()
+    var = squared[1:].sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        share = squared[mask].sum(axis=0) / var
+        share = (np.asarray(masks, dtype=np.float64) @ squared) / var
     if is_deterministic is not None:
-        share = np.where(is_deterministic, np.nan, share)
+        share = np.where(np.asarray(is_deterministic, dtype=bool), np.nan, share)
     return np.asarray(share)
 
 
@@ -69,7 +93,7 @@ def group_total_indices(
     {'ac': 10.0, 'b': 4.0}
     """
     return {
-        name: _shares(coefficients, _masks(multi_indices, dims)[0], is_deterministic)
+        name: variance_shares(coefficients, group_masks(multi_indices, dims)[0], is_deterministic)
         for name, dims in groups.items()
     }
 
@@ -91,6 +115,6 @@ def group_closed_indices(
     {'a': 1.0, 'ac': 10.0}
     """
     return {
-        name: _shares(coefficients, _masks(multi_indices, dims)[1], is_deterministic)
+        name: variance_shares(coefficients, group_masks(multi_indices, dims)[1], is_deterministic)
         for name, dims in groups.items()
     }

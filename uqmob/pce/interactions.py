@@ -10,7 +10,8 @@ A term ``Phi_alpha`` depends on the inputs ``{i : alpha_i > 0}``, its *active se
   variance of ``E[y | x_u]``): ``S^clo_{ij} = S_i + S_j + S_ij``.
 
 Everything is one matrix product over all columns (outputs x time steps), as
-:mod:`uqmob.pce.statistics`; deterministic columns get NaN.
+:mod:`uqmob.pce.statistics`; deterministic columns get NaN. The masks and shares are those of
+:mod:`uqmob.pce.groups` (a closed subset index is a group's closed index).
 """
 
 from __future__ import annotations
@@ -19,15 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-
-def _shares(coefficients: np.ndarray, masks: np.ndarray, is_deterministic: np.ndarray) -> np.ndarray:
-    """``(k, n_columns)`` share of variance in the terms of each row of ``masks`` ``(k, n_terms)``."""
-    squared = np.asarray(coefficients, dtype=float) ** 2
-    var = squared[1:].sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shares = (masks.astype(float) @ squared) / var
-    shares[:, np.asarray(is_deterministic, dtype=bool)] = np.nan
-    return shares
+from uqmob.pce.groups import group_masks, variance_shares
 
 
 def subset_index(
@@ -61,14 +54,10 @@ def subset_index(
     >>> float(subset_index(alpha, c, [0, 1])[0]), float(subset_index(alpha, c, [0, 1], closed=True)[0])
     (0.8, 1.0)
     """
-    active = np.asarray(multi_indices) > 0
-    inside = np.zeros(active.shape[1], dtype=bool)
-    inside[list(subset)] = True
-    within = ~(active & ~inside).any(axis=1) & active.any(axis=1)
-    mask = np.asarray(within if closed else within & active[:, inside].all(axis=1), dtype=bool)
-    n_columns = np.asarray(coefficients).shape[1]
-    det = np.zeros(n_columns, dtype=bool) if is_deterministic is None else is_deterministic
-    return _shares(coefficients, mask[None, :], det)[0]
+    _, within = group_masks(multi_indices, subset)  # active set inside the subset: the closed index
+    if not closed:  # ... and equal to it
+        within = within & (np.asarray(multi_indices)[:, list(subset)] > 0).all(axis=1)
+    return variance_shares(coefficients, within, is_deterministic)
 
 
 def second_order_indices(
@@ -95,10 +84,8 @@ def second_order_indices(
     pair = by_input[:, None, :] & by_input[None, :, :]  # both i and j active
     eye = np.eye(d, dtype=bool)[:, :, None]
     masks = np.where(eye, pair & (order == 1), pair & (order == 2))
-    n_columns = np.asarray(coefficients).shape[1]
-    det = np.zeros(n_columns, dtype=bool) if is_deterministic is None else is_deterministic
-    flat = _shares(coefficients, masks.reshape(d * d, -1), det)
-    return flat.reshape(d, d, n_columns)
+    flat = variance_shares(coefficients, masks.reshape(d * d, -1), is_deterministic)
+    return flat.reshape(d, d, -1)
 
 
 __all__ = ["second_order_indices", "subset_index"]
