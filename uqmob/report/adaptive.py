@@ -54,7 +54,8 @@ def history_table(found: dict[str, Any]) -> pd.DataFrame:
 
 
 def history_figure(found: dict[str, Any], path: Path) -> Path:
-    """LOO error against runs for every adaptive method, each target a dashed line of its colour."""
+    """LOO error against runs for every adaptive method, each target a dashed line of its colour
+    (and its ``max_runs`` a dotted one when the budget, not the target, ended the search)."""
     fig = Figure(figsize=(6.4, 4.0), layout="constrained")
     ax = fig.subplots()
     for i, (name, history) in enumerate(found.items()):
@@ -67,11 +68,12 @@ def history_figure(found: dict[str, Any], path: Path) -> Path:
                 ax.annotate(f"p={int(degree)}", (x, y), textcoords="offset points", xytext=(3, 4),
                             fontsize="xx-small", color=color)  # fmt: skip
         ax.axhline(float(history.attrs["target_loo"]), color=color, linestyle="--", linewidth=1.0)
-        ax.axvline(float(history.attrs["max_runs"]), color=color, linestyle=":", linewidth=1.0)
+        if not int(history.attrs["target_reached"]):  # the budget stopped it: show where it is
+            ax.axvline(float(history.attrs["max_runs"]), color=color, linestyle=":", linewidth=1.0)
     ax.set_yscale("log")
     ax.set_xlabel("runs")
     ax.set_ylabel("worst leave-one-out error (last time step)")
-    ax.set_title("Adaptive designs: LOO error against runs (dashed: target, dotted: max_runs)")
+    ax.set_title("Adaptive designs: LOO error against runs (dashed: target; dotted: max_runs if reached)")
     ax.title.set_fontsize("small")
     ax.legend(fontsize="x-small")
     ax.grid(True, which="both", alpha=0.3)
