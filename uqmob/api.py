@@ -154,6 +154,8 @@ def study_toml(data: Mapping[str, Any], source: str = DICT_SOURCE) -> str:
     def value(v: Any, where: str) -> str:
         if hasattr(v, "item") and callable(v.item) and getattr(v, "ndim", None) == 0:
             v = v.item()  # a numpy scalar
+        if callable(getattr(v, "tolist", None)) and getattr(v, "ndim", 0) >= 1:
+            v = v.tolist()  # a numpy array of any dimension (a correlation matrix): nested lists
         if isinstance(v, bool):
             return "true" if v else "false"
         if isinstance(v, int):
@@ -167,7 +169,7 @@ def study_toml(data: Mapping[str, Any], source: str = DICT_SOURCE) -> str:
         if isinstance(v, Mapping):
             items = ", ".join(f"{toml_key(k)} = {value(x, f'{where}.{k}')}" for k, x in v.items())
             return "{" + items + "}"
-        if isinstance(v, list | tuple) or (hasattr(v, "tolist") and getattr(v, "ndim", 0) == 1):
+        if isinstance(v, list | tuple):
             return "[" + ", ".join(value(x, f"{where}[{i}]") for i, x in enumerate(list(v))) + "]"
         problems.append(
             f"{source}: {where} = {v!r:.60}: a study value is a number, string, boolean, list or table"

@@ -4,8 +4,10 @@ Two interpolants, both exact for planes (and the first for every polynomial of d
 
 ``"spline"``
     The interpolating bicubic spline of :class:`scipy.interpolate.RectBivariateSpline` (``kx = ky =
-    3``, ``s = 0``; FITPACK's not-a-knot ends). C2, fourth-order accurate; works on any
-    rectilinear grid. Three FITPACK calls per query (value, d/dx, d/dy).
+    3``, ``s = 0``; FITPACK's not-a-knot ends). C2, fourth-order accurate. FITPACK itself takes
+    any rectilinear grid, but a map read from a file must be uniform in ``x`` and in ``y`` for
+    either interpolant (:func:`uqmob_terrain.heightmap.grid_problems`). Three FITPACK calls per
+    query (value, d/dx, d/dy).
 ``"cubic-convolution"``
     Keys' cubic convolution (a = -1/2, Catmull-Rom weights) on a uniform grid, with Keys' boundary
     rows ``f[-1] = 3 f[0] - 3 f[1] + f[2]``, which keep the interpolant exact for quadratics up to

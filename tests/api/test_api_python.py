@@ -160,3 +160,17 @@ def test_load_backend_takes_keyword_options() -> None:
     assert load_backend("numpy-rover", {"gravity": 3.7}).gravity == 3.7  # the mapping form
     with pytest.raises(UserInputError, match=r"\[backend\].gravty = 1.62: unknown option \(did you mean"):
         load_backend("numpy-rover", gravty=1.62)
+
+
+def test_a_dict_study_takes_numpy_arrays_of_any_dimension() -> None:
+    from uqmob.api import study_toml
+
+    matrix = np.array([[1.0, 0.3, 0.0], [0.3, 1.0, -0.2], [0.0, -0.2, 1.0]])
+    as_arrays = {**STUDY, "correlation": {"matrix": matrix}}
+    as_lists = {**STUDY, "correlation": {"matrix": [[1.0, 0.3, 0.0], [0.3, 1.0, -0.2], [0.0, -0.2, 1.0]]}}
+    study = uqmob.load_study(as_arrays)
+    assert study.text == uqmob.load_study(as_lists).text
+    assert "matrix = [[1.0, 0.3, 0.0], [0.3, 1.0, -0.2], [0.0, -0.2, 1.0]]" in study.text
+    np.testing.assert_array_equal(np.array(study.correlation), matrix)
+    cube = study_toml({"study": {"name": "s"}, "extra": {"grid": np.arange(8).reshape(2, 2, 2)}})
+    assert "grid = [[[0, 1], [2, 3]], [[4, 5], [6, 7]]]" in cube

@@ -121,3 +121,14 @@ def test_study_summary_has_loo_sobol_and_the_kriging_entry(tmp_path):
     assert entry["kriging"]["kernel"] == "matern-5/2" and entry["kriging"]["components"]["y"] == 1
     assert entry["kriging"]["mean_predictive_std"]["y"] > 0
     assert (tmp_path / "gp.nc").exists()
+
+
+def test_an_unknown_kernel_gets_a_did_you_mean():
+    from uqmob.kriging.gp import make_kernel
+
+    with pytest.raises(ValueError) as caught:
+        make_kernel("matern52", 2)
+    assert str(caught.value) == (
+        "unknown kernel 'matern52' (did you mean 'matern-5/2'?); "
+        "allowed: matern-3/2, matern-5/2, squared-exponential"
+    )

@@ -29,6 +29,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Kernel, Matern
 
+from uqmob.errors import unknown_name_message
 from uqmob.pce.fit import single_blas_thread
 
 KERNELS = ("matern-5/2", "matern-3/2", "squared-exponential")
@@ -48,7 +49,7 @@ def make_kernel(name: str, dimension: int) -> Kernel:
     elif name == "squared-exponential":
         k = RBF(scales, bounds)
     else:
-        raise ValueError(f"kernel {name!r}: must be one of {KERNELS}")
+        raise ValueError(unknown_name_message("kernel", name, KERNELS))
     return ConstantKernel(1.0, (1e-3, 1e3)) * k
 
 
