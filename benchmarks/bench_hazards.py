@@ -146,9 +146,11 @@ def main() -> None:
 
 #: The heading sweep of the must-show "the sweep over headings ranks them the same way the Monte Carlo
 #: does" (issue 17): numpy-rover on the paper's 10 deg Toyoura slope, a 20 s drive, a half-plane
-#: obstacle just downhill of the straight (heading 0) mean path; headings toward downhill raise the
-#: probability. Also the worked example of docs/hazards.md (its figure: docs/figures/hazards/).
-HEADINGS = [-4.0, 0.0, 4.0]
+#: obstacle (a ditch) just beside the straight (heading 0) mean path, which drifts toward it; turning
+#: the heading away (negative) lowers the probability. Also the worked example of docs/hazards.md
+#: (its figure: docs/figures/hazards/). Headings above about +15 deg fail runs in 20 s (the rover
+#: slides), so the sweep stays at or below 0.
+HEADINGS = [-30.0, -15.0, 0.0]
 
 
 def heading_study(mc_samples: int = 4000) -> dict[str, object]:
@@ -167,8 +169,8 @@ def heading_study(mc_samples: int = 4000) -> dict[str, object]:
         "analysis": {"outputs": ["x", "y", "energy"]},
         "hazards": [
             {"name": "ditch", "kind": "obstacle",
-             "vertices": [[-1.0, -0.11], [1.0, -0.11], [1.0, -1.0], [-1.0, -1.0]]},
-            {"name": "lane", "kind": "corridor", "path": [[0.0, 0.0], [0.3, 0.0]], "max_distance": 0.2},
+             "vertices": [[-1.0, -0.10], [1.0, -0.10], [1.0, -1.0], [-1.0, -1.0]]},
+            {"name": "lane", "kind": "corridor", "path": [[0.0, 0.0], [0.5, 0.0]], "max_distance": 0.2},
         ],
         "scenarios": [{"name": "heading", "sweep": "heading_deg", "values": HEADINGS}],
     }  # fmt: skip

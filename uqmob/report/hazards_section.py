@@ -179,12 +179,17 @@ def _draw_hazards(ax: Any, hazards: Sequence[Any]) -> None:
             if hazard.footprint_radius > 0 and isinstance(hazard.shape, Circle):
                 grown = Circle(hazard.shape.center, hazard.shape.radius + hazard.footprint_radius)
                 ax.add_patch(shape_patch(grown, fill=False, edgecolor="0.25", linestyle=":", zorder=1))
-            cx, cy = _centre(hazard.shape)
-            ax.annotate(hazard.name, (cx, cy), ha="center", va="center", fontsize=7, color="white", zorder=5)
+            ax.plot([], [], color="0.55", linewidth=6, label=f"{hazard.name} (obstacle)")
         elif kind == "goal":
             ax.add_patch(shape_patch(hazard.region, facecolor="#009E73", alpha=0.25, edgecolor="#009E73"))
-            cx, cy = _centre(hazard.region)
-            ax.annotate(f"{hazard.name} (by {hazard.deadline_s:g} s)", (cx, cy), ha="center", fontsize=7)
+            ax.plot(
+                [],
+                [],
+                color="#009E73",
+                linewidth=6,
+                alpha=0.4,
+                label=f"{hazard.name} (goal by {hazard.deadline_s:g} s)",
+            )
         elif kind == "corridor":
             v = np.asarray(hazard.path.vertices, dtype=float)
             d = float(hazard.max_distance)
@@ -206,9 +211,26 @@ def _draw_hazards(ax: Any, hazards: Sequence[Any]) -> None:
             )
 
 
-def _centre(shape: Any) -> tuple[float, float]:
-    xmin, xmax, ymin, ymax = shape.bounds()
-    return (xmin + xmax) / 2, (ymin + ymax) / 2
+def _zoom(ax: Any, boxes: Sequence[tuple[float, float, float, float]], hazards: Sequence[Any]) -> None:
+    """Limits around the routes (paths and ellipses), widened to take in every hazard region that
+    is small next to them (a rock, a goal); large ones (a ditch, a half-plane) are cut at the edge."""
+    b = np.asarray(boxes, dtype=float)
+    xmin, xmax, ymin, ymax = b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max()
+    span = max(xmax - xmin, ymax - ymin, 1e-9)
+    for spec in hazards:
+        hazard = getattr(spec, "hazard", spec)
+        shape = (
+            getattr(hazard, "shape", None) or getattr(hazard, "region", None) or getattr(hazard, "path", None)
+        )
+        if shape is None or not hasattr(shape, "bounds") or getattr(hazard, "kind", "") == "corridor":
+            continue
+        hx0, hx1, hy0, hy1 = shape.bounds()
+        if max(hx1 - hx0, hy1 - hy0) <= 2 * span:
+            xmin, xmax, ymin, ymax = min(xmin, hx0), max(xmax, hx1), min(ymin, hy0), max(ymax, hy1)
+    pad = 0.15 * max(xmax - xmin, ymax - ymin, 1e-9)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlim(xmin - pad, xmax + pad)
+    ax.set_ylim(ymin - pad, ymax + pad)
 
 
 def routes_map(routes_run: Any, ranking: Sequence[Mapping[str, Any]], png: Path) -> Path | None:
@@ -222,6 +244,7 @@ def routes_map(routes_run: Any, ranking: Sequence[Mapping[str, Any]], png: Path)
         ax = fig.add_subplot()
         _draw_hazards(ax, routes_run.study.hazards)
         drawn = 0
+        box: list[tuple[float, float, float, float]] = []
         for i, (name, study_run) in enumerate(routes_run.routes.items()):
             method = methods.get(name) or next(iter(study_run.methods), None)
             run = study_run.methods.get(method)
@@ -242,11 +265,19 @@ def routes_map(routes_run: Any, ranking: Sequence[Mapping[str, Any]], png: Path)
                 )
             for patch in ellipse_patches(ellipses, fill=False, edgecolor=colour, linewidth=0.7):
                 ax.add_patch(patch)
+            reach = float(np.nanmax(ellipses["semi_major"].values, initial=0.0))
+            box.append(
+                (
+                    float(np.nanmin(mean["x"].values)) - reach,
+                    float(np.nanmax(mean["x"].values)) + reach,
+                    float(np.nanmin(mean["y"].values)) - reach,
+                    float(np.nanmax(mean["y"].values)) + reach,
+                )
+            )
             drawn += 1
         if not drawn:
             return None
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.autoscale_view()
+        _zoom(ax, box, routes_run.study.hazards)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_title(f"Routes of {routes_run.study.name}: mean paths, {MAP_PROBABILITY:.0%} ellipses")
