@@ -219,6 +219,8 @@ class StudyRun:
     #: Methods that failed while running: their error message and kind, by name.
     errors: dict[str, str] = field(default_factory=dict)
     kinds: dict[str, str] = field(default_factory=dict)
+    #: Scenario values the backend's warm-up chose (a rover's step for ``dt_s = "auto"``).
+    chosen_scenario: dict[str, Any] = field(default_factory=dict)
 
     @property
     def warnings(self) -> list[str]:
@@ -304,6 +306,7 @@ def warm_up_backend(
     scenario: Mapping[str, Any],
     progress: Any | None = None,
     chosen: dict[str, Any] | None = None,
+    inputs: xr.Dataset | None = None,
 ) -> float:
     """Call the backend's optional ``warm_up(scenario)`` (see :mod:`uqmob.backend`); its wall time [s].
 
@@ -326,10 +329,14 @@ def warm_up_backend(
         timer.start()
     t0 = time.perf_counter()
     try:
-        returned = warm_up(dict(scenario))
+        takes_inputs = inputs is not None and "inputs" in _parameter_names(warm_up)
+        returned = warm_up(dict(scenario), inputs=inputs) if takes_inputs else warm_up(dict(scenario))
         if chosen is not None and isinstance(returned, Mapping):
             keys = backend.scenario_keys() if callable(getattr(backend, "scenario_keys", None)) else {}
             chosen.update({str(k): v for k, v in returned.items() if str(k) in keys})  # scenario values only
+            if chosen and progress is not None and hasattr(progress, "note"):
+                listed = ", ".join(f"{k} = {v!r}" for k, v in chosen.items())
+                progress.note(f"{name} chose {listed} (from {dict(scenario)!r}); recorded with the results")
     except UserInputError:  # the study cannot run as given (no step converged): say so, stop
         raise
     except Exception as exc:  # only the timing is at stake: the real batches report a real fault
@@ -342,6 +349,35 @@ def warm_up_backend(
         if timer is not None:
             timer.cancel()
     return time.perf_counter() - t0
+
+
+def _parameter_names(fn: Any) -> set[str]:
+    try:
+        return set(inspect.signature(fn).parameters)
+    except (TypeError, ValueError):
+        return set()
+
+
+#: Probability of each tail the warm-up's probe points sit at (one input at a time).
+PROBE_TAIL = 1e-3
+
+
+def probe_inputs(space: Any) -> xr.Dataset:
+    """Points a backend's warm-up may try (e.g. to choose its step): the centre of every input's
+    distribution, then each input alone at its 0.1 % and 99.9 % quantiles, the others at their centre.
+
+    Examples
+    --------
+    >>> from uqmob.parameters import ParameterSpace
+    >>> space = ParameterSpace.from_mapping({"c": {"distribution": "normal", "mean": 10.0, "std": 1.0}})
+    >>> [round(v, 3) for v in probe_inputs(space)["c"].values.tolist()]
+    [10.0, 6.91, 13.09]
+    """
+    d = space.dimension
+    u = np.full((d, 1 + 2 * d), 0.5)
+    for i in range(d):
+        u[i, 1 + 2 * i], u[i, 2 + 2 * i] = PROBE_TAIL, 1 - PROBE_TAIL
+    return space.to_dataset(space.from_unit_cube(u))
 
 
 def run_study(
@@ -432,8 +468,10 @@ def run_study(
         if not warmed_up and any(k not in done for k in keys):
             # outside the method's time; process workers then load the kernels numba cached on disk
             chosen: dict[str, Any] = {}
-            t0 += warm_up_backend(backend, study.scenario, progress, chosen)
+            probes = probe_inputs(study.parameter_space())  # e.g. the step must converge at the extremes too
+            t0 += warm_up_backend(backend, study.scenario, progress, chosen, probes)
             batch_scenario.update(chosen)  # e.g. the step dt_s = "auto" chose, for every worker
+            study_run.chosen_scenario = dict(chosen)
             warmed_up = True
         retried = len(cache.failed(keys))
         if retried and progress is not None and hasattr(progress, "note"):
@@ -500,7 +538,7 @@ def run_study(
                 design,
                 run.runs,
                 with_loo_history(with_hazards(run.result.to_dataset(), run.hazards), run.loo_history),
-                provenance(study, run, study_run.executor),
+                provenance(study, run, study_run.executor, study_run.chosen_scenario),
             )
         if progress:
             progress.end_method(spec.name)
@@ -726,7 +764,9 @@ def package_versions(backend: str) -> dict[str, str]:
     return versions
 
 
-def provenance(study: Study, run: MethodRun, executor: str) -> dict[str, Any]:
+def provenance(
+    study: Study, run: MethodRun, executor: str, chosen_scenario: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """Root attrs of a method file: enough to rebuild the study and tell how it was run."""
     return {
         "study_name": study.name,
@@ -737,6 +777,7 @@ def provenance(study: Study, run: MethodRun, executor: str) -> dict[str, Any]:
         "backend": study.backend,
         "backend_options": dict(study.backend_options),
         "scenario": dict(study.scenario),
+        "chosen_scenario": dict(chosen_scenario or {}),
         "seed": study.seed,
         "method": run.name,
         "kind": run.kind,
@@ -777,6 +818,9 @@ def load_study_run(out_dir: str | Path) -> StudyRun:
     )
     methods = study.make_methods()
     study_run = StudyRun(study, out, executor=str(first.get("executor", "")))
+    chosen = first.get("chosen_scenario")
+    if isinstance(chosen, Mapping):
+        study_run.chosen_scenario = dict(chosen)
     for spec in study.methods:
         if spec.name not in stored:
             continue

@@ -430,7 +430,7 @@ def read_method_file(path: Path) -> tuple[xr.Dataset, xr.Dataset, xr.Dataset, di
     except (OSError, ValueError) as exc:
         raise UserInputError(f"{path}: not a uqmob method file: {exc}") from exc
     attrs = {str(k): v for k, v in tree.attrs.items()}
-    for key in ("versions", "settings", "backend_options", "scenario"):
+    for key in ("versions", "settings", "backend_options", "scenario", "chosen_scenario"):
         if isinstance(attrs.get(key), str):
             attrs[key] = json.loads(attrs[key])
     return (

@@ -205,6 +205,8 @@ def summarize(study_run: Any) -> dict[str, Any]:
         # what a reader must know before believing the numbers (failed runs, inputs near the
         # edge of their valid range): :attr:`uqmob.runner.StudyRun.warnings`
         "warnings": list(getattr(study_run, "warnings", [])),
+        # scenario values the backend chose before the runs (a rover's dt_s for "auto")
+        "chosen_scenario": dict(getattr(study_run, "chosen_scenario", {}) or {}),
         "methods": _methods(study_run),
     }
 

@@ -243,6 +243,11 @@ def study_lines(study_run: Any, setup: BackendSetup) -> list[str]:
             f"- backend defaults not shown: the backend could not be asked here ({setup.why}); "
             "they are not stored with the results"
         )
+    chosen = getattr(study_run, "chosen_scenario", None)
+    if chosen:
+        lines.append(
+            f"- chosen by the backend before the runs (e.g. an automatic step): {assignments(chosen)}"
+        )
     lines.append(
         f"- seed: {study.seed}; executor: {study_run.executor or 'unknown'}; study file: `{study.source}` "
         f"(sha256 `{study.sha256[:16]}...`)"
