@@ -288,6 +288,7 @@ class _DesignRunner:
             BatchTask,
             default_batch_size,
             preferred_batch_size,
+            probe_inputs,
             simulate_batch,
             warm_up_backend,
         )
@@ -298,7 +299,8 @@ class _DesignRunner:
         first_of_key = {k: i for i, k in reversed(list(enumerate(keys)))}  # each distinct run once
         todo = sorted(i for k, i in first_of_key.items() if k not in done)
         if todo and not self.warmed_up:
-            warm_up_backend(self.backend, self.study.scenario, chosen=self.chosen)  # e.g. dt_s = "auto"
+            probes = probe_inputs(self.study.parameter_space())  # the step must hold at the extremes
+            warm_up_backend(self.backend, self.study.scenario, chosen=self.chosen, inputs=probes)
             self.warmed_up = True
         size = default_batch_size(len(keys), preferred_batch_size(self.backend))
         tasks = [
