@@ -47,7 +47,14 @@ from uqmob_numpy_rover.backend import NumpyRover
 from uqmob_numpy_rover.kernels import PARALLEL_MIN_SAMPLES
 
 N_SAMPLES = 500
-SCENARIO = {"soil": "lunar-simulant", "slope_deg": 10.0, "wheel_speed_rad_s": 0.3, "duration_s": 60.0}
+# A fixed step (the one dt_s = "auto" chooses for this study): the kernels' speed, not the step search.
+SCENARIO = {
+    "soil": "lunar-simulant",
+    "slope_deg": 10.0,
+    "wheel_speed_rad_s": 0.3,
+    "duration_s": 60.0,
+    "dt_s": 0.02,
+}
 
 
 def lunar_inputs(n: int, seed: int = 2026) -> xr.Dataset:
