@@ -29,10 +29,10 @@ Schema (documented in ``docs/study-files.md``)::
                                         "loo_error": [V], "degree": [int]}}}}
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
-coordinate value (wheel name); ``I`` is ``{"lower": V, "upper": V}``, a 95 % interval; ``LEVEL``
-is ``"0.05"``, ``"0.25"``, ``"0.5"``, ``"0.75"``, ``"0.95"``. Non-finite numbers are ``null``. A
-method that failed while running has only ``{"kind": str, "error": str}``; the other methods are
-summarised as usual.
+coordinate value (wheel name); ``I`` is ``[low, high]``, a 95 % interval (per wheel: a mapping to
+``[low, high]``), as every interval in the summary; ``LEVEL`` is ``"0.05"``, ``"0.25"``, ``"0.5"``,
+``"0.75"``, ``"0.95"``. Non-finite numbers are ``null``. A method that failed while running has only
+``{"kind": str, "error": str}``; the other methods are summarised as usual.
 """
 
 from __future__ import annotations
@@ -140,9 +140,24 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
     return entry
 
 
-def _bounds(interval: xr.DataArray) -> dict[str, Any]:
-    """``{"lower": V, "upper": V}`` of an interval with a ``bound`` dim."""
-    return {bound: final_value(interval.sel(bound=bound)) for bound in ("lower", "upper")}
+def _bounds(interval: xr.DataArray) -> Any:
+    """``[low, high]`` of an interval with a ``bound`` dim, the form every interval in summary.json
+    takes (Sobol, hazards, calibration); for an output with other dims, a mapping to ``[low, high]``.
+
+    Examples
+    --------
+    >>> da = xr.DataArray([[0.1, 0.2], [0.3, 0.4]], dims=("wheel", "bound"),
+    ...                   coords={"wheel": ["fl", "fr"], "bound": ["lower", "upper"]})
+    >>> _bounds(da)
+    {'fl': [0.1, 0.2], 'fr': [0.3, 0.4]}
+    """
+    return _pair(final_value(interval.sel(bound="lower")), final_value(interval.sel(bound="upper")))
+
+
+def _pair(low: Any, high: Any) -> Any:
+    if isinstance(low, dict):
+        return {key: _pair(low[key], high[key]) for key in low}
+    return [low, high]
 
 
 def _by_level(da: xr.DataArray, convert: Any = final_value) -> dict[str, Any]:

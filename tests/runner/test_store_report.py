@@ -114,24 +114,25 @@ def test_summary_gives_quantiles_and_the_monte_carlo_numbers_their_uncertainty(d
     for level in levels:
         assert pce["quantiles"][level] == pytest.approx(1 + 0.1 * norm.ppf(float(level)), abs=0.002)
         interval = mc["quantile_interval_95"][level]
-        assert interval["lower"] <= mc["quantiles"][level] <= interval["upper"]
+        assert interval[0] <= mc["quantiles"][level] <= interval[1]
     # s / sqrt(n), and the 95 % interval holds the true mean 1 and std 0.1 (seed 5)
     assert mc["mean_standard_error"] == pytest.approx(mc["std"] / math.sqrt(200), rel=1e-12)
-    assert mc["mean_interval_95"]["lower"] < 1.0 < mc["mean_interval_95"]["upper"]
+    assert mc["mean_interval_95"][0] < 1.0 < mc["mean_interval_95"][1]
     assert mc["std_standard_error"] == pytest.approx(0.1 / math.sqrt(2 * 199), rel=0.2)
-    assert mc["std_interval_95"]["lower"] < 0.1 < mc["std_interval_95"]["upper"]
-    # a wheel output's interval ends are mappings by wheel, like its mean
+    assert mc["std_interval_95"][0] < 0.1 < mc["std_interval_95"][1]
+    # a wheel output's intervals are [low, high] by wheel, like its mean
     slip = summary["methods"]["mc"]["final"]["slip_ratio"]
-    assert list(slip["mean_interval_95"]["lower"]) == list(slip["mean"])
+    assert list(slip["mean_interval_95"]) == list(slip["mean"])
+    assert all(low <= slip["mean"][w] <= high for w, (low, high) in slip["mean_interval_95"].items())
     # a PCE's moments have no sampling error: no such keys
     assert "mean_standard_error" not in pce and "std_interval_95" not in pce
     for ellipse in summary["methods"]["mc"]["ellipses"]:
         radius = 0.1 * math.sqrt(-2 * math.log(1 - ellipse["probability"]))
         major, minor = ellipse["semi_major_interval_95"], ellipse["semi_minor_interval_95"]
-        assert major["lower"] <= ellipse["semi_major"] <= major["upper"]
+        assert major[0] <= ellipse["semi_major"] <= major[1]
         # a circle's sample axes straddle its radius (the larger eigenvalue of a sample covariance
         # is biased up when the true ones are equal, so each interval alone need not hold it)
-        assert minor["lower"] < radius < major["upper"]
+        assert minor[0] < radius < major[1]
     assert "semi_major_interval_95" not in summary["methods"]["pce"]["ellipses"][0]
 
 
