@@ -180,10 +180,11 @@ def heading_sweep_ranking(out: Path | None = None, mc_samples: int = 4000) -> No
     """Rank the heading routes by an order-2 PCE (with its surrogate check) and by a Monte Carlo of
     ``mc_samples`` runs per route, side by side; the two rankings must agree."""
     import json
+    import tempfile
 
     import uqmob
 
-    out = out or Path(__file__).parent / "results" / "hazard_routes"
+    out = out or Path(tempfile.mkdtemp(prefix="bench-hazard-routes-"))  # the study folder (left there)
     t0 = time.perf_counter()
     uqmob.run(heading_study(mc_samples), out, executor="process")
     wall = time.perf_counter() - t0
@@ -204,13 +205,17 @@ def heading_sweep_ranking(out: Path | None = None, mc_samples: int = 4000) -> No
         row("  PCE ranking equals the Monte Carlo's", float(order["pce"] == order["mc"]), "", "1", None),
         row("  every PCE P(any) inside the MC's 95 % interval", float(inside), "", "1", None),
     ]
-    notes = "; ".join(
-        f"{r['scenario']}: pce {r['probability']:.4g}, mc {m['probability']:.4g} "
-        f"[{m['interval_95'][0]:.4g}, {m['interval_95'][1]:.4g}]"
-        for r in by["pce"]
-        for m in by["mc"]
-        if m["scenario"] == r["scenario"]
-    ) + f". Rankings: pce {order['pce']}, mc {order['mc']}. Load {os.getloadavg()[0]:.1f}."
+    notes = (
+        "; ".join(
+            f"{r['scenario']}: pce {r['probability']:.4g}, mc {m['probability']:.4g} "
+            f"[{m['interval_95'][0]:.4g}, {m['interval_95'][1]:.4g}]"
+            for r in by["pce"]
+            for m in by["mc"]
+            if m["scenario"] == r["scenario"]
+        )
+        + f". Rankings: pce {order['pce']}, mc {order['mc']}. Load {os.getloadavg()[0]:.1f}."
+        + f" Study folder: {out}."
+    )
     write_results("hazard_routes", rows, notes=notes)
 
 

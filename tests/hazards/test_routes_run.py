@@ -122,7 +122,9 @@ def test_without_scenarios_the_schema_is_kept_and_the_report_has_a_hazard_table(
 
     study_run = run_study(uqmob.load_study(study()), tmp_path, report=False)
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary) == {"study", "backend", "seed", "study_sha256", "warnings", "methods"}
+    # today's schema (uqmob.summary), nothing of the routes'
+    assert {"study", "backend", "seed", "study_sha256", "warnings", "methods"} <= set(summary)
+    assert "scenarios" not in summary and "ranking" not in summary
     assert not (tmp_path / "scenarios").exists()
     wall = summary["methods"]["pce"]["hazards"]["wall"]
     low, high = wall["interval_95"]
