@@ -77,7 +77,8 @@ def test_uqmob_run_runs_each_route_and_ranks_them_as_the_exact_probabilities(tmp
     text = study_toml({**study(SWEEP), "study": {"name": "lines", "backend": Line.name, "seed": 3}})
     (tmp_path / "lines.toml").write_text(text)
     out = tmp_path / "out"
-    assert main(["run", str(tmp_path / "lines.toml"), "--out", str(out), "--quiet"]) == 0
+    # without the routes' own reports (the runner's usual report, tested elsewhere; they cost most)
+    assert main(["run", str(tmp_path / "lines.toml"), "--out", str(out), "--quiet", "--no-report"]) == 0
     printed = capsys.readouterr().out.splitlines()
     assert [line.split(":")[0] for line in printed[:3]] == [
         "1. spread-0.01",
@@ -92,7 +93,7 @@ def test_uqmob_run_runs_each_route_and_ranks_them_as_the_exact_probabilities(tmp
         assert set(entry["methods"]["pce"]["hazards"]) == {"wall", "arrive", "any"}
         # each route is a complete study folder of its own
         assert json.loads((out / "scenarios" / name / "summary.json").read_text())["methods"]
-        assert (out / "scenarios" / name / "report.md").is_file()
+        assert (out / "scenarios" / name / "pce.nc").is_file()
     ranking = summary["ranking"]
     # exact: 0.0668 (0.01) < 0.2266 (0.02) < 0.3085 (0.03)
     assert [row["scenario"] for row in ranking] == ["spread-0.01", "spread-0.02", "spread-0.03"]
@@ -107,7 +108,12 @@ def test_uqmob_run_runs_each_route_and_ranks_them_as_the_exact_probabilities(tmp
         energy = 5.0 * TIMES[-1] * (1.0 + 100.0 * spread)
         assert row["energy"]["mean"] == pytest.approx(energy)
         assert row["energy"]["range_95"] == pytest.approx([energy, energy])
-    report = (out / "report.md").read_text()
+    # the same through the Python API: every run comes from the routes' caches; then the top report
+    from uqmob.report.hazards_section import write_routes_report
+
+    again = uqmob.run(study(SWEEP), out, report=False)
+    assert isinstance(again, RoutesRun) and again.ranking == ranking
+    report = write_routes_report(again).read_text()
     table = [line for line in report.splitlines() if line.startswith("| ") and "spread-" in line]
     assert [line.split("|")[2].strip() for line in table] == ["spread-0.01", "spread-0.02", "spread-0.03"]
     assert "P(any hazard)" in report and "P(wall)" in report and "energy [J]" in report
