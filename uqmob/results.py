@@ -134,12 +134,13 @@ class Result(ABC):
 
     def _unsupported(self, query: str) -> UnsupportedQuery:
         """The error for a query this result's method cannot answer, naming the methods that can."""
-        able = [
+        base = getattr(Result, query, None)
+        able = dict.fromkeys(
             kind
-            for cls in Result.__subclasses__()
-            if getattr(cls, query) is not getattr(Result, query)
+            for cls in _result_classes()
+            if getattr(cls, query, None) is not None and getattr(cls, query, None) is not base
             for kind in cls.KINDS
-        ]
+        )
         who = " and ".join(able) if able else "no method"
         return UnsupportedQuery(f"the {self.kind} method cannot answer {query}(); {who} can")
 
@@ -335,6 +336,22 @@ class Result(ABC):
         return out
 
 
+def _result_classes() -> list[type[Result]]:
+    """Every method's result class, whatever has been imported so far (so that a message naming
+    the methods that answer a query is the same in every process)."""
+    import importlib
+
+    for module in ("uqmob.sensitivity.method", "uqmob.sensitivity.pce_result", "uqmob.kriging.method"):
+        importlib.import_module(module)
+    found: list[type[Result]] = []
+    todo = list(Result.__subclasses__())
+    while todo:
+        cls = todo.pop(0)
+        found.append(cls)
+        todo.extend(cls.__subclasses__())
+    return found
+
+
 class SampleResult(Result):
     """Statistics of Monte Carlo or Latin hypercube runs (only the successful ones are kept).
 
@@ -344,10 +361,10 @@ class SampleResult(Result):
     >>> r = SampleResult("monte-carlo", ds, n_runs=4, n_failed=1, settings={"samples": 4})
     >>> float(r.mean()["x"]), float(r.cov("x", "y"))
     (2.0, 2.25)
-    >>> r.sobol_first()
+    >>> r.sobol_first()  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    uqmob.results.UnsupportedQuery: the monte-carlo method cannot answer sobol_first(); pce can
+    uqmob.results.UnsupportedQuery: the monte-carlo method cannot answer sobol_first(); pce and ... can
     """
 
     KINDS = ("monte-carlo", "latin-hypercube")

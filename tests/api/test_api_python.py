@@ -101,7 +101,7 @@ def test_method_none_stacks_the_methods_that_answer_along_uq_method(results) -> 
     assert gap < 4 * float(std.sel(uq_method="mc")) / math.sqrt(400)
     # only the PCE answers sobol(); asking Monte Carlo by name says who can
     assert results.sobol()["uq_method"].values.tolist() == ["pce"]
-    with pytest.raises(UnsupportedQuery, match="pce can"):
+    with pytest.raises(UnsupportedQuery, match="pce and kriging and sobol-sampling can"):
         results.sobol("mc")
     with pytest.raises(UserInputError, match="2 methods: pce, mc; choose one"):
         results.runs()

@@ -107,19 +107,29 @@ def test_monte_carlo_lhs_and_pce_agree_and_share_one_api() -> None:
         assert float(results[kind].mean()["stuck"]) == pytest.approx(p_stuck, abs=three_se), kind
     with pytest.raises(UnsupportedQuery) as info:
         results["monte-carlo"].sobol_total()
-    assert str(info.value) == "the monte-carlo method cannot answer sobol_total(); pce can"
-    for query in ("loo_error", "sobol_first", "deterministic", "kept_terms", "degree", "coefficients"):
+    sobol = "pce and kriging and sobol-sampling"  # the methods with Sobol indices, in every process
+    assert str(info.value) == f"the monte-carlo method cannot answer sobol_total(); {sobol} can"
+    answered_by = {
+        "loo_error": "pce and kriging",
+        "sobol_first": sobol,
+        "deterministic": "pce and kriging",
+        "kept_terms": "pce",
+        "degree": "pce",
+        "coefficients": "pce",
+    }
+    for query, who in answered_by.items():
         with pytest.raises(UnsupportedQuery) as info:
             getattr(results["latin-hypercube"], query)
             getattr(results["latin-hypercube"], query)()
-        assert str(info.value) == f"the latin-hypercube method cannot answer {query}(); pce can"
+        assert str(info.value) == f"the latin-hypercube method cannot answer {query}(); {who} can"
     with pytest.raises(UnsupportedQuery) as info:
         results["latin-hypercube"].surrogate(SPACE.to_dataset(np.zeros((2, 1))))
-    assert str(info.value) == "the latin-hypercube method cannot answer surrogate(); pce can"
+    assert str(info.value) == "the latin-hypercube method cannot answer surrogate(); pce and kriging can"
     with pytest.raises(UnsupportedQuery) as info:
         pce.standard_error()
     assert str(info.value) == (
-        "the pce method cannot answer standard_error(); monte-carlo and latin-hypercube can"
+        "the pce method cannot answer standard_error(); "
+        "monte-carlo and latin-hypercube and sobol-sampling can"
     )
     with pytest.raises(UserInputError, match="unknown output 'z'"):
         pce.cov("x", "z")
