@@ -13,16 +13,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from uqmob.contract import TIME, WHEEL
 from uqmob.results import PARAMETER, UnsupportedQuery
 from uqmob.store import atomic_write
 
 PARAMETER_2 = "parameter_2"
-#: At most this many outputs get a panel in a method's interaction figure.
-MAX_PANELS = 9
 
 
 def _at_end(da: Any, study: Any) -> Any:
@@ -70,42 +66,50 @@ def _bounds(da: Any) -> str:
     return f"[{low:.3g}, {high:.3g}]"
 
 
-def interaction_figure(name: str, run: Any, study: Any, path: Path) -> Path | None:
-    """Matrix of second-order indices (first-order on the diagonal) per output at the last step."""
+def interaction_figures(name: str, run: Any, study: Any, folder: Path) -> list[Path]:
+    """Matrices of second-order indices (first-order on the diagonal) per output at the last step:
+    every output, :data:`uqmob.report.style.PANELS_PER_PAGE` to a page, PNG and PDF each."""
+    from uqmob.report import style
+
     query = getattr(run.result, "sobol_second", None)
     if query is None:
-        return None
+        return []
     second = query()
-    outputs = list(second.data_vars)[:MAX_PANELS]
-    if not outputs:
-        return None
-    cols = min(3, len(outputs))
-    rows = int(np.ceil(len(outputs) / cols))
+    outputs = list(second.data_vars)
+    written = []
     d = second.sizes[PARAMETER]
-    size = 1.0 + 0.45 * d
-    fig = Figure(figsize=(size * cols + 1.0, size * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
-    image = None
-    for ax, output in zip(axes, outputs, strict=False):
-        matrix = _at_end(second[output], study).transpose(PARAMETER, PARAMETER_2)
-        labels = [str(v) for v in matrix[PARAMETER].values]
-        image = ax.imshow(matrix.values, vmin=0.0, vmax=1.0, cmap="viridis")
-        ax.set_xticks(range(d), labels, rotation=60, ha="right", fontsize="x-small")
-        ax.set_yticks(range(d), labels, fontsize="x-small")
-        for i in range(d):
-            for j in range(d):
-                value = float(matrix.values[i, j])
-                if np.isfinite(value) and value >= 0.005:
-                    ax.text(j, i, f"{value:.2f}", ha="center", va="center", fontsize="xx-small", color="w")
-        ax.set_title(str(output), fontsize="medium")
-    for ax in axes[len(outputs) :]:
-        ax.set_visible(False)
-    if image is not None:
-        fig.colorbar(image, ax=axes[: len(outputs)].tolist(), shrink=0.8, label="Sobol index")
-    fig.suptitle(f"Second-order Sobol indices at the last time step: {name} (diagonal: first order)")
-    FigureCanvasAgg(fig)
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight"))
-    return path
+    for page, items in enumerate(style.pages(len(outputs))):
+        shown = [outputs[k] for k in items]
+        cols = min(3, len(shown))
+        rows = int(np.ceil(len(shown) / cols))
+        size = min(style.PAGE_WIDTH_IN / cols, 1.0 + 0.45 * d)
+        with style.context():
+            fig = style.new_figure(size * cols + 0.8, size * rows + 0.4)
+            axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
+            image = None
+            for ax, output in zip(axes, shown, strict=False):
+                matrix = _at_end(second[output], study).transpose(PARAMETER, PARAMETER_2)
+                labels = [str(v) for v in matrix[PARAMETER].values]
+                image = ax.imshow(matrix.values, vmin=0.0, vmax=1.0, cmap="viridis")
+                ax.grid(False)  # the style's grid would cut through the cells
+                ax.set_xticks(range(d), labels, rotation=60, ha="right")
+                ax.set_yticks(range(d), labels)
+                for r in range(d):
+                    for c in range(d):
+                        value = float(matrix.values[r, c])
+                        if np.isfinite(value) and value >= 0.005:
+                            # dark cells get white text, bright ones black (viridis is bright above ~0.6)
+                            ax.text(c, r, f"{value:.2f}", ha="center", va="center", fontsize="x-small",
+                                    color="w" if value < 0.6 else "k")  # fmt: skip
+                ax.set_title(str(output))
+            for ax in axes[len(shown) :]:
+                ax.set_visible(False)
+            if image is not None:
+                fig.colorbar(image, ax=axes[: len(shown)].tolist(), shrink=0.8, label="Sobol index")
+            more = f" (page {page + 1})" if len(outputs) > style.PANELS_PER_PAGE else ""
+            fig.suptitle(f"Second-order Sobol indices at the last time step: {name}{more}")
+        written.append(style.save(fig, folder / f"{style.page_name(f'interactions_{name}', page)}.png"))
+    return written
 
 
 def section_lines(
@@ -152,8 +156,7 @@ def section_lines(
         ]
     figures = []
     for name, run in study_run.methods.items():
-        png = interaction_figure(name, run, study_run.study, out / figures_dir / f"interactions_{name}.png")
-        if png is not None:
+        for png in interaction_figures(name, run, study_run.study, out / figures_dir):
             figures += [f"![Interactions of {name}]({figures_dir}/{png.name})", ""]
     if figures:
         lines += [
