@@ -26,7 +26,7 @@ from uqmob.calibration.sampling import sample_posterior
 from uqmob.registry import load_backend
 
 ROOT = Path(__file__).parent.parent
-TRUE_MODEL_STEPS = 1500
+TRUE_MODEL_STEPS = 300  # ~0.15 s per step of 16 walkers (two 8-sample batches of 30 s): 1500 took > 10 min
 
 
 def main() -> None:

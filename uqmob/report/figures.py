@@ -1,4 +1,4 @@
-"""The report's figures, each as a PNG (300 dpi) and a PDF, in the look of :mod:`uqmob.report.style`.
+"""The report's figures, each as a PNG (200 dpi) and a PDF, in the look of :mod:`uqmob.report.style`.
 
 - ``paths``: each method's mean path with its 68 % and 95 % confidence ellipses (Figs. 6-7), one
   panel per method on shared axes, and the measured path;

@@ -40,7 +40,7 @@ LINESTYLES = ("-", "--", "-.", ":")
 PAGE_WIDTH_IN = 7.0
 COLUMN_WIDTH_IN = 3.5
 #: Resolution of the PNG files (dots per inch).
-DPI = 300
+DPI = 200  # the print minimum the figures are held to; 300 cost 2.25x the pixels to encode
 #: The files every figure is written as.
 FORMATS = ("png", "pdf")
 #: Most panels on one page of a figure with one panel per output; more outputs get more pages.
