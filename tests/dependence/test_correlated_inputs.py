@@ -147,3 +147,26 @@ def test_a_non_positive_definite_matrix_is_refused() -> None:
     }
     with pytest.raises(StudyError, match="not positive definite"):
         uqmob.load_study(three, source="c3.toml")
+
+
+def test_compare_lists_a_correlation_that_differs(tmp_path) -> None:
+    """A prediction with the posterior differs from the prior one by its correlation too: compare says so."""
+    from uqmob.report.compare import write_comparison
+
+    def study(correlation: dict | None) -> dict:
+        data = {
+            "study": {"name": "c", "backend": "ishigami", "seed": 1},
+            "parameters": {
+                f"x{i}": {"distribution": "uniform", "lower": -3.14, "upper": 3.14} for i in (1, 2)
+            },
+            "methods": [{"name": "mc", "kind": "monte-carlo", "samples": 16}],
+        }
+        if correlation is not None:
+            data["correlation"] = correlation
+        return data
+
+    uqmob.run(study(None), out=tmp_path / "a", report=False)
+    uqmob.run(study({"pairs": [{"pair": ["x1", "x2"], "rho": 0.4}]}), out=tmp_path / "b", report=False)
+    text = write_comparison([tmp_path / "a", tmp_path / "b"], tmp_path / "cmp").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| correlation |"))
+    assert "x1, x2" in row and "| 0 |" in row and "| 0.4 |" in row

@@ -201,7 +201,8 @@ def setup_items(
     """Everything that defines what a study simulated, flattened to ``{(what, key): value text}``.
 
     The backend name, its options and the scenario (those in effect when ``setup`` has them,
-    else as given), every parameter's definition, the seed, and the kind and settings in effect
+    else as given), every parameter's definition and every pair's correlation, the seed, and the
+    kind and settings in effect
     (defaults filled in) of each method, or of those named in ``methods``.
     """
     from uqmob.methods import resolve_settings
@@ -215,6 +216,13 @@ def setup_items(
     items.update({("scenario", str(k)): value_text(v) for k, v in scenario.items()})
     for name, definition in study.parameters.items():
         items[("parameter", name)] = parameter_text(definition, units.get(name, ""))
+    # the Gaussian copula's correlations ([correlation]; 0 for independent inputs), pair by pair
+    names = list(study.parameters)
+    matrix = getattr(study, "correlation", None)
+    for i, a in enumerate(names):
+        for j in range(i + 1, len(names)):
+            rho = float(matrix[i][j]) if matrix is not None else 0.0
+            items[("correlation", f"{a}, {names[j]}")] = f"{rho:.4g}"
     items[("seed", "")] = str(study.seed)
     for spec in study.methods:
         if methods is not None and spec.name not in methods:
