@@ -284,7 +284,8 @@ def _parse_entry(
         if key not in allowed:
             entry.problem(
                 key,
-                f"unknown key for a {kind} hazard{did_you_mean(key, allowed)}; allowed: "
+                f"unknown key for {'an' if kind[:1] in 'aeiou' else 'a'} {kind} hazard"
+                f"{did_you_mean(key, allowed)}; allowed: "
                 f"{', '.join(sorted(allowed))}",
             )
     check_runs = raw.get("surrogate_check_runs", DEFAULT_CHECK_RUNS)
