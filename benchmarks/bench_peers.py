@@ -1,11 +1,14 @@
 """uqmob's surrogates and Sobol estimators next to OpenTURNS and SALib (area "peers").
 
-Three test functions, each at 50, 100, 200 and 400 runs (one design per budget, seed 0):
+Four test cases, each at 50, 100, 200 and 400 runs (one design per budget, seed 0):
 
 - Ishigami (3 inputs uniform on [-pi, pi]; analytic reference);
 - Sobol' g function (8 inputs uniform on [0, 1], a = 0, 1, 4.5, 9, 99, 99, 99, 99; analytic);
 - borehole (8 inputs, normal, lognormal and uniform marginals; reference from 10^6 Monte Carlo
-  runs for mean and std, and Saltelli's estimators at N = 2^17 (1.3 10^6 runs) for the totals).
+  runs for mean and std, and Saltelli's estimators at N = 2^17 (1.3 10^6 runs) for the totals);
+- one rover output: numpy-rover's lateral drift y after 20 s on the paper's Case A slope (cohesion and
+  friction angle normal, Table I); reference from 2^14 Monte Carlo runs (moments) and Saltelli's
+  estimators at N = 2^11 (S_T), so errors below about 0.02 std / 0.02 S_T are the reference's own.
 
 Errors: ``|mean - ref| / ref std``, ``|std - ref std| / ref std`` and the largest
 ``|S_T,i - ref S_T,i|``. Contenders (same Latin hypercube design for every surrogate):
@@ -90,6 +93,60 @@ def borehole(x: np.ndarray) -> np.ndarray:
     )
 
 
+#: The rover output: numpy-rover's lateral drift y [m] after 20 s on the paper's Case A slope.
+ROVER_SCENARIO = {
+    "soil": "lunar-simulant", "slope_deg": 10.0, "wheel_speed_rad_s": 0.3, "steering_deg": 0.0,
+    "duration_s": 20.0, "output_interval_s": 20.0, "dt_s": 0.02,
+}  # fmt: skip
+ROVER_INPUTS = {
+    "cohesion": {"distribution": "normal", "mean": 8000.0, "std": 1000.0},
+    "friction_angle": {"distribution": "normal", "mean": 37.2, "std": 4.65},
+}
+
+
+class RoverDrift:
+    """``(2, n)`` physical inputs -> final y [m]; every distinct point simulated once (contenders share
+    designs), in batches of 256."""
+
+    def __init__(self) -> None:
+        from uqmob.registry import load_backend
+
+        self.backend = load_backend("numpy-rover")
+        self.memo: dict[bytes, float] = {}
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        keys = [x[:, i].tobytes() for i in range(x.shape[1])]
+        todo = sorted({i for i, k in enumerate(keys) if k not in self.memo}, key=lambda i: keys[i])
+        unique = list({keys[i]: i for i in todo}.values())
+        for start in range(0, len(unique), 256):
+            idx = unique[start : start + 256]
+            inputs = xr.Dataset({name: ("sample", x[k, idx]) for k, name in enumerate(ROVER_INPUTS)})
+            out = self.backend.simulate(inputs, ROVER_SCENARIO)
+            ok = np.asarray(out["status"].values == "ok")
+            y = np.where(ok, out["y"].isel(time=-1).values, np.nan)
+            for i, value in zip(idx, y, strict=True):
+                self.memo[keys[i]] = float(value)
+        return np.array([self.memo[k] for k in keys])
+
+
+def _rover_case() -> Case:
+    import openturns as ot
+
+    space = ParameterSpace.from_mapping(ROVER_INPUTS)
+    model = RoverDrift()
+    # reference: 2^14 Monte Carlo runs for the moments, Saltelli's estimators on 2^11 x 4 runs for S_T
+    rng = np.random.default_rng(2026)
+    y = model(space.to_physical(space.from_unit_cube(rng.random((2, 2**14)))))
+    design = saltelli_design(space, 2**11, seed=11)
+    y_s = model(np.stack([design[n].values for n in space.names]))[:, None]
+    _, total = sobol_estimates(y_s, 2)
+    return Case(
+        "rover drift y (Case A, 20 s)", space, model, float(np.nanmean(y)), float(np.nanstd(y, ddof=1)),
+        total[:, 0], 4, 6, 4, lambda: [ot.Normal(8000.0, 1000.0), ot.Normal(37.2, 4.65)],
+    )  # fmt: skip
+
+
 def _cases() -> list[Case]:
     import openturns as ot
 
@@ -121,6 +178,7 @@ def _cases() -> list[Case]:
                 ot.Uniform(1120.0, 1680.0), ot.Uniform(9855.0, 12045.0),
             ],
         ),
+        _rover_case(),
     ]  # fmt: skip
 
 
@@ -341,6 +399,11 @@ numbers change).
   Part of OpenTURNS' S_T error (a floor near 0.02) is its Saltelli estimate on the metamodel with
   N = 2048 plain Monte Carlo points, where uqmob uses scrambled Sobol' points. From 200 runs on
   OpenTURNS' Gaussian-process fit took 2-50 s here, uqmob's 0.6-7 s.
+- *A rover output* (numpy-rover's drift after 20 s, smooth in the two soil inputs): every surrogate,
+  uqmob's and OpenTURNS', reaches the reference's own uncertainty at 50 runs (mean error 0.015 std,
+  about two standard errors of the 2^14-run reference; S_T 1e-3); OpenTURNS' kriging has the smallest
+  mean and std errors there, uqmob's the smaller S_T error (3e-3 against 3e-2). A rover study is the
+  case surrogates are for: sampling estimators are off by 0.03-0.4 in S_T at these budgets.
 - *Sampling estimators.* At 400 runs or fewer, sampling-based total indices are off by 0.03-0.4
   (uqmob) and 0.07-0.9 (SALib): a check for studies of tens of thousands of runs, not a substitute for
   a surrogate. uqmob's and SALib's are each better in 6 of the 12 cases (SALib rounds the base size
