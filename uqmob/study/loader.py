@@ -195,6 +195,8 @@ def parse_study(
         problems.extend(validation_problems(exc, StudyFile, source))
         sections = _valid_sections(raw, exc)
 
+    if sections.scenario is not None:
+        sections.scenario.update(files_relative_to(sections.scenario, Path(base_dir)))
     resolved: dict[str, Any] = {}
     parameters = sections.parameters
     not_in_backend: set[str] = set()
@@ -604,6 +606,30 @@ def read_measured_path(path: Path) -> Any:
         row = int(np.flatnonzero(np.diff(table["time"].to_numpy()) <= 0)[0]) + 2
         raise UserInputError(f"row {row}: time does not increase")
     return table[wanted]
+
+
+def files_relative_to(scenario: Mapping[str, Any], base_dir: Path) -> dict[str, Any]:
+    """The scenario with every relative ``file = "..."`` (at any depth of tables) taken from ``base_dir``.
+
+    Backends read files named in scenario tables (a terrain's heightmap, a soil map); the study file
+    names them relative to its own folder, as ``[analysis].measured_path`` is.
+
+    Examples
+    --------
+    >>> files_relative_to({"terrain": {"type": "heightmap", "file": "dem.nc"}, "soil": "x"}, Path("/s"))
+    {'terrain': {'type': 'heightmap', 'file': '/s/dem.nc'}, 'soil': 'x'}
+    """
+
+    def resolve(value: Any) -> Any:
+        if not isinstance(value, Mapping):
+            return value
+        out = {k: resolve(v) for k, v in value.items()}
+        file = out.get("file")
+        if isinstance(file, str) and file and not Path(file).expanduser().is_absolute():
+            out["file"] = str(base_dir / file)
+        return out
+
+    return {key: resolve(value) for key, value in scenario.items()}
 
 
 def scenario_problems(message: str) -> list[str]:
