@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -24,6 +24,10 @@ from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.simulation import Drive
 from uqmob_numpy_rover.step_size import AUTO, start_step
 from uqmob_numpy_rover.vehicle import Vehicle, get_vehicle
+from uqmob_terrain.plane import PlaneTerrain
+from uqmob_terrain.protocol import Terrain
+from uqmob_terrain.scenario import StartPose, parse_soil_map, parse_start, parse_terrain
+from uqmob_terrain.soil_map import SoilClassMap
 from uqmob_terramechanics.soil import Soil, get_soil
 
 SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
@@ -49,6 +53,29 @@ SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
     ),
     ScenarioKey("output_interval_s", "time between outputs [s], a whole multiple of dt_s", 0.5),
     ScenarioKey("vehicle", "table of vehicle fields overriding the paper's rover (see docs/rover.md)", None),
+    ScenarioKey(
+        "terrain",
+        'the ground: {type = "plane", slope_deg, heading_deg} or {type = "heightmap", file, variable, '
+        "interpolation} (see docs/terrain.md); absent: the plane of slope_deg and heading_deg",
+        None,
+    ),
+    ScenarioKey(
+        "start",
+        "start pose on the map {x, y [m], heading_deg from world +x toward +y}; absent: origin, heading +x",
+        None,
+    ),
+    ScenarioKey(
+        "soil_map",
+        "soil varying over the map: {file, variable, classes = {1 = preset or table, ...}}; absent: "
+        "the one soil of `soil` everywhere",
+        None,
+    ),
+    ScenarioKey(
+        "fields",
+        "random soil fields, written by the study loader from [parameters.NAME] field = {...} tables "
+        "(not set by hand)",
+        None,
+    ),
 )
 
 MAX_SLOPE_DEG = 45.0
@@ -80,6 +107,19 @@ class RoverScenario:
     #: Whether the scenario asked for ``dt_s = "auto"`` (then ``dt_s`` is :data:`AUTO_START_S`
     #: fitted to the output interval, until the backend substitutes the step it chose).
     dt_auto: bool = False
+    #: The ground (:mod:`uqmob_terrain`); the plane of ``slope_deg``/``heading_deg`` by default.
+    terrain: Terrain = field(default_factory=PlaneTerrain)
+    #: Where the rover starts and which way it faces.
+    start: StartPose = field(default_factory=StartPose)
+    #: Soil classes over the map (None: ``soil`` everywhere).
+    soil_map: SoilClassMap | None = None
+    #: Random soil fields, ``{name: field table}`` as the study loader wrote them (None: none).
+    fields: Mapping[str, Any] | None = None
+
+    @property
+    def on_plane(self) -> bool:
+        """Whether the ground is a plane through the origin (today's planar slope)."""
+        return isinstance(self.terrain, PlaneTerrain)
 
     @property
     def n_steps(self) -> int:
@@ -181,6 +221,15 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
     dt_auto = isinstance(resolved["dt_s"], str) and resolved["dt_s"] == AUTO
     dt = math.nan if dt_auto else number("dt_s", high=1.0, positive=True, alternative=f" or {AUTO!r}")
     interval = number("output_interval_s", positive=True)
+    terrain, terrain_problems = parse_terrain(resolved.get("terrain"), None, slope, heading)
+    problems += terrain_problems
+    start, start_problems = parse_start(resolved.get("start"), terrain)
+    problems += start_problems
+    soil_map, soil_map_problems = parse_soil_map(resolved.get("soil_map"))
+    problems += soil_map_problems
+    fields = resolved.get("fields")
+    if fields is not None and not isinstance(fields, Mapping):
+        problems.append(f"scenario fields = {fields!r}: must be a table {{name = field table}}")
     if dt_auto and math.isfinite(interval):
         dt = start_step(AUTO_START_S, interval)
     if not problems:
@@ -199,7 +248,9 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
             )
     if problems:
         raise ScenarioError("; ".join(problems))
-    assert soil is not None and vehicle is not None
+    assert soil is not None and vehicle is not None and terrain is not None and start is not None
+    if isinstance(terrain, PlaneTerrain):  # the shorthand and the table name the same plane
+        slope, heading = terrain.slope_deg, terrain.heading_deg
     return RoverScenario(
         soil=soil,
         vehicle=vehicle,
@@ -211,4 +262,8 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
         dt_s=dt,
         output_interval_s=interval,
         dt_auto=dt_auto,
+        terrain=terrain,
+        start=start,
+        soil_map=soil_map,
+        fields=fields,
     )
