@@ -8,7 +8,8 @@ Kinds
 -----
 ``monte-carlo``
     ``n`` independent draws: uniforms from ``numpy.random.default_rng(seed)`` mapped through
-    each standard variable's inverse CDF.
+    each standard variable's inverse CDF. Inputs given as draws from a file are the file's rows
+    instead (a space with ``resampled_rows``: :class:`uqmob.sampled_inputs.SampledParameterSpace`).
 ``latin-hypercube``
     ``n`` points with exactly one point in each of the ``n`` equal-probability strata of every
     parameter (``scipy.stats.qmc.LatinHypercube``, random position inside the stratum).
@@ -204,8 +205,14 @@ def make_design(kind: str, space: ParameterSpace, n: int, seed: int, order: int 
     >>> a.identical(b)
     True
     """
-    xi = standard_design(kind, space, n, seed, order)
-    design = space.to_dataset(xi)
+    resample = getattr(space, "resampled_rows", None)
+    if kind == "monte-carlo" and callable(resample):
+        # inputs given as draws (uqmob.sampled_inputs): Monte Carlo takes the file's rows themselves
+        standard_design(kind, space, n, seed, order)  # the same checks of n and seed
+        design = resample(int(n), int(seed))
+    else:
+        xi = standard_design(kind, space, n, seed, order)
+        design = space.to_dataset(xi)
     design.attrs.update({"design": kind, "seed": int(seed)})
     if order is not None:
         design.attrs["order"] = int(order)

@@ -74,6 +74,12 @@ class Study:
     routes: tuple[Any, ...] = ()
     #: Each route as a validated study of its own, by route name (run by :mod:`uqmob.routes_run`).
     route_studies: Mapping[str, Any] = field(default_factory=dict)
+    #: The ``[parameters_from_samples]`` draws (:class:`uqmob.sampled_inputs.SampledInputs`), or None.
+    samples: Any = None
+    #: The random-field parameters (:mod:`uqmob.study.fields_hook`): NAME -> ``n_modes``,
+    #: ``variance_captured``, ``kernel``, ``correlation_length_m``, ``eigen_solver``, ``describe``, ...
+    #: In ``parameters`` each NAME is replaced by its modes; ``scenario["fields"]`` holds the tables.
+    fields: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     @property
     def sha256(self) -> str:
@@ -90,12 +96,25 @@ class Study:
         :class:`uqmob.dependence.CorrelatedParameterSpace` when the study has ``[correlation]``)."""
         from uqmob.parameters import ParameterSpace
 
-        space = ParameterSpace.from_mapping(self.parameters, where=str(self.source), table="parameters")
-        if self.correlation is None:
+        correlation = None if self.correlation is None else np.array(self.correlation)
+        space = (
+            ParameterSpace.from_mapping(self.parameters, where=str(self.source), table="parameters")
+            if self.parameters
+            else None
+        )
+        if self.samples is not None:  # inputs given as draws: a copula over both groups
+            from uqmob.sampled_inputs import SampledParameterSpace
+
+            return SampledParameterSpace.build(space, correlation, self.samples)
+        if space is None:
+            from uqmob.errors import ParameterError
+
+            raise ParameterError(f"{self.source}: [parameters_from_samples]: its file could not be read")
+        if correlation is None:
             return space
         from uqmob.dependence import CorrelatedParameterSpace
 
-        return CorrelatedParameterSpace(space.parameters, np.array(self.correlation))
+        return CorrelatedParameterSpace(space.parameters, correlation)
 
     def make_methods(self) -> dict[str, Any]:
         """Every ``[[methods]]`` entry as a :class:`uqmob.methods.Method`, by name, in file order."""
@@ -179,6 +198,9 @@ def parse_study(
     raw_hazards = raw.pop("hazards", None)  # [[hazards]]: parsed and checked by uqmob.hazards.spec
     raw_correlation = raw.pop("correlation", None)  # [correlation]: checked by uqmob.dependence
     raw_scenarios = raw.pop("scenarios", None)  # [[scenarios]]: routes, checked as studies below
+    from uqmob.sampled_inputs import TABLE as SAMPLES_TABLE
+
+    raw_samples = raw.pop(SAMPLES_TABLE, None)  # inputs given as draws: uqmob.sampled_inputs
     problems: list[str] = []
     try:
         parsed = StudyFile.model_validate(raw)
@@ -192,7 +214,14 @@ def parse_study(
         )
     except ValidationError as exc:
         # every section is checked on its own, so one bad table does not hide the others' problems
-        problems.extend(validation_problems(exc, StudyFile, source))
+        found = validation_problems(exc, StudyFile, source)
+        if raw_samples is not None:  # every input may come from the draws: [parameters] is optional
+            found = [
+                p
+                for p in found
+                if not p.startswith((f"{source}: [parameters]: missing", f"{source}: [parameters] = {{}}"))
+            ]
+        problems.extend(found)
         sections = _valid_sections(raw, exc)
 
     if sections.scenario is not None:
@@ -201,6 +230,17 @@ def parse_study(
     parameters = sections.parameters
     not_in_backend: set[str] = set()
     warnings: list[str] = []
+    from uqmob.study.fields_hook import FIELDS_KEY, expand_modes, split_fields
+
+    fields, field_problems = split_fields(parameters, source)  # [parameters.NAME] field = {...}
+    problems.extend(field_problems)
+    if sections.scenario is not None and FIELDS_KEY in sections.scenario:
+        problems.append(
+            f"{source}: [scenario].{FIELDS_KEY} = {short_repr(sections.scenario[FIELDS_KEY])}: reserved: "
+            "uqmob fills it from the field parameters; declare a field as [parameters.NAME] field = {...}"
+        )
+        del sections.scenario[FIELDS_KEY]
+    declared: dict[str, Any] = {}
     # A bad [study] key (a misspelt seed, say) must not hide the scenario's and parameters'
     # problems: the backend is checked whenever [study].backend itself is a name.
     raw_study = raw.get("study")
@@ -214,11 +254,23 @@ def parse_study(
     if check_backend and isinstance(backend_name, str) and sections.backend is not None:
         resolved = _check_backend(
             backend_name, sections.backend, sections.scenario or {}, parameters, source,
-            problems, not_in_backend, sections.analysis, warnings,
+            problems, not_in_backend, sections.analysis, warnings, fields, declared,
         )  # fmt: skip
+    elif fields.tables and isinstance(backend_name, str) and sections.backend is not None:
+        _stored_fields(backend_name, sections.backend, sections.scenario or {}, parameters, fields, source)
+    samples = None
+    if raw_samples is not None:
+        samples = _samples(
+            raw_samples, source, Path(base_dir), check_files, declared, parameters, backend_name,
+            problems, check_backend,
+        )  # fmt: skip
+    sampled_names = list(samples.names) if samples is not None else _sample_names(raw_samples)
+    expanded = expand_modes(parameters, fields)  # a field's NAME replaced by its KL modes
     # A name the backend lacks is reported with its suggestion; its definition is still checked,
     # unless the name is not even snake_case (one problem is enough for "friction angle").
-    checkable = {k: v for k, v in parameters.items() if k not in not_in_backend or is_snake_case(k)}
+    checkable = {k: v for k, v in expanded.items() if k not in not_in_backend or is_snake_case(k)}
+    # the drawn inputs enter the methods' checks as standard normals (their standard variables)
+    checkable.update({n: dict(_STANDARD_NORMAL) for n in sampled_names if n not in checkable})
     problems.extend(_check_uq(sections.methods, checkable, source))
     analysis = (
         _check_analysis(sections.analysis, Path(base_dir), source, problems, check_files)
@@ -232,7 +284,7 @@ def parse_study(
         sections.analysis.outputs if sections.analysis is not None else None,
     )  # fmt: skip
     problems.extend(hazard_problems)
-    correlation = _correlation(raw_correlation, parameters, source, problems)
+    correlation = _correlation(raw_correlation, parameters, source, problems, fields.tables, expanded)
     if isinstance(raw.get("calibration"), Mapping) and raw["calibration"]:  # for `uqmob calibrate`
         from uqmob.calibration.settings import calibration_problems
 
@@ -252,13 +304,17 @@ def parse_study(
     if problems:
         raise StudyError(problems)
     assert sections.study is not None and sections.backend is not None and sections.scenario is not None
+    scenario = sections.scenario
+    if fields.scenario:  # the backend rebuilds each field from these (uqmob.study.fields_hook)
+        scenario = {**scenario, FIELDS_KEY: fields.scenario}
+        resolved = {**resolved, FIELDS_KEY: fields.scenario} if resolved else resolved
     return Study(
         name=sections.study.name,
         backend=sections.study.backend,
         seed=sections.study.seed,
         backend_options=sections.backend,
-        scenario=sections.scenario,
-        parameters=parameters,
+        scenario=scenario,
+        parameters=expanded,
         methods=tuple(m for _, m in sections.methods),
         analysis=analysis,
         text=text,
@@ -270,13 +326,86 @@ def parse_study(
         correlation=correlation,
         routes=routes,
         route_studies=route_studies,
+        samples=samples,
+        fields={name: dict(d) for name, d in fields.described.items()},
     )
 
 
+_STANDARD_NORMAL = {"distribution": "normal", "mean": 0.0, "std": 1.0}
+
+
+def _sample_names(table: Any) -> list[str]:
+    names = table.get("parameters") if isinstance(table, Mapping) else None
+    return [n for n in names if isinstance(n, str) and is_snake_case(n)] if isinstance(names, list) else []
+
+
+def _samples(
+    table: Any,
+    source: str,
+    base_dir: Path,
+    check_files: bool,
+    declared: Mapping[str, Any],
+    parameters: Mapping[str, Any],
+    backend_name: Any,
+    problems: list[str],
+    check_backend: bool,
+) -> Any:
+    """The checked ``[parameters_from_samples]`` (:mod:`uqmob.sampled_inputs`); problems appended."""
+    from uqmob.sampled_inputs import backend_problems, samples_problems, with_units
+
+    samples, found = samples_problems(table, source, base_dir, read_file=check_files)
+    problems.extend(found)
+    if check_backend and declared:
+        more, units = backend_problems(table, samples, declared, parameters, str(backend_name), source)
+        problems.extend(more)
+        if samples is not None:
+            samples = with_units(samples, units)
+    elif isinstance(table, Mapping):
+        names = table.get("parameters")
+        for n in names if isinstance(names, list) else []:
+            if n in parameters:
+                problems.append(
+                    f"{source}: [parameters_from_samples].parameters: {n!r} is also in [parameters]"
+                )
+    return samples
+
+
+def _stored_fields(
+    backend_name: str,
+    options: Mapping[str, Any],
+    scenario: Mapping[str, Any],
+    parameters: Mapping[str, Any],
+    fields: Any,
+    source: str,
+) -> None:
+    """A stored study's fields rebuilt on its backend's grid, when that backend is still installed."""
+    from uqmob.study.fields_hook import build_fields
+
+    try:
+        from uqmob.registry import load_backend
+
+        backend = load_backend(backend_name, dict(options))
+        resolver = getattr(backend, "resolve_scenario", None)
+        resolved = dict(resolver(dict(scenario))) if resolver else dict(scenario)
+    except Exception:  # the backend is gone or changed: the study is read without its fields' modes
+        return
+    units = {n: str(d.get("units", "")) for n, d in parameters.items()}
+    build_fields(fields, backend, backend_name, resolved, units, source, None)
+
+
 def _correlation(
-    table: Any, parameters: Mapping[str, Any], source: str, problems: list[str]
+    table: Any,
+    parameters: Mapping[str, Any],
+    source: str,
+    problems: list[str],
+    field_names: Mapping[str, Any] | None = None,
+    expanded: Mapping[str, Any] | None = None,
 ) -> tuple[tuple[float, ...], ...] | None:
-    """The ``[correlation]`` matrix over ``parameters`` (None without one); its problems appended."""
+    """The ``[correlation]`` matrix over ``parameters`` (None without one); its problems appended.
+
+    Random-field parameters (``field_names``) take no part: their modes are independent. The
+    matrix returned is over ``expanded`` (the parameters with each field replaced by its modes).
+    """
     if table is None:
         return None
     if not isinstance(table, Mapping):
@@ -284,9 +413,28 @@ def _correlation(
         return None
     from uqmob.dependence import correlation_matrix
 
-    matrix, found = correlation_matrix(table, list(parameters), source)
+    field_names = field_names or {}
+    scalars = [n for n in parameters if n not in field_names]
+    for k, entry in enumerate(table.get("pairs", []) if isinstance(table.get("pairs"), list) else []):
+        pair = entry.get("pair") if isinstance(entry, Mapping) else None
+        for n in pair if isinstance(pair, list) else []:
+            if n in field_names:
+                problems.append(
+                    f"{source}: [correlation].pairs[{k}].pair: {n!r} is a random field (its KL modes are "
+                    "independent standard normals): correlate scalar parameters only"
+                )
+                return None
+    matrix, found = correlation_matrix(table, scalars, source)
     problems.extend(found)
-    return None if matrix is None else tuple(tuple(float(v) for v in row) for row in matrix)
+    if matrix is None:
+        return None
+    names = list(expanded) if expanded is not None else scalars
+    if names != scalars:  # embed: every mode independent of everything
+        full = np.eye(len(names))
+        index = [names.index(n) for n in scalars]
+        full[np.ix_(index, index)] = matrix
+        matrix = full
+    return tuple(tuple(float(v) for v in row) for row in matrix)
 
 
 @dataclass
@@ -343,8 +491,13 @@ def _check_backend(
     not_in_backend: set[str],
     analysis: AnalysisSection | None = None,
     warnings: list[str] | None = None,
+    fields: Any = None,
+    declared_out: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Backend-dependent checks; fills in parameter units from the backend. Returns the resolved scenario.
+
+    ``fields`` (:class:`uqmob.study.fields_hook.FieldDeclarations`) are built on the backend's grid;
+    ``declared_out`` receives the backend's parameters.
 
     The names in ``parameters`` that the backend does not declare are added to ``not_in_backend``.
     ``analysis``'s outputs and wheel are checked against the backend's ``output_template``, if it
@@ -439,11 +592,18 @@ def _check_backend(
                 f"{source}: [parameters.{toml_key(pname)}].units = {definition['units']!r}: backend {name!r} "
                 f"takes {pname} in {declared[pname].units!r}"
             )
-        if pname in declared:
+        if pname in declared and not (fields is not None and pname in fields.tables):
             errors, small = bounds_problems(source, name, definition, declared[pname])
             problems.extend(errors)
             if warnings is not None:
                 warnings.extend(small)
+    if declared_out is not None:
+        declared_out.update(declared)
+    if fields is not None and fields.tables:
+        from uqmob.study.fields_hook import build_fields
+
+        units = {n: str(parameters[n].get("units", "")) for n in fields.tables if n in declared}
+        build_fields(fields, backend, name, resolved, units, source, problems, grid=scenario_ok)
     return resolved
 
 
