@@ -8,7 +8,13 @@ call each, and the tests hold them to those definitions at round-off:
 - :func:`wheel_kinematics`: :func:`uqmob_bullet_rover.frames.wheel_frames` and the projections of
   :mod:`uqmob_bullet_rover.coupling`;
 - :func:`world_loads`: :func:`uqmob_bullet_rover.frames.to_world` of the wheel forces and the
-  soil's moments ``-torque * axle`` of :func:`uqmob_bullet_rover.coupling.apply_wheel_loads`.
+  soil's moments ``-torque * axle`` of :func:`uqmob_bullet_rover.coupling.apply_wheel_loads`;
+- :func:`terrain_wheel_kinematics`: :func:`wheel_kinematics` on any terrain, each wheel against
+  the tangent plane of the ground under it (``numpy-rover``'s
+  :class:`uqmob_numpy_rover.ground.GroundModel`);
+- :func:`keys_height_normal`: the height and unit normal of a
+  :class:`~uqmob_terrain.HeightmapTerrain` with Keys' cubic convolution
+  (``uqmob_terrain.interpolation.GridInterpolant`` and ``normal_from_gradient``).
 
 The wheel-soil forces themselves (slip with the reversing mirror and low-speed fade, the terrain
 model, the vertical damper and the no-pull clip) are ``numpy-rover``'s compiled
@@ -69,6 +75,106 @@ def wheel_kinematics(rotation, centres, velocities, spins, axles_body, normal, r
         rim[k] = radius * (spins[k, 0] * a0 + spins[k, 1] * a1 + spins[k, 2] * a2)
         sinkage[k] = radius - (centres[k, 0] * n0 + centres[k, 1] * n1 + centres[k, 2] * n2)
     return frames, axles, local, rim, sinkage
+
+
+@numba.njit(cache=True)
+def terrain_wheel_kinematics(rotation, centres, velocities, spins, axles_body, normals, offsets, radius):  # type: ignore[no-untyped-def]
+    """:func:`wheel_kinematics` against a tangent plane per wheel: ``n_k . p = d_k``.
+
+    ``normals`` (4, 3) are the ground's unit normals under the wheels and ``offsets`` (4,) the
+    planes' offsets ``d_k = n_k . g_k`` (``g_k`` the ground point under wheel ``k``), so the
+    sinkage is ``r - (n_k . c_k - d_k)`` and the wheel frame's z axis is ``n_k``; on a plane
+    through the origin (``d = 0``) this is :func:`wheel_kinematics`.
+    """
+    n = centres.shape[0]
+    frames = np.empty((n, 3, 3))
+    axles = np.empty((n, 3))
+    local = np.empty((n, 3))
+    rim = np.empty(n)
+    sinkage = np.empty(n)
+    for k in range(n):
+        for i in range(3):
+            axles[k, i] = (
+                rotation[i, 0] * axles_body[k, 0]
+                + rotation[i, 1] * axles_body[k, 1]
+                + rotation[i, 2] * axles_body[k, 2]
+            )
+        a0, a1, a2 = axles[k, 0], axles[k, 1], axles[k, 2]
+        z0, z1, z2 = rotation[0, 2], rotation[1, 2], rotation[2, 2]
+        n0, n1, n2 = normals[k, 0], normals[k, 1], normals[k, 2]
+        f0, f1, f2 = a1 * z2 - a2 * z1, a2 * z0 - a0 * z2, a0 * z1 - a1 * z0
+        along = f0 * n0 + f1 * n1 + f2 * n2
+        h0, h1, h2 = f0 - along * n0, f1 - along * n1, f2 - along * n2
+        norm = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        h0, h1, h2 = h0 / norm, h1 / norm, h2 / norm
+        frames[k, 0, 0], frames[k, 0, 1], frames[k, 0, 2] = h0, h1, h2
+        frames[k, 1, 0], frames[k, 1, 1], frames[k, 1, 2] = (
+            n1 * h2 - n2 * h1,
+            n2 * h0 - n0 * h2,
+            n0 * h1 - n1 * h0,
+        )
+        frames[k, 2, 0], frames[k, 2, 1], frames[k, 2, 2] = n0, n1, n2
+        for i in range(3):
+            local[k, i] = (
+                frames[k, i, 0] * velocities[k, 0]
+                + frames[k, i, 1] * velocities[k, 1]
+                + frames[k, i, 2] * velocities[k, 2]
+            )
+        rim[k] = radius * (spins[k, 0] * a0 + spins[k, 1] * a1 + spins[k, 2] * a2)
+        sinkage[k] = radius - (centres[k, 0] * n0 + centres[k, 1] * n1 + centres[k, 2] * n2 - offsets[k])
+    return frames, axles, local, rim, sinkage
+
+
+@numba.njit(cache=True)
+def _keys_weights(t, w, dw):  # type: ignore[no-untyped-def]
+    t2, t3 = t * t, t * t * t
+    w[0], w[1] = (-t3 + 2 * t2 - t) / 2, (3 * t3 - 5 * t2 + 2) / 2
+    w[2], w[3] = (-3 * t3 + 4 * t2 + t) / 2, (t3 - t2) / 2
+    dw[0], dw[1] = (-3 * t2 + 4 * t - 1) / 2, (9 * t2 - 10 * t) / 2
+    dw[2], dw[3] = (-9 * t2 + 8 * t + 1) / 2, (3 * t2 - 2 * t) / 2
+
+
+@numba.njit(cache=True)
+def keys_height_normal(padded, x0, y0, hx, hy, nx, ny, xs, ys):  # type: ignore[no-untyped-def]
+    """Heights (k,) and unit normals (k, 3) at points ``(xs, ys)`` of a Keys-interpolated grid.
+
+    ``padded`` is the ``(nx + 2, ny + 2)`` grid with Keys' boundary rows
+    (:func:`uqmob.fields.cubic_convolution.keys_pad` on both axes); ``x0``, ``y0`` the first grid
+    coordinates and ``hx``, ``hy`` the cell sizes. Points beyond the grid continue the edge cell's
+    polynomial, as ``GridInterpolant.evaluate`` does.
+    """
+    n = xs.shape[0]
+    heights = np.empty(n)
+    normals = np.empty((n, 3))
+    wx, dwx, wy, dwy = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    along_y = np.empty(4)
+    for k in range(n):
+        u = (xs[k] - x0) / hx
+        v = (ys[k] - y0) / hy
+        i = int(min(max(math.floor(u), 0.0), nx - 2.0))
+        j = int(min(max(math.floor(v), 0.0), ny - 2.0))
+        _keys_weights(u - i, wx, dwx)
+        _keys_weights(v - j, wy, dwy)
+        gy = 0.0
+        for a in range(4):
+            s = 0.0
+            d = 0.0
+            for b in range(4):
+                s += padded[i + a, j + b] * wy[b]
+                d += padded[i + a, j + b] * dwy[b]
+            along_y[a] = s
+            gy += wx[a] * d
+        h = 0.0
+        gx = 0.0
+        for a in range(4):
+            h += wx[a] * along_y[a]
+            gx += dwx[a] * along_y[a]
+        gx /= hx
+        gy /= hy
+        scale = 1.0 / math.sqrt(1.0 + gx * gx + gy * gy)
+        heights[k] = h
+        normals[k, 0], normals[k, 1], normals[k, 2] = -gx * scale, -gy * scale, scale
+    return heights, normals
 
 
 @numba.njit(cache=True)

@@ -25,6 +25,7 @@ from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse, substeps
 from uqmob_numpy_rover.dynamics import RoverState
+from uqmob_numpy_rover.ground import WheelSoils
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option, invalid_input_reasons
 from uqmob_numpy_rover.scenario import RoverScenario
@@ -122,6 +123,9 @@ class BulletRover(RoverBackend):
 
     def _run_sample(self, sc: RoverScenario, values: Mapping[str, float]) -> Trajectory:
         soil, vehicle = self.sample_soil_and_vehicle(sc, values)
+        soils = None
+        if sc.soil_map is not None:
+            soils = WheelSoils(soil, 1, sc.soil_map, base_name=sc.soil)
         try:
             return run_traverse(
                 vehicle=vehicle,
@@ -136,6 +140,9 @@ class BulletRover(RoverBackend):
                 damping_ratio=self.damping_ratio,
                 creep_speed=self.creep_speed,
                 max_step=self.max_step_s,
+                terrain=sc.terrain,
+                start=sc.start,
+                soils=soils,
             )
         except UserInputError:
             raise

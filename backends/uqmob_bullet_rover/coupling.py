@@ -26,8 +26,9 @@ from types import ModuleType
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_bullet_rover._compiled import body_state, wheel_kinematics
+from uqmob_bullet_rover._compiled import body_state, terrain_wheel_kinematics, wheel_kinematics
 from uqmob_bullet_rover.frames import to_world
+from uqmob_bullet_rover.ground import Ground, WheelGround
 from uqmob_bullet_rover.multibody import RoverBody
 
 Array = npt.NDArray[np.float64]
@@ -105,6 +106,30 @@ def read_wheels(
     return WheelKinematics(
         frames=frames, centres=centres, axles=axles, local_velocity=local, rim_speed=rim, sinkage=sinkage
     )
+
+
+def read_wheels_on(
+    p: ModuleType, rover: RoverBody, rotation: Array, ground: Ground, previous_normals: Array | None
+) -> tuple[WheelKinematics, WheelGround]:
+    """:func:`read_wheels` on any terrain: each wheel against the tangent plane of the ground under it.
+
+    ``previous_normals`` (4, 3) are the normals under the wheels at the previous step (None at
+    the first): they locate the contact points (:meth:`uqmob_bullet_rover.ground.Ground.at`).
+    """
+    states = p.getLinkStates(
+        rover.body, list(rover.wheel_links), computeLinkVelocity=1, physicsClientId=rover.client
+    )
+    centres = np.array([s[0] for s in states])
+    velocities = np.array([s[6] for s in states])
+    spins = np.array([s[7] for s in states])
+    under = ground.at(centres, previous_normals)
+    frames, axles, local, rim, sinkage = terrain_wheel_kinematics(
+        rotation, centres, velocities, spins, rover.axles, under.normals, under.offsets, ground.radius
+    )
+    wheels = WheelKinematics(
+        frames=frames, centres=centres, axles=axles, local_velocity=local, rim_speed=rim, sinkage=sinkage
+    )
+    return wheels, under
 
 
 def apply_wheel_loads(

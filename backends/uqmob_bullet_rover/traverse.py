@@ -37,11 +37,14 @@ import numpy.typing as npt
 
 from uqmob_bullet_rover._compiled import FAILURES, failure_code, world_loads
 from uqmob_bullet_rover.client import fresh_world, import_pybullet
-from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels
+from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels, read_wheels_on
+from uqmob_bullet_rover.ground import Ground
+from uqmob_bullet_rover.heightfield import load_ground
 from uqmob_bullet_rover.multibody import build_rover, set_wheel_speeds
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.energy import EnergyAudit, mechanical_energy
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
+from uqmob_numpy_rover.ground import WheelSoils
 from uqmob_numpy_rover.kernels import contact_forces, contact_inputs
 from uqmob_numpy_rover.simulation import (
     MAX_ANGULAR_SPEED,
@@ -57,10 +60,17 @@ from uqmob_numpy_rover.simulation import (
 )
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle
-from uqmob_terramechanics.protocol import TerrainModel
-from uqmob_terramechanics.soil import Soil
+from uqmob_terrain.contact import local_frames
+from uqmob_terrain.plane import PlaneTerrain
+from uqmob_terrain.protocol import Terrain
+from uqmob_terrain.scenario import StartPose
+from uqmob_terramechanics.protocol import TerrainModel, WheelState
+from uqmob_terramechanics.soil import NUMERIC_FIELDS, Soil
 
 Array = npt.NDArray[np.float64]
+
+#: Why a run stopped when a wheel's contact point left the terrain map (``numpy-rover``'s words).
+OFF_MAP = "off map: a wheel left the terrain map"
 
 DEFAULT_MAX_STEP = 2e-3
 """Longest Bullet step [s]: stable with explicit wheel forces on both paper soils (see module docstring)."""
@@ -90,15 +100,44 @@ def run_traverse(
     damping_ratio: float = 0.5,
     creep_speed: float = DEFAULT_CREEP_SPEED,
     max_step: float = DEFAULT_MAX_STEP,
+    *,
+    terrain: Terrain | None = None,
+    start: StartPose | None = None,
+    soils: WheelSoils | None = None,
+    show_ground: bool = True,
 ) -> Trajectory:
     """Simulate one rover (scalar ``vehicle`` and ``soil`` fields) in Bullet; a one-sample Trajectory.
 
     Bullet steps ``dt / substeps(dt, max_step)``; outputs are recorded every ``output_interval``,
     t = 0 included, at the times ``numpy-rover`` records them; after a failure the remaining outputs
     are NaN and ``status`` says what happened and when.
+
+    ``terrain`` (default: the plane of ``slope``) is the ground, ``start`` the pose on it (default:
+    the origin, heading ``+x``) and ``soils`` the soil under each wheel (default: ``soil``
+    everywhere). On a plane through the origin from the default start this is the planar rover
+    exactly; on any other terrain each wheel meets the tangent plane of the ground under it
+    (:mod:`uqmob_bullet_rover.ground`) and a wheel whose contact point leaves the map stops the
+    run with status ``off map``. ``show_ground`` adds the terrain to the Bullet world as a static
+    body without collisions (:mod:`uqmob_bullet_rover.heightfield`), for a viewer.
     """
     p = import_pybullet()
-    system = RoverSystem(vehicle, soil, model, slope, drive, 1, gravity, damping_ratio, creep_speed)
+    terrain = PlaneTerrain(slope.slope_deg, slope.heading_deg) if terrain is None else terrain
+    start = StartPose() if start is None else start
+    radius = float(vehicle.wheel_radius)
+    ground = Ground(terrain, radius)
+    planar = ground.plane_normal is not None and start == StartPose()
+    start_normal: Array | None = None
+    if not planar:
+        start_normal = ground.under(np.array([start.x]), np.array([start.y]))[1][0]
+        # RoverSystem's resting rover carries m g cos(slope) / 4 per wheel: the slope under the start.
+        slope = Slope(float(np.degrees(np.arccos(min(1.0, start_normal[2])))), 0.0)
+    start_soil = soil
+    if soils is not None and soils.varies:
+        start_soil = soils.at(np.array([[start.x]]), np.array([[start.y]]))
+        start_soil = start_soil.replace(
+            **{f: float(np.asarray(getattr(start_soil, f)).reshape(-1)[0]) for f in NUMERIC_FIELDS}
+        )
+    system = RoverSystem(vehicle, start_soil, model, slope, drive, 1, gravity, damping_ratio, creep_speed)
     parts = substeps(dt, max_step)
     step = dt / parts
     # The same step counts and output times as numpy-rover's run(), in units of the Bullet step.
@@ -108,29 +147,50 @@ def run_traverse(
     time = output_times(n_out, every // parts, dt)
 
     client = fresh_world((0.0, 0.0, -gravity), step)
-    start = system.initial_state()
-    rover = build_rover(p, client, vehicle, drive.steering, start.position[0], start.rotation[0])
+    if show_ground:
+        load_ground(p, client, terrain)
+    if planar:
+        initial = system.initial_state()
+        position, rotation = initial.position[0], initial.rotation[0]
+    else:
+        assert start_normal is not None
+        position, rotation = _start_pose(system, ground, start, start_normal)
+    rover = build_rover(p, client, vehicle, drive.steering, position, rotation)
     set_wheel_speeds(p, rover, drive.wheel_speed)
 
     record = _Record(n_out)
     props = system.props
-    radius = system.radius
     audit = EnergyAudit(1, n_out, drive.wheel_speed, props.mass, radius, system.soil_spring())
     alive = np.ones(1, dtype=bool)
     status = OK
-    normal = slope.normal
+    normal = slope.normal if planar else np.array([0.0, 0.0, 1.0])
     contact = system.contact
     damping = float(np.asarray(contact.damping).reshape(-1)[0])
+    varying_soil = soils is not None and soils.varies
+    normals: Array | None = None
     body = read_body(p, rover)
     for k in range(n_steps + 1):
-        wheels = read_wheels(p, rover, body.rotation, normal, radius)
+        if planar:
+            wheels = read_wheels(p, rover, body.rotation, normal, radius)
+        else:
+            wheels, under = read_wheels_on(p, rover, body.rotation, ground, normals)
+            if not under.inside:
+                status = failure_status(OFF_MAP, k * step)
+                break
+            normals, normal = under.normals, under.tilt_normal
         if wheels.sinkage.max() >= radius:
             status = failure_status("stuck: a wheel sank deeper than its radius", k * step)
             break
         slip_ratio, slip_angle, direction, scale, scale_long = contact_inputs(
             wheels.local_velocity, wheels.rim_speed, creep_speed
         )
-        raw = contact.soil_forces(wheels.sinkage, slip_ratio, slip_angle)
+        if varying_soil:
+            assert soils is not None
+            here = soils.at(under.foot_x[None], under.foot_y[None])
+            state = WheelState(wheels.sinkage[None], slip_ratio[None], slip_angle[None])
+            raw = np.ascontiguousarray(model.forces(state, here, contact.wheel).as_array()[0])
+        else:
+            raw = contact.soil_forces(wheels.sinkage, slip_ratio, slip_angle)
         forces = contact_forces(
             raw, direction, scale, scale_long, wheels.sinkage, wheels.local_velocity[:, 2], damping
         )
@@ -169,6 +229,22 @@ def run_traverse(
         np.array([[j[0] for j in joints]]),
     )
     return record.trajectory(time, status, final, audit.energy)
+
+
+def _start_pose(system: RoverSystem, ground: Ground, start: StartPose, normal: Array) -> tuple[Array, Array]:
+    """Centre of mass and attitude of the rover at rest at ``start``: body z along the ground's
+    normal there, heading ``start.heading_deg`` from ``+x``, the wheels at the static sinkage.
+
+    The centre of mass stands straight above ``(start.x, start.y)``, its distance from the
+    tangent plane there the resting rover's (``com_height`` less the static sinkage), as
+    :meth:`RoverSystem.initial_state` places it on the planar slope.
+    """
+    psi = np.deg2rad(start.heading_deg)
+    rotation = local_frames(normal, np.array([np.cos(psi), np.sin(psi)]))
+    height, _ = ground.under(np.array([start.x]), np.array([start.y]))
+    above = -system.props.wheel_offsets[0, 0, 2] + system.radius - system.static_sinkage[0, 0]
+    position = np.array([start.x, start.y, float(height[0]) + above / normal[2]])
+    return position, rotation
 
 
 def _failure(body: BodyState, normal: Array) -> str:
