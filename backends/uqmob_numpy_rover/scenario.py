@@ -20,6 +20,16 @@ import numpy.typing as npt
 from uqmob.backend import ScenarioKey
 from uqmob.contract import is_real_number
 from uqmob.errors import ScenarioError, UserInputError
+from uqmob_numpy_rover.drive_plan import (
+    ConstantDrive,
+    ControllerOptions,
+    DriveCommands,
+    DrivePlan,
+    DriveSegment,
+    Geometry,
+    WaypointFollower,
+    parse_drive_keys,
+)
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.simulation import Drive
 from uqmob_numpy_rover.step_size import AUTO, start_step
@@ -71,6 +81,25 @@ SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
         None,
     ),
     ScenarioKey(
+        "drive",
+        "timed wheel commands, [[scenario.drive]] entries {duration_s, wheel_speed_rad_s, steering_deg | "
+        'curvature_1_m | turn = "on-spot" with yaw_rate_deg_s} (see docs/rover.md); absent: the constant '
+        "wheel_speed_rad_s and steering_deg",
+        None,
+    ),
+    ScenarioKey(
+        "waypoints",
+        "[[x, y], ...] world-frame points [m] the rover follows by pure pursuit, stopping at the last "
+        "(see docs/rover.md); absent: no waypoint following",
+        None,
+    ),
+    ScenarioKey(
+        "controller",
+        "waypoint follower options {lookahead_m = 0.3, speed_rad_s = 0.3, max_steering_deg = 30, "
+        "goal_tolerance_m = 0.05, control_interval_s = 0.5}; only with waypoints",
+        None,
+    ),
+    ScenarioKey(
         "fields",
         "random soil fields, written by the study loader from [parameters.NAME] field = {...} tables "
         "(not set by hand)",
@@ -115,6 +144,12 @@ class RoverScenario:
     soil_map: SoilClassMap | None = None
     #: Random soil fields, ``{name: field table}`` as the study loader wrote them (None: none).
     fields: Mapping[str, Any] | None = None
+    #: The ``[[scenario.drive]]`` plan (None: none).
+    drive_segments: tuple[DriveSegment, ...] | None = None
+    #: The ``waypoints`` [m], shape (k, 2) (None: none).
+    waypoints: npt.NDArray[np.float64] | None = None
+    #: The waypoint follower's options (None without waypoints).
+    controller: ControllerOptions | None = None
 
     @property
     def on_plane(self) -> bool:
@@ -140,9 +175,47 @@ class RoverScenario:
         """The terrain plane of this scenario."""
         return Slope(self.slope_deg, self.heading_deg)
 
+    @property
+    def constant_drive(self) -> bool:
+        """Whether the wheels get the constant ``wheel_speed_rad_s`` and ``steering_deg`` (no plan)."""
+        return self.drive_segments is None and self.waypoints is None
+
     def drive(self) -> Drive:
-        """The wheels' commands: joint speeds [rad/s] and steering angles [rad]."""
-        return Drive(self.wheel_speed_rad_s, np.deg2rad(self.steering_deg))
+        """The wheels' commands at t = 0: joint speeds [rad/s] and steering angles [rad].
+
+        The constant command, or a drive plan's or the waypoint follower's first (for the
+        scenario's vehicle, the rover at its start pose).
+        """
+        if self.constant_drive:
+            return Drive(self.wheel_speed_rad_s, np.deg2rad(self.steering_deg))
+        start = np.array([[self.start.x, self.start.y, 0.0]])
+        speed, steering = self.commands().at(0.0, start, np.array([math.radians(self.start.heading_deg)]))
+        return Drive(np.array(speed[0]), np.array(steering[0]))
+
+    def commands(self, vehicle: Vehicle | None = None) -> DriveCommands:
+        """The wheels' commands over the run (:mod:`uqmob_numpy_rover.drive_plan`), a new object per run.
+
+        ``vehicle`` (default the scenario's) sets the steering geometry: pass the per-sample vehicle
+        when the wheelbase or track are uncertain.
+
+        Examples
+        --------
+        >>> defaults = {k.name: k.default for k in SCENARIO_KEYS}
+        >>> parse_scenario(defaults).commands().constant
+        True
+        >>> plan = parse_scenario({**defaults, "drive": [{"duration_s": 30.0, "wheel_speed_rad_s": 0.3},
+        ...                        {"duration_s": 30.0, "wheel_speed_rad_s": 0.3, "curvature_1_m": 1.0}]})
+        >>> commands = plan.commands()
+        >>> commands.constant, commands.update_interval_s, commands.changes_at(30.0, 0.02)
+        (False, 30.0, True)
+        """
+        geometry = Geometry.from_vehicle(vehicle or self.vehicle)
+        if self.drive_segments is not None:
+            return DrivePlan(self.drive_segments, geometry)
+        if self.waypoints is not None:
+            assert self.controller is not None
+            return WaypointFollower(self.waypoints, self.controller, geometry, (self.start.x, self.start.y))
+        return ConstantDrive(Drive(self.wheel_speed_rad_s, np.deg2rad(self.steering_deg)))
 
 
 def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
@@ -230,6 +303,14 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
     fields = resolved.get("fields")
     if fields is not None and not isinstance(fields, Mapping):
         problems.append(f"scenario fields = {fields!r}: must be a table {{name = field table}}")
+    spec, drive_problems = parse_drive_keys(
+        resolved,
+        duration,
+        vehicle,
+        (start.x, start.y) if start is not None else (0.0, 0.0),
+        {k.name: k.default for k in SCENARIO_KEYS},
+    )
+    problems += drive_problems
     if dt_auto and math.isfinite(interval):
         dt = start_step(AUTO_START_S, interval)
     if not problems:
@@ -266,4 +347,7 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
         start=start,
         soil_map=soil_map,
         fields=fields,
+        drive_segments=spec.segments,
+        waypoints=spec.waypoints,
+        controller=spec.controller,
     )
