@@ -1,0 +1,68 @@
+"""The map figure: paths and ellipses on a hillshade, soil classes and a field realisation overlaid."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from uqmob.ellipses import confidence_ellipses
+from uqmob.report.figures import write
+from uqmob.report.map_figure import MAP_FILE, map_figures, read_layers
+from uqmob.store import ENGINE
+
+
+def layers() -> xr.Dataset:
+    x, y = np.linspace(0.0, 10.0, 51), np.linspace(-3.0, 3.0, 31)
+    z = 0.3 * np.exp(-((x[None, :] - 5.0) ** 2 + y[:, None] ** 2) / 4.0)  # a mound
+    soil = np.where(x[None, :] + 0.0 * y[:, None] > 6.0, 2.0, 1.0)
+    return xr.Dataset(
+        {
+            "elevation": (("y", "x"), z, {"units": "m"}),
+            "soil_class": (("y", "x"), soil, {"class_names": "1: lunar-simulant; 2: toyoura-sand"}),
+            "cohesion": (("y", "x"), 800.0 + 50.0 * np.sin(x)[None, :] + 0.0 * y[:, None], {"units": "Pa"}),
+        },
+        coords={"x": x, "y": y},
+    )
+
+
+def paths() -> dict[str, tuple[xr.Dataset, xr.Dataset]]:
+    t = np.linspace(0.0, 20.0, 41)
+    mean = xr.Dataset({"x": ("time", 1.0 + 0.4 * t), "y": ("time", -0.02 * t)}, coords={"time": t})
+    var = xr.DataArray(1e-6 + (0.005 * t) ** 2, dims="time", coords={"time": t})
+    e = confidence_ellipses(mean["x"], mean["y"], 4.0 * var, var, 0.0 * var, probabilities=[0.95])
+    return {"mc": (mean, e.isel(probability=0)), "pce": (mean + 0.05, e.isel(probability=0))}
+
+
+def test_the_map_has_a_hillshade_the_soil_classes_each_path_and_the_field(tmp_path):
+    (fig,) = map_figures(layers(), paths())
+    terrain, field = fig.axes[0], fig.axes[1]
+    assert terrain.get_title() == "Paths on the terrain map"
+    assert field.get_title().startswith("Random field cohesion")
+    labels = [t.get_text() for t in terrain.get_legend().get_texts()]
+    assert labels == [
+        "soil 1: lunar-simulant",
+        "soil 2: toyoura-sand",
+        "mc: mean path, 95 % ellipses",
+        "pce: mean path, 95 % ellipses",
+    ]
+    assert len(terrain.images) == 1  # the hillshade
+    # 6 ellipses per path, both paths, on both panels
+    assert len(terrain.patches) == 12 and len(field.patches) == 12
+    # the ellipses follow the path: the last one is centred on the path's end
+    last = terrain.patches[5].center
+    assert np.allclose(last, (1.0 + 0.4 * 20.0, -0.4))
+    png = write([fig], tmp_path, "map")[0]
+    assert png.is_file() and png.with_suffix(".pdf").is_file()
+
+
+def test_layers_are_read_from_the_study_folder_when_there(tmp_path):
+    assert read_layers(tmp_path) is None
+    layers().to_netcdf(tmp_path / MAP_FILE, engine=ENGINE)
+    back = read_layers(tmp_path)
+    assert back is not None and float(back["elevation"].max()) == float(layers()["elevation"].max())
+
+
+def test_a_map_without_soil_classes_or_fields_has_one_panel():
+    only = layers()[["elevation"]]
+    (fig,) = map_figures(only, paths())
+    assert len(fig.axes) == 1
