@@ -26,7 +26,12 @@ Schema (documented in ``docs/study-files.md``)::
                         # a pce with target_loo (uqmob.adaptive_runs), one item per round:
                         "loo_history": {"target_loo": float, "max_runs": int, "extension": str,
                                         "target_reached": bool, "runs": [int],
-                                        "loo_error": [V], "degree": [int]}}}}
+                                        "loo_error": [V], "degree": [int]},
+                        # a pce when the study has random fields (uqmob.fields.grouped):
+                        "sobol_grouped": {OUTPUT: {FIELD: V}}}},
+     # only when the study has random-field parameters ([parameters.NAME] field = {...}):
+     "fields": {FIELD: {"n_modes": int, "variance_captured": float, "kernel": str,
+                        "correlation_length_m": float, "eigen_solver": str}}}
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
 coordinate value (wheel name); ``I`` is ``[low, high]``, a 95 % interval (per wheel: a mapping to
@@ -80,8 +85,8 @@ def _nested(da: xr.DataArray) -> Any:
     return {str(label): _nested(da.isel({dim: i})) for i, label in enumerate(labels)}
 
 
-def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]:
-    """The ``methods[NAME]`` entry of one :class:`uqmob.runner.MethodRun`."""
+def method_summary(run: Any, probabilities: tuple[float, ...], fields: Any = None) -> dict[str, Any]:
+    """The ``methods[NAME]`` entry of one :class:`uqmob.runner.MethodRun` (``fields``: the study's)."""
     result = run.result
     mean, std = result.mean(), result.std()
     entry: dict[str, Any] = {
@@ -128,6 +133,10 @@ def method_summary(run: Any, probabilities: tuple[float, ...]) -> dict[str, Any]
         "total": {str(name): final_value(total[name].transpose(PARAMETER, ...)) for name in total.data_vars},
     }
     entry["loo_error"] = {str(name): final_value(loo[name]) for name in loo.data_vars}
+    if fields:  # each random field's modes as one group (uqmob.fields.grouped)
+        from uqmob.fields.grouped import sobol_grouped_entry
+
+        entry.update(sobol_grouped_entry(result, fields))
     # The structure the data supports: the degree each output was fitted with and how many of the
     # candidate terms it kept (all of them for least squares at a fixed degree).
     try:
@@ -223,7 +232,17 @@ def summarize(study_run: Any) -> dict[str, Any]:
         # scenario values the backend chose before the runs (a rover's dt_s for "auto")
         "chosen_scenario": dict(getattr(study_run, "chosen_scenario", {}) or {}),
         "methods": _methods(study_run),
+        **_fields(study),
     }
+
+
+def _fields(study: Any) -> dict[str, Any]:
+    """``{"fields": ...}`` for a study with random-field parameters, else ``{}``."""
+    if not getattr(study, "fields", None):
+        return {}
+    from uqmob.fields.grouped import fields_entry
+
+    return fields_entry(study)
 
 
 def _methods(study_run: Any) -> dict[str, Any]:
@@ -234,7 +253,9 @@ def _methods(study_run: Any) -> dict[str, Any]:
     for spec in study_run.study.methods:
         if spec.name in study_run.methods:
             run = study_run.methods[spec.name]
-            entries[spec.name] = method_summary(run, study_run.study.analysis.ellipse_probabilities)
+            entries[spec.name] = method_summary(
+                run, study_run.study.analysis.ellipse_probabilities, getattr(study_run.study, "fields", None)
+            )
         elif spec.name in errors:
             entries[spec.name] = {"kind": kinds.get(spec.name, spec.kind), "error": errors[spec.name]}
     return entries

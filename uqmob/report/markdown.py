@@ -234,6 +234,9 @@ def write_report(study_run: Any) -> Path:
                 tables.measured_coverage_table(study_run),
             )
 
+    from uqmob.report.inputs_section import section_lines as input_lines  # random fields, drawn inputs
+
+    parts += input_lines(study_run, out, TABLES_DIR)
     from uqmob.report.hazards_section import section_lines as hazard_lines  # [[hazards]]: per method
 
     parts += hazard_lines(study_run, out, FIGURES_DIR, TABLES_DIR)
