@@ -25,7 +25,6 @@ from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse, substeps
 from uqmob_numpy_rover.dynamics import RoverState
-from uqmob_numpy_rover.ground import WheelSoils
 from uqmob_numpy_rover.outputs import trajectory_dataset
 from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option, invalid_input_reasons
 from uqmob_numpy_rover.scenario import RoverScenario
@@ -123,9 +122,6 @@ class BulletRover(RoverBackend):
 
     def _run_sample(self, sc: RoverScenario, values: Mapping[str, float]) -> Trajectory:
         soil, vehicle = self.sample_soil_and_vehicle(sc, values)
-        soils = None
-        if sc.soil_map is not None:
-            soils = WheelSoils(soil, 1, sc.soil_map, base_name=sc.soil)
         try:
             return run_traverse(
                 vehicle=vehicle,
@@ -142,7 +138,9 @@ class BulletRover(RoverBackend):
                 max_step=self.max_step_s,
                 terrain=sc.terrain,
                 start=sc.start,
-                soils=soils,
+                soil_map=sc.soil_map,
+                base_soil=sc.soil,
+                commands=None if sc.constant_drive else sc.commands(vehicle),
             )
         except UserInputError:
             raise

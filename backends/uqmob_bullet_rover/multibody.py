@@ -19,7 +19,7 @@ only dissipation, as in ``numpy-rover``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import ModuleType
 
 import numpy as np
@@ -52,6 +52,8 @@ class RoverBody:
         Wheel axles in the body frame (pointing to each wheel's left).
     total_mass : float
         Body plus wheels [kg].
+    wheel_speed_command : ndarray, shape (4,)
+        The wheel joints' velocity-motor targets [rad/s] (set by :func:`set_wheel_speeds`).
     """
 
     client: int
@@ -60,6 +62,7 @@ class RoverBody:
     body_offset: Array
     axles: Array
     total_mass: float
+    wheel_speed_command: Array = field(default_factory=lambda: np.zeros(4))
 
 
 def box_from_inertia(mass: float, inertia: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -215,6 +218,7 @@ def set_wheel_speeds(p: ModuleType, rover: RoverBody, speeds: npt.ArrayLike, spi
     ``numpy-rover``'s), instead of accelerating from rest in the first step.
     """
     speeds = np.broadcast_to(np.asarray(speeds, dtype=np.float64), (len(rover.wheel_links),))
+    rover.wheel_speed_command[:] = speeds
     if spin_up:
         for link, w in zip(rover.wheel_links, speeds, strict=True):
             p.resetJointState(rover.body, link, 0.0, float(w), physicsClientId=rover.client)
@@ -226,3 +230,42 @@ def set_wheel_speeds(p: ModuleType, rover: RoverBody, speeds: npt.ArrayLike, spi
         forces=[MOTOR_TORQUE_LIMIT] * len(rover.wheel_links),
         physicsClientId=rover.client,
     )
+
+
+def resteer(p: ModuleType, rover: RoverBody, vehicle: Vehicle, steering: npt.ArrayLike) -> RoverBody:
+    """The rover with its wheels steered to ``steering`` [rad], in the same motion: a new multibody.
+
+    The steering angles are part of the wheel links' frames (:func:`build_rover`), so a drive
+    plan's new steering rebuilds the rover: the body keeps its pose and velocity, every wheel its
+    joint angle, spin and speed command, and the wheels turn about their vertical axes through
+    their centres at once, as ``numpy-rover``'s ideal steering turns them. The rover's mass, inertia
+    and wheel positions do not change, so a run between two changes is the same multibody as a run
+    with constant commands.
+    """
+    client = rover.client
+    position, orientation = p.getBasePositionAndOrientation(rover.body, physicsClientId=client)
+    velocity, angular = p.getBaseVelocity(rover.body, physicsClientId=client)
+    joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=client)
+    targets = [rover.wheel_speed_command[k] for k in range(len(rover.wheel_links))]
+    rotation = np.reshape(p.getMatrixFromQuaternion(orientation), (3, 3))
+    p.removeBody(rover.body, physicsClientId=client)
+    com = np.asarray(position) - rotation @ rover.body_offset
+    new = build_rover(p, client, vehicle, steering, com, rotation)
+    p.resetBasePositionAndOrientation(new.body, position, orientation, physicsClientId=client)
+    p.resetBaseVelocity(new.body, velocity, angular, physicsClientId=client)
+    for link, joint in zip(new.wheel_links, joints, strict=True):
+        p.resetJointState(new.body, link, joint[0], joint[1], physicsClientId=client)
+    set_wheel_speeds(p, new, targets, spin_up=False)
+    return new
+
+
+def change_wheel_speeds(p: ModuleType, rover: RoverBody, speeds: npt.ArrayLike) -> None:
+    """A new speed command [rad/s], taken at once: each joint keeps its angle and turns at its new speed.
+
+    ``numpy-rover``'s ideal speed controller, as :func:`set_wheel_speeds` with ``spin_up`` at t = 0.
+    """
+    speeds = np.broadcast_to(np.asarray(speeds, dtype=np.float64), (len(rover.wheel_links),))
+    joints = p.getJointStates(rover.body, list(rover.wheel_links), physicsClientId=rover.client)
+    for link, joint, w in zip(rover.wheel_links, joints, speeds, strict=True):
+        p.resetJointState(rover.body, link, joint[0], float(w), physicsClientId=rover.client)
+    set_wheel_speeds(p, rover, speeds, spin_up=False)

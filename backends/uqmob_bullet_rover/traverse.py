@@ -31,6 +31,8 @@ cannot be used with explicitly applied forces.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -40,7 +42,8 @@ from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels, read_wheels_on
 from uqmob_bullet_rover.ground import Ground
 from uqmob_bullet_rover.heightfield import load_ground
-from uqmob_bullet_rover.multibody import build_rover, set_wheel_speeds
+from uqmob_bullet_rover.multibody import build_rover, change_wheel_speeds, resteer, set_wheel_speeds
+from uqmob_numpy_rover.drive_plan import DriveCommands
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.energy import EnergyAudit, mechanical_energy
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
@@ -50,6 +53,7 @@ from uqmob_numpy_rover.simulation import (
     MAX_ANGULAR_SPEED,
     MAX_SPEED,
     MAX_TILT_DEG,
+    OFF_MAP,
     OK,
     Drive,
     RoverSystem,
@@ -60,17 +64,13 @@ from uqmob_numpy_rover.simulation import (
 )
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle
-from uqmob_terrain.contact import local_frames
-from uqmob_terrain.plane import PlaneTerrain
 from uqmob_terrain.protocol import Terrain
 from uqmob_terrain.scenario import StartPose
+from uqmob_terrain.soil_map import SoilClassMap
 from uqmob_terramechanics.protocol import TerrainModel, WheelState
-from uqmob_terramechanics.soil import NUMERIC_FIELDS, Soil
+from uqmob_terramechanics.soil import Soil
 
 Array = npt.NDArray[np.float64]
-
-#: Why a run stopped when a wheel's contact point left the terrain map (``numpy-rover``'s words).
-OFF_MAP = "off map: a wheel left the terrain map"
 
 DEFAULT_MAX_STEP = 2e-3
 """Longest Bullet step [s]: stable with explicit wheel forces on both paper soils (see module docstring)."""
@@ -103,7 +103,10 @@ def run_traverse(
     *,
     terrain: Terrain | None = None,
     start: StartPose | None = None,
-    soils: WheelSoils | None = None,
+    soil_map: SoilClassMap | None = None,
+    fields: Mapping[str, tuple[Any, Array]] | None = None,
+    base_soil: Soil | None = None,
+    commands: DriveCommands | None = None,
     show_ground: bool = True,
 ) -> Trajectory:
     """Simulate one rover (scalar ``vehicle`` and ``soil`` fields) in Bullet; a one-sample Trajectory.
@@ -113,31 +116,29 @@ def run_traverse(
     are NaN and ``status`` says what happened and when.
 
     ``terrain`` (default: the plane of ``slope``) is the ground, ``start`` the pose on it (default:
-    the origin, heading ``+x``) and ``soils`` the soil under each wheel (default: ``soil``
-    everywhere). On a plane through the origin from the default start this is the planar rover
+    the origin, heading ``+x``), ``soil_map``, ``fields`` and ``base_soil`` the soil under each
+    wheel (default: ``soil`` everywhere), all as for ``numpy-rover``'s
+    :class:`~uqmob_numpy_rover.simulation.RoverSystem`, which places the rover at rest on the
+    ground. On a plane through the origin from the default start this is the planar rover
     exactly; on any other terrain each wheel meets the tangent plane of the ground under it
     (:mod:`uqmob_bullet_rover.ground`) and a wheel whose contact point leaves the map stops the
-    run with status ``off map``. ``show_ground`` adds the terrain to the Bullet world as a static
-    body without collisions (:mod:`uqmob_bullet_rover.heightfield`), for a viewer.
+    run with status ``off map``. ``commands`` (default: ``drive`` throughout) is a drive plan or a
+    waypoint follower (:mod:`uqmob_numpy_rover.drive_plan`), asked on ``numpy-rover``'s step
+    grid (every ``dt``) whenever its commands may change: a new speed is taken at once by every
+    joint, a new steering rebuilds the rover in the same motion
+    (:func:`~uqmob_bullet_rover.multibody.resteer`). ``show_ground`` adds the terrain to the
+    Bullet world as a static body without collisions (:mod:`uqmob_bullet_rover.heightfield`), for
+    a viewer.
     """
     p = import_pybullet()
-    terrain = PlaneTerrain(slope.slope_deg, slope.heading_deg) if terrain is None else terrain
-    start = StartPose() if start is None else start
-    radius = float(vehicle.wheel_radius)
-    ground = Ground(terrain, radius)
-    planar = ground.plane_normal is not None and start == StartPose()
-    start_normal: Array | None = None
-    if not planar:
-        start_normal = ground.under(np.array([start.x]), np.array([start.y]))[1][0]
-        # RoverSystem's resting rover carries m g cos(slope) / 4 per wheel: the slope under the start.
-        slope = Slope(float(np.degrees(np.arccos(min(1.0, start_normal[2])))), 0.0)
-    start_soil = soil
-    if soils is not None and soils.varies:
-        start_soil = soils.at(np.array([[start.x]]), np.array([[start.y]]))
-        start_soil = start_soil.replace(
-            **{f: float(np.asarray(getattr(start_soil, f)).reshape(-1)[0]) for f in NUMERIC_FIELDS}
-        )
-    system = RoverSystem(vehicle, start_soil, model, slope, drive, 1, gravity, damping_ratio, creep_speed)
+    system = RoverSystem(
+        vehicle, soil, model, slope, drive, 1, gravity, damping_ratio, creep_speed,
+        terrain=terrain, start=start, soil_map=soil_map, fields=fields, base_soil=base_soil,
+    )  # fmt: skip
+    radius = system.radius
+    ground = Ground(system.terrain, radius)
+    # Today's planar rover: one normal, the plane through the origin, one soil (numpy-rover's test).
+    planar = system.start_ground is None
     parts = substeps(dt, max_step)
     step = dt / parts
     # The same step counts and output times as numpy-rover's run(), in units of the Bullet step.
@@ -148,28 +149,44 @@ def run_traverse(
 
     client = fresh_world((0.0, 0.0, -gravity), step)
     if show_ground:
-        load_ground(p, client, terrain)
-    if planar:
-        initial = system.initial_state()
-        position, rotation = initial.position[0], initial.rotation[0]
-    else:
-        assert start_normal is not None
-        position, rotation = _start_pose(system, ground, start, start_normal)
-    rover = build_rover(p, client, vehicle, drive.steering, position, rotation)
+        load_ground(p, client, system.terrain)
+    initial = system.initial_state()
+    rover = build_rover(p, client, vehicle, drive.steering, initial.position[0], initial.rotation[0])
     set_wheel_speeds(p, rover, drive.wheel_speed)
 
     record = _Record(n_out)
     props = system.props
-    audit = EnergyAudit(1, n_out, drive.wheel_speed, props.mass, radius, system.soil_spring())
+    # The commands now; the audit reads the speeds from this array, which the plan updates in place.
+    speeds = np.array(np.broadcast_to(drive.wheel_speed, (1, 4)), dtype=np.float64, order="C")
+    steering = np.array(np.broadcast_to(drive.steering, (4,)), dtype=np.float64)
+    planned = commands is not None and not commands.constant
+    audit = EnergyAudit(1, n_out, speeds, props.mass, radius, system.soil_spring())
     alive = np.ones(1, dtype=bool)
     status = OK
-    normal = slope.normal if planar else np.array([0.0, 0.0, 1.0])
+    normal = slope.normal
     contact = system.contact
-    damping = float(np.asarray(contact.damping).reshape(-1)[0])
-    varying_soil = soils is not None and soils.varies
-    normals: Array | None = None
+    damping = np.asarray(contact.damping, dtype=np.float64).reshape(-1)
+    one_damping = bool(np.all(damping == damping[0]))
+    soils = system.soils
+    cached = _SoilCache(soils, soil_map)
+    normals = None if system.start_ground is None else system.start_ground.normals[0]
     body = read_body(p, rover)
     for k in range(n_steps + 1):
+        if planned and k % parts == 0 and k < n_steps:
+            assert commands is not None
+            t = (k // parts) * dt
+            if commands.changes_at(t, dt):
+                yaw = np.array([math.atan2(body.rotation[1, 0], body.rotation[0, 0])])
+                new_speeds, new_steering = (
+                    np.asarray(c, dtype=np.float64)[0] for c in commands.at(t, body.position[None], yaw)
+                )
+                if not np.array_equal(new_steering, steering):
+                    rover = resteer(p, rover, vehicle, new_steering)
+                    steering = new_steering.copy()
+                    body = read_body(p, rover)
+                if not np.array_equal(new_speeds, speeds[0]):
+                    change_wheel_speeds(p, rover, new_speeds)
+                    speeds[0] = new_speeds
         if planar:
             wheels = read_wheels(p, rover, body.rotation, normal, radius)
         else:
@@ -184,16 +201,23 @@ def run_traverse(
         slip_ratio, slip_angle, direction, scale, scale_long = contact_inputs(
             wheels.local_velocity, wheels.rim_speed, creep_speed
         )
-        if varying_soil:
-            assert soils is not None
-            here = soils.at(under.foot_x[None], under.foot_y[None])
+        if soils.varies:
+            here = cached.at(under.foot_x, under.foot_y)
             state = WheelState(wheels.sinkage[None], slip_ratio[None], slip_angle[None])
             raw = np.ascontiguousarray(model.forces(state, here, contact.wheel).as_array()[0])
         else:
             raw = contact.soil_forces(wheels.sinkage, slip_ratio, slip_angle)
-        forces = contact_forces(
-            raw, direction, scale, scale_long, wheels.sinkage, wheels.local_velocity[:, 2], damping
-        )
+        vz = wheels.local_velocity[:, 2]
+        if one_damping:
+            forces = contact_forces(raw, direction, scale, scale_long, wheels.sinkage, vz, damping[0])
+        else:  # wheels on different soils at the start: each its own damper
+            forces = np.concatenate([
+                contact_forces(
+                    raw[i : i + 1], direction[i : i + 1], scale[i : i + 1], scale_long[i : i + 1],
+                    wheels.sinkage[i : i + 1], vz[i : i + 1], damping[i],
+                )
+                for i in range(4)
+            ])  # fmt: skip
         world, moments = world_loads(forces, wheels.frames, wheels.axles)
         audit.step(step, forces[None, :, 3], raw[None, :, 2], wheels.sinkage[None], alive)
         if k % every == 0:
@@ -213,8 +237,10 @@ def run_traverse(
             status = failure_status(problem, (k + 1) * step)
             break
     if status == OK:
+        # Judged by the last commands, as numpy-rover judges a drive plan.
+        last = Drive(speeds[0].copy(), steering.copy()) if planned else drive
         reasons = stuck_reasons(
-            record.position[None], record.angles[None, :, 2], drive, radius, every * step,
+            record.position[None], record.angles[None, :, 2], last, radius, every * step,
             system.props.wheel_offsets,
         )  # fmt: skip
         statuses = [reasons[0] or OK]
@@ -231,20 +257,25 @@ def run_traverse(
     return record.trajectory(time, status, final, audit.energy)
 
 
-def _start_pose(system: RoverSystem, ground: Ground, start: StartPose, normal: Array) -> tuple[Array, Array]:
-    """Centre of mass and attitude of the rover at rest at ``start``: body z along the ground's
-    normal there, heading ``start.heading_deg`` from ``+x``, the wheels at the static sinkage.
+class _SoilCache:
+    """Each wheel's soil (numpy-rover's :class:`~uqmob_numpy_rover.ground.WheelSoils`), looked up
+    again only when a wheel enters another soil-map cell class or a random field is read."""
 
-    The centre of mass stands straight above ``(start.x, start.y)``, its distance from the
-    tangent plane there the resting rover's (``com_height`` less the static sinkage), as
-    :meth:`RoverSystem.initial_state` places it on the planar slope.
-    """
-    psi = np.deg2rad(start.heading_deg)
-    rotation = local_frames(normal, np.array([np.cos(psi), np.sin(psi)]))
-    height, _ = ground.under(np.array([start.x]), np.array([start.y]))
-    above = -system.props.wheel_offsets[0, 0, 2] + system.radius - system.static_sinkage[0, 0]
-    position = np.array([start.x, start.y, float(height[0]) + above / normal[2]])
-    return position, rotation
+    def __init__(self, soils: WheelSoils, soil_map: SoilClassMap | None) -> None:
+        self.soils = soils
+        self.soil_map = soil_map if not soils.fields else None
+        self.rows: npt.NDArray[np.intp] | None = None
+        self.soil: Soil | None = None
+
+    def at(self, x: Array, y: Array) -> Soil:
+        """The soil under wheels whose contact points are at ``(x, y)`` (4,): fields (1, 4)."""
+        if self.soil_map is not None:
+            rows = self.soil_map.rows_at(x, y)
+            if self.soil is not None and self.rows is not None and np.array_equal(rows, self.rows):
+                return self.soil
+            self.rows = rows
+        self.soil = self.soils.at(x[None], y[None])
+        return self.soil
 
 
 def _failure(body: BodyState, normal: Array) -> str:
