@@ -6,7 +6,7 @@ while the worst leave-one-out error over the reported outputs at the last time s
 re-chosen at every fit when ``max_order`` is set) is above ``target_loo`` and fewer than
 ``max_runs`` runs were made, :func:`uqmob.pce.adaptive_design.grow_design` adds ``batch`` points
 (the next Sobol' points, or D-optimal ones) and the new runs go through the runner's own pieces:
-run keys, the run cache, :class:`~uqmob.runner.BatchTask` batches on the executor. The new points
+run keys, the run cache, batches on the executor (:class:`~uqmob.design_runs.DesignRuns`). The new points
 depend only on the method's seed and the runs so far, so a killed study run again rebuilds the
 same rounds and finds every finished batch in the cache; and since the batches of a round are
 sized from its number of runs only, the result is the same on every executor.
@@ -78,33 +78,20 @@ def grow_method_run(
     spec: Any,
     method: Any,
     first: Any,
+    runs_of: Any,
     *,
-    cache: Any,
-    executor: Any,
-    context: str,
-    options_json: str,
-    backend_class: type | None,
-    batch_size: int | None,
-    preferred: int | None,
     progress: Any | None,
     t0: float,
 ) -> Any:
     """Grow the first round's :class:`~uqmob.runner.MethodRun` ``first`` round by round.
 
     Returns the :class:`~uqmob.runner.MethodRun` of the final design (its ``reused_runs`` counted
-    over every round, its wall time from ``t0``) with ``loo_history`` set. ``batch_size`` and
-    ``preferred`` are the runner's ``--batch-size`` and the backend's ``preferred_batch_size``:
-    each round's new runs are split into tasks as :func:`uqmob.runner.default_batch_size` says.
+    over every round, its wall time from ``t0``) with ``loo_history`` set. Each round's new runs go
+    through ``runs_of`` (the study's :class:`~uqmob.design_runs.DesignRuns`: the run cache, the
+    executor, batches sized from the round's new runs, the warm-up's choices).
     Raises :class:`~uqmob.errors.SimulationError` as the runner's fit does (too many failed runs).
     """
-    from uqmob.runner import (
-        BatchTask,
-        _analyze_method,
-        _first_of_each_key,
-        default_batch_size,
-        simulate_batch,
-    )
-    from uqmob.store import run_keys
+    from uqmob.runner import _analyze_method
 
     settings = method.settings
     seed = spec.design_seed(study.seed)
@@ -130,33 +117,22 @@ def grow_method_run(
         )
         if grown is None:  # the budget is spent
             break
-        keys = run_keys(context, grown)
-        done = cache.available(keys)
-        new = range(run.n_runs, len(keys))
-        reused += sum(1 for i in new if keys[i] in done)
-        todo = _first_of_each_key([i for i in new if keys[i] not in done], keys)
-        if progress is not None and hasattr(progress, "note"):
-            progress.note(
-                f"{spec.name}: LOO {loo:.3g} at {run.n_runs} runs > target {settings['target_loo']:g}; "
-                f"adding {len(keys) - run.n_runs} runs ({len(todo)} to simulate)"
-            )
-        size = batch_size or default_batch_size(max(len(todo), 1), preferred)
-        tasks = [
-            BatchTask(
-                study.backend,
-                options_json,
-                dict(study.scenario),
-                grown.isel({SAMPLE: todo[i : i + size]}),
-                tuple(keys[j] for j in todo[i : i + size]),
-                backend_class,
-            )
-            for i in range(0, len(todo), size)
-        ]
-        for _, outcome in executor.map(simulate_batch, tasks):
-            cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)
+
+        def started(plan: Any, before: int = run.n_runs, loo: float = loo) -> None:
+            if progress is not None and hasattr(progress, "note"):
+                progress.note(
+                    f"{spec.name}: LOO {loo:.3g} at {before} runs > target {settings['target_loo']:g}; "
+                    f"adding {len(plan.keys) - before} runs ({plan.simulate} to simulate)"
+                )
+
+        def finished(outcome: Any) -> None:
             if progress is not None:
                 progress.advance(len(outcome.keys))
-        run = _analyze_method(study, spec, method, grown, cache.gather(keys), reused, t0)
+
+        made = runs_of.run(grown, start=run.n_runs, on_start=started, on_batch=finished)
+        reused += made.reused
+        t0 += made.warm_up_s  # only if every earlier run was reused: the first simulated run warms up
+        run = _analyze_method(study, spec, method, grown, made.runs, reused, t0)
     run.loo_history = history_dataset(history, settings)
     return run
 

@@ -38,17 +38,12 @@ With no folder, the runs stay in memory and nothing is written; the numbers are 
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import inspect
-import json
 import math
 import platform
 import re
-import threading
 import time
-import warnings
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from importlib import metadata
@@ -59,7 +54,26 @@ import numpy as np
 import xarray as xr
 
 from uqmob.adaptive_runs import grow_method_run, is_adaptive, with_loo_history
-from uqmob.contract import OK, SAMPLE, STATUS, contract_problems, failure_reasons
+from uqmob.contract import OK, SAMPLE, STATUS, failure_reasons
+
+# where runs are made; the rest is importable from here too, where it was defined before
+from uqmob.design_runs import (
+    BATCHES_PER_METHOD,  # noqa: F401
+    MAX_BATCH,  # noqa: F401
+    PROBE_TAIL,  # noqa: F401
+    WARM_UP_NOTE_AFTER_S,  # noqa: F401
+    BatchOutcome,
+    BatchTask,  # noqa: F401
+    DesignPlan,
+    DesignRuns,
+    combine_samples,  # noqa: F401
+    default_batch_size,  # noqa: F401
+    first_of_each_key,  # noqa: F401
+    preferred_batch_size,  # noqa: F401
+    probe_inputs,  # noqa: F401
+    simulate_batch,  # noqa: F401
+    warm_up_backend,  # noqa: F401
+)
 from uqmob.errors import SimulationError, StudyError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
 from uqmob.hazards.report import with_hazards
@@ -67,23 +81,17 @@ from uqmob.memory_cache import MemoryRunCache
 from uqmob.store import (
     RUNS_DIR,
     RunCache,
-    canonical_json,
-    fill_missing_outputs,
+    canonical_json,  # noqa: F401 (imported from here by calibrate)
     has_outputs,
     method_path,
     read_method_file,
     remove_stale_temporaries,
     run_context,
-    run_keys,
     write_method_file,
 )
 from uqmob.study import Study, parse_study
 from uqmob.study.analysis_outputs import BOOKKEEPING, analysis_output_problems
 from uqmob.summary import SUMMARY
-
-#: Batches per method, by default (see :func:`default_batch_size`); at most MAX_BATCH runs each.
-BATCHES_PER_METHOD = 8
-MAX_BATCH = 64
 
 
 class Progress(Protocol):
@@ -96,82 +104,6 @@ class Progress(Protocol):
     def end_method(self, name: str) -> None: ...
 
     # optional: ``note(text)`` shows a one-line message (e.g. "mc: 3 failed runs retried")
-
-
-# -- one batch, on a worker -----------------------------------------------------------------------
-@dataclass(frozen=True)
-class BatchTask:
-    """Everything a worker needs to run one batch (picklable).
-
-    ``backend_class`` is the backend's class itself, sent so that a worker never has to look the
-    name up: a class registered with :func:`uqmob.register_backend` in the main process reaches
-    workers that never registered it. None: the worker looks ``backend`` up in its registry.
-    """
-
-    backend: str
-    options_json: str
-    scenario: Mapping[str, Any]
-    inputs: xr.Dataset
-    keys: tuple[str, ...]
-    backend_class: type | None = None
-
-
-@dataclass(frozen=True)
-class BatchOutcome:
-    keys: tuple[str, ...]
-    outputs: xr.Dataset
-    compute_time_s: float
-
-
-@functools.lru_cache(maxsize=8)
-def _backend(name: str, options_json: str, cls: type | None = None) -> Any:
-    from uqmob.registry import construct_backend, load_backend
-
-    if cls is not None:
-        return construct_backend(cls, json.loads(options_json), name)
-    return load_backend(name, json.loads(options_json))
-
-
-def simulate_batch(task: BatchTask) -> BatchOutcome:
-    """Run one batch; if the backend raises, run its samples one by one to isolate the failures.
-
-    A sample whose run raises gets ``status = "<ExceptionType>: <message>"`` and no outputs.
-    An output that breaks the data contract is a bug in the backend: :class:`SimulationError`.
-    """
-    t0 = time.perf_counter()
-    backend = _backend(task.backend, task.options_json, task.backend_class)
-    outputs = _simulate_isolating_failures(backend, task)
-    return BatchOutcome(task.keys, outputs, time.perf_counter() - t0)
-
-
-def _simulate_isolating_failures(backend: Any, task: BatchTask) -> xr.Dataset:
-    inputs = task.inputs
-    n = inputs.sizes[SAMPLE]
-    try:
-        out = backend.simulate(inputs, dict(task.scenario))
-    except Exception as exc:  # a failed run is data; narrow it down to the samples that fail
-        if n == 1:
-            reason = f"{type(exc).__name__}: {exc}".replace("\n", " ")
-            return xr.Dataset({STATUS: (SAMPLE, np.array([reason], dtype=object))}, coords=inputs.coords)
-        pieces = [
-            _simulate_isolating_failures(backend, _sub_task(task, i)) for i in range(inputs.sizes[SAMPLE])
-        ]
-        return combine_samples(pieces)
-    problems = contract_problems(out, n_samples=n)
-    if problems:
-        raise SimulationError(f"backend {task.backend!r} broke the output contract: " + "; ".join(problems))
-    return out
-
-
-def _sub_task(task: BatchTask, i: int) -> BatchTask:
-    return dataclasses.replace(task, inputs=task.inputs.isel({SAMPLE: [i]}), keys=(task.keys[i],))
-
-
-def combine_samples(pieces: Sequence[xr.Dataset]) -> xr.Dataset:
-    """Concatenate per-sample outputs along ``sample``; failed pieces get NaN outputs."""
-    template = next((p for p in pieces if has_outputs(p)), pieces[0])
-    filled = [fill_missing_outputs(p, template) for p in pieces]
-    return xr.concat(filled, dim=SAMPLE, join="outer", data_vars="all", coords="minimal")
 
 
 # -- a whole study, in this process ---------------------------------------------------------------
@@ -261,125 +193,6 @@ def failure_warnings(methods: Iterable[Any]) -> list[str]:
     return lines
 
 
-def default_batch_size(n_runs: int, preferred: int | None = None) -> int:
-    """About :data:`BATCHES_PER_METHOD` batches per method of at most :data:`MAX_BATCH` runs; or,
-    for a backend that declares a ``preferred_batch_size``, batches of at most that many runs; in
-    both cases as equal as possible.
-
-    Eight batches give every worker of a small pool work (a 12-run PCE on a one-sample-at-a-time
-    backend is 6 batches of 2, not one batch on one worker while the others wait), a progress bar
-    and fine-grained resumption; a vectorised backend (the numpy rover advances all samples of a
-    batch in one array step) asks for its large batches with ``preferred_batch_size``, and a
-    one-at-a-time backend that starts up cheaply with ``preferred_batch_size = 1``. The size
-    depends only on the number of runs, never on the executor or the number of workers, so
-    batches -- and so results, even of a backend whose batched arithmetic differs from
-    one-by-one in the last bit -- are the same however the study is run.
-
-    Examples
-    --------
-    >>> [default_batch_size(n) for n in (1, 12, 100, 500, 2000)]
-    [1, 2, 13, 63, 63]
-    >>> [default_batch_size(n, preferred=256) for n in (12, 100, 500, 2000)]
-    [12, 100, 250, 250]
-    >>> default_batch_size(12, preferred=1)
-    1
-    """
-    prefers = preferred is not None and preferred >= 1
-    limit = preferred if prefers and preferred is not None else MAX_BATCH
-    fewest = 1 if prefers else min(BATCHES_PER_METHOD, n_runs)
-    batches = max(math.ceil(n_runs / limit), fewest, 1)
-    return max(1, math.ceil(n_runs / batches))
-
-
-def preferred_batch_size(backend: Any) -> int | None:
-    """The backend's ``preferred_batch_size`` if it declares a positive integer one, else None."""
-    value = getattr(backend, "preferred_batch_size", None)
-    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 1 else None
-
-
-#: A warm-up that takes longer than this says what is going on.
-WARM_UP_NOTE_AFTER_S = 2.0
-
-
-def warm_up_backend(
-    backend: Any,
-    scenario: Mapping[str, Any],
-    progress: Any | None = None,
-    chosen: dict[str, Any] | None = None,
-    inputs: xr.Dataset | None = None,
-) -> float:
-    """Call the backend's optional ``warm_up(scenario)`` (see :mod:`uqmob.backend`); its wall time [s].
-
-    If it takes more than :data:`WARM_UP_NOTE_AFTER_S`, ``progress.note`` says so while it runs.
-    When the warm-up returns a mapping of scenario values it chose (a rover's ``{"dt_s": step}``
-    for ``dt_s = "auto"``), they are put in ``chosen``: the runner sends them with every batch,
-    so that worker processes run with them instead of each choosing again. A
-    :class:`~uqmob.errors.UserInputError` from the warm-up (no step converged) stops the study;
-    any other failure is noted and the study runs without the warm-up.
-    """
-    warm_up = getattr(backend, "warm_up", None)
-    if not callable(warm_up):
-        return 0.0
-    name = getattr(backend, "name", type(backend).__name__)
-    timer = None
-    if progress is not None and hasattr(progress, "note"):
-        message = f"preparing {name} (compiling its kernels on first use; not counted in the method times)"
-        timer = threading.Timer(WARM_UP_NOTE_AFTER_S, progress.note, args=(message,))
-        timer.daemon = True
-        timer.start()
-    t0 = time.perf_counter()
-    try:
-        takes_inputs = inputs is not None and "inputs" in _parameter_names(warm_up)
-        returned = warm_up(dict(scenario), inputs=inputs) if takes_inputs else warm_up(dict(scenario))
-        if chosen is not None and isinstance(returned, Mapping):
-            keys = backend.scenario_keys() if callable(getattr(backend, "scenario_keys", None)) else {}
-            chosen.update({str(k): v for k, v in returned.items() if str(k) in keys})  # scenario values only
-            if chosen and progress is not None and hasattr(progress, "note"):
-                listed = ", ".join(f"{k} = {v!r}" for k, v in chosen.items())
-                progress.note(f"{name} chose {listed} (from {dict(scenario)!r}); recorded with the results")
-    except UserInputError:  # the study cannot run as given (no step converged): say so, stop
-        raise
-    except Exception as exc:  # only the timing is at stake: the real batches report a real fault
-        message = f"{name}: warm-up failed ({type(exc).__name__}: {exc}); running without it"
-        if progress is not None and hasattr(progress, "note"):
-            progress.note(message)
-        else:
-            warnings.warn(message, stacklevel=2)
-    finally:
-        if timer is not None:
-            timer.cancel()
-    return time.perf_counter() - t0
-
-
-def _parameter_names(fn: Any) -> set[str]:
-    try:
-        return set(inspect.signature(fn).parameters)
-    except (TypeError, ValueError):
-        return set()
-
-
-#: Probability of each tail the warm-up's probe points sit at (one input at a time).
-PROBE_TAIL = 1e-3
-
-
-def probe_inputs(space: Any) -> xr.Dataset:
-    """Points a backend's warm-up may try (e.g. to choose its step): the centre of every input's
-    distribution, then each input alone at its 0.1 % and 99.9 % quantiles, the others at their centre.
-
-    Examples
-    --------
-    >>> from uqmob.parameters import ParameterSpace
-    >>> space = ParameterSpace.from_mapping({"c": {"distribution": "normal", "mean": 10.0, "std": 1.0}})
-    >>> [round(v, 3) for v in probe_inputs(space)["c"].values.tolist()]
-    [10.0, 6.91, 13.09]
-    """
-    d = space.dimension
-    u = np.full((d, 1 + 2 * d), 0.5)
-    for i in range(d):
-        u[i, 1 + 2 * i], u[i, 2 + 2 * i] = PROBE_TAIL, 1 - PROBE_TAIL
-    return space.to_dataset(space.from_unit_cube(u))
-
-
 def run_study(
     study: Study,
     out_dir: str | Path | None,
@@ -447,71 +260,42 @@ def run_study(
         cache = RunCache(out / RUNS_DIR)
     else:
         cache = MemoryRunCache()
-    from uqmob.registry import get_backend_class
-
-    backend_class = get_backend_class(study.backend)  # sent to the workers with every batch: see BatchTask
-    context = study_run_context(study, backend)
-    options_json = canonical_json(dict(study.backend_options))
     if fresh and isinstance(cache, RunCache):
         cache.ignore_stored()  # every run is made again; its batch files replace the old ones
+    # the one place runs are made: cache, batches, and the warm-up before the first of them
+    runs_of = DesignRuns(study, executor, cache, backend=backend, batch_size=batch_size, progress=progress)
     outputs_checked = False
-    warmed_up = False
-    batch_scenario = dict(study.scenario)
     study_run = StudyRun(study, out, executor=executor.describe())
 
     for spec in study.methods:
         method = methods[spec.name]
         t0 = time.perf_counter()
         design = method.design(spec.design_seed(study.seed))
-        keys = run_keys(context, design)
-        done = cache.available(keys)
-        if not warmed_up and any(k not in done for k in keys):
-            # outside the method's time; process workers then load the kernels numba cached on disk
-            chosen: dict[str, Any] = {}
-            probes = probe_inputs(study.parameter_space())  # e.g. the step must converge at the extremes too
-            t0 += warm_up_backend(backend, study.scenario, progress, chosen, probes)
-            batch_scenario.update(chosen)  # e.g. the step dt_s = "auto" chose, for every worker
-            study_run.chosen_scenario = dict(chosen)
-            warmed_up = True
-        retried = len(cache.failed(keys))
-        if retried and progress is not None and hasattr(progress, "note"):
-            progress.note(f"{spec.name}: {retried} failed runs retried")
-        reused = sum(1 for k in keys if k in done)
-        todo = _first_of_each_key([i for i, k in enumerate(keys) if k not in done], keys)
-        size = batch_size or default_batch_size(len(keys), preferred_batch_size(backend))
-        tasks = [
-            BatchTask(
-                study.backend,
-                options_json,
-                dict(batch_scenario),
-                design.isel({SAMPLE: todo[i : i + size]}),
-                tuple(keys[j] for j in todo[i : i + size]),
-                backend_class,
-            )
-            for i in range(0, len(todo), size)
-        ]
-        if progress:
-            progress.start_method(spec.name, len(keys), reused)
-        try:
-            for _, outcome in executor.map(simulate_batch, tasks):
-                # failed runs are stored too (this invocation reports them) but never reused
-                cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)  # kept even if...
-                if not outputs_checked and has_outputs(outcome.outputs):
-                    check_outputs(study, outcome.outputs)  # ...[analysis] turns out wrong: fix it, rerun
-                    outputs_checked = True
-                if progress:
-                    progress.advance(len(outcome.keys))
-            runs = cache.gather(keys)
-            if not outputs_checked and has_outputs(runs):
-                check_outputs(study, runs)
+
+        def started(plan: DesignPlan, name: str = spec.name) -> None:
+            if plan.retried and progress is not None and hasattr(progress, "note"):
+                progress.note(f"{name}: {plan.retried} failed runs retried")
+            if progress:
+                progress.start_method(name, len(plan.keys), plan.reused)
+
+        def finished(outcome: BatchOutcome) -> None:
+            nonlocal outputs_checked
+            if not outputs_checked and has_outputs(outcome.outputs):  # the batch is kept even if...
+                check_outputs(study, outcome.outputs)  # ...[analysis] turns out wrong: fix it, rerun
                 outputs_checked = True
-            run = _analyze_method(study, spec, method, design, runs, reused, t0)
+            if progress:
+                progress.advance(len(outcome.keys))
+
+        try:
+            made = runs_of.run(design, on_start=started, on_batch=finished)
+            t0 += made.warm_up_s  # outside the method's time (the workers got ready meanwhile)
+            study_run.chosen_scenario = dict(runs_of.chosen)
+            if not outputs_checked and has_outputs(made.runs):
+                check_outputs(study, made.runs)
+                outputs_checked = True
+            run = _analyze_method(study, spec, method, design, made.runs, made.reused, t0)
             if is_adaptive(method):  # target_loo: more runs, round by round, through the same cache
-                run = grow_method_run(
-                    study, spec, method, run, cache=cache, executor=executor, context=context,
-                    options_json=options_json, backend_class=backend_class, batch_size=batch_size,
-                    preferred=preferred_batch_size(backend), progress=progress, t0=t0,
-                )  # fmt: skip
+                run = grow_method_run(study, spec, method, run, runs_of, progress=progress, t0=t0)
                 design = run.design
         except SimulationError as exc:  # one failing method must not take the others with it
             study_run.errors[spec.name] = str(exc)
@@ -524,13 +308,9 @@ def run_study(
         if study.hazards:
             from uqmob.hazards import estimate_hazards
 
-            def rerun(inputs: xr.Dataset) -> xr.Dataset:  # one batch in this process, not cached
-                keys = tuple(run_keys(context, inputs))
-                scenario = dict(study.scenario)
-                task = BatchTask(study.backend, options_json, scenario, inputs, keys, backend_class)
-                return simulate_batch(task).outputs
-
-            run.hazards = estimate_hazards(study.hazards, run.result, run.runs, simulate=rerun)
+            # one batch in this process, not cached, with the warm-up's choices
+            run.hazards = estimate_hazards(study.hazards, run.result, run.runs, simulate=runs_of.rerun)
+            study_run.chosen_scenario = dict(runs_of.chosen)
         # -- end hazards
         if out is not None:
             write_method_file(
@@ -710,17 +490,6 @@ def backend_code_identity(backend: Any) -> list[str]:
             f"return strings, got {value!r}"
         )
     return parts
-
-
-def _first_of_each_key(indices: list[int], keys: Sequence[str]) -> list[int]:
-    """Drop repeated design points: each distinct run is simulated once."""
-    seen: set[str] = set()
-    unique = []
-    for i in indices:
-        if keys[i] not in seen:
-            seen.add(keys[i])
-            unique.append(i)
-    return unique
 
 
 def finish(study_run: StudyRun, *, report: bool = True) -> None:

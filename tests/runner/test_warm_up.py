@@ -67,7 +67,7 @@ def test_a_slow_warm_up_says_what_it_does(plugins, monkeypatch):
 
     quick = _warming_class()(warm_up_s=0.0)
     assert warm_up_backend(quick, {}, Progress()) >= 0.0 and notes == []  # done before it speaks
-    from uqmob import runner
+    from uqmob import design_runs
 
     class Slow:
         """A warm-up that lasts until the note is out: no race between a sleep and the timer."""
@@ -84,7 +84,7 @@ def test_a_slow_warm_up_says_what_it_does(plugins, monkeypatch):
             super().note(text)
             spoken.set()
 
-    monkeypatch.setattr(runner, "WARM_UP_NOTE_AFTER_S", 0.01)
+    monkeypatch.setattr(design_runs, "WARM_UP_NOTE_AFTER_S", 0.01)
     warm_up_backend(Slow(), {}, Listening())
     assert notes == [
         "preparing test-warm (compiling its kernels on first use; not counted in the method times)"

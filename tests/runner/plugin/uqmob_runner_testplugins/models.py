@@ -129,3 +129,70 @@ class EnvironmentSensitive(Ishigami):
         if os.environ.get("UQMOB_TEST_OUT_OF_MEMORY"):
             raise MemoryError("out of memory (simulated)")
         return super().simulate(inputs, scenario)
+
+
+class Recording(Ishigami):
+    """The Ishigami function recording, in ``record_dir``, every ``simulate`` call: which process
+    made it, when it started and ended, and of what kind (by ``n_time``: 2 the worker set-up's
+    example run, 4 a warm-up probe, else a batch of the study).
+
+    Its ``warm_up`` (in the runner's process) waits until ``wait_for_workers`` processes have
+    made their example run -- the workers get ready while the runner warms up -- and, when the
+    runner offers ``simulate_many``, runs the probes through it at two "steps" and records whether
+    each came back equal to its own ``simulate``.
+    """
+
+    name = "test-recording"
+    description = "Ishigami recording its runs per process (tests only)"
+    EXAMPLE_N_TIME = 2
+    PROBE_N_TIME = 4
+
+    def __init__(self, record_dir: str = "", wait_for_workers: int = 0) -> None:
+        self.record_dir = str(record_dir)
+        self.wait_for_workers = int(wait_for_workers)
+
+    def example_scenario(self) -> dict[str, Any]:
+        return {"n_time": self.EXAMPLE_N_TIME}
+
+    def _record(self, name: str, data: dict[str, Any]) -> None:
+        import json
+        import os
+        import uuid
+        from pathlib import Path
+
+        if self.record_dir:
+            path = Path(self.record_dir) / f"{name}-{os.getpid()}-{uuid.uuid4().hex}.json"
+            path.write_text(json.dumps({"pid": os.getpid(), **data}))
+
+    def records(self, kind: str) -> list[dict[str, Any]]:
+        import json
+        from pathlib import Path
+
+        return [json.loads(p.read_text()) for p in sorted(Path(self.record_dir).glob(f"{kind}-*.json"))]
+
+    def simulate(self, inputs: xr.Dataset, scenario: Mapping[str, Any]) -> xr.Dataset:
+        started = time.time()
+        out = super().simulate(inputs, scenario)
+        n_time = int(self.resolve_scenario(scenario)["n_time"])
+        kind = {self.EXAMPLE_N_TIME: "example", self.PROBE_N_TIME: "probe"}.get(n_time, "batch")
+        self._record(kind, {"start": started, "end": time.time(), "samples": int(inputs.sizes[SAMPLE])})
+        return out
+
+    def warm_up(
+        self, scenario: Mapping[str, Any], inputs: xr.Dataset | None = None, simulate_many: Any = None
+    ) -> None:
+        import os
+
+        deadline = time.monotonic() + 120.0
+        while len({r["pid"] for r in self.records("example")}) < self.wait_for_workers:
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        seen = len({r["pid"] for r in self.records("example")})
+        equal = None
+        if simulate_many is not None and inputs is not None:
+            probes = [({**scenario, "n_time": self.PROBE_N_TIME, "a": a}) for a in (7.0, 3.5)]
+            got = simulate_many([(inputs, sc) for sc in probes])
+            mine = [Ishigami.simulate(self, inputs, sc) for sc in probes]  # not recorded as probes
+            equal = all(g["y"].equals(m["y"]) for g, m in zip(got, mine, strict=True))
+        self._record("main", {"workers_ready": seen, "probes_equal": equal, "main_pid": os.getpid()})
