@@ -469,6 +469,7 @@ class Polyline:
         low = (progress[:, None] - self.starts) / self.lengths
         high = (progress[:, None] + window - self.starts) / self.lengths
         valid = (low <= 1.0) & (high >= 0.0)
+        valid[:, -1] = True  # the path's end is always a candidate (progress may round past it)
         u = np.clip(u, np.maximum(low, 0.0), np.minimum(high, 1.0))
         offset = rel - u[..., None] * self.delta
         distance = np.where(valid, np.hypot(offset[..., 0], offset[..., 1]), np.inf)
@@ -635,7 +636,8 @@ class WaypointFollower(DriveCommands):
         progress, signed = np.zeros((n, n_t)), np.zeros((n, n_t))
         current = np.zeros(n)
         for i in range(n_t):
-            moved = np.hypot(*(path_xy[:, i] - path_xy[:, max(i - 1, 0)]).T)
+            before = path_xy[:, i - 1] if i else self.path.points[0]  # the rover set off from the start
+            moved = np.hypot(*(path_xy[:, i] - before).T)
             step = float(moved[np.isfinite(moved)].max(initial=0.0))
             finite = np.asarray(np.isfinite(path_xy[:, i]).all(axis=1), dtype=bool)
             xy = np.where(finite[:, None], path_xy[:, i], 0.0)
