@@ -265,3 +265,27 @@ def failure_code(
     up = rotation[0, 2] * normal[0] + rotation[1, 2] * normal[1] + rotation[2, 2] * normal[2]
     tilt = math.degrees(math.acos(min(1.0, max(-1.0, up))))
     return 2 if tilt > max_tilt_deg else 0
+
+
+@numba.njit(cache=True)
+def bilinear(values, x, y, px, py):  # type: ignore[no-untyped-def]
+    """``values`` (len(x), len(y)) on a uniform grid, interpolated bilinearly at ``(px, py)`` (k,).
+
+    Points beyond the grid take the value at the nearest edge (clamped, as
+    ``uqmob.fields.kl``'s separable modes are): the product of two linear interpolations, which is
+    how a separable KL expansion's modes vary between nodes.
+    """
+    nx, ny = x.shape[0], y.shape[0]
+    hx, hy = (x[nx - 1] - x[0]) / (nx - 1), (y[ny - 1] - y[0]) / (ny - 1)
+    out = np.empty(px.shape[0])
+    for k in range(px.shape[0]):
+        u = min(max(px[k], x[0]), x[nx - 1])
+        v = min(max(py[k], y[0]), y[ny - 1])
+        i = int(min(max(math.floor((u - x[0]) / hx), 0.0), nx - 2.0))
+        j = int(min(max(math.floor((v - y[0]) / hy), 0.0), ny - 2.0))
+        wx = (u - x[i]) / (x[i + 1] - x[i])
+        wy = (v - y[j]) / (y[j + 1] - y[j])
+        out[k] = (1.0 - wy) * ((1.0 - wx) * values[i, j] + wx * values[i + 1, j]) + wy * (
+            (1.0 - wx) * values[i, j + 1] + wx * values[i + 1, j + 1]
+        )
+    return out

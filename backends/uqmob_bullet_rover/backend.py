@@ -122,6 +122,7 @@ class BulletRover(RoverBackend):
 
     def _run_sample(self, sc: RoverScenario, values: Mapping[str, float]) -> Trajectory:
         soil, vehicle = self.sample_soil_and_vehicle(sc, values)
+        fields = self.field_values(sc, values, 1)
         try:
             return run_traverse(
                 vehicle=vehicle,
@@ -140,6 +141,8 @@ class BulletRover(RoverBackend):
                 start=sc.start,
                 soil_map=sc.soil_map,
                 base_soil=sc.soil,
+                fields=fields,
+                field_grid=self._field_grid(sc) if fields else None,
                 commands=None if sc.constant_drive else sc.commands(vehicle),
             )
         except UserInputError:

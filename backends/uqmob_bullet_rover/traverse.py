@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_bullet_rover._compiled import FAILURES, failure_code, world_loads
+from uqmob_bullet_rover._compiled import FAILURES, bilinear, failure_code, world_loads
 from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels, read_wheels_on
 from uqmob_bullet_rover.ground import Ground
@@ -105,6 +105,7 @@ def run_traverse(
     start: StartPose | None = None,
     soil_map: SoilClassMap | None = None,
     fields: Mapping[str, tuple[Any, Array]] | None = None,
+    field_grid: tuple[Array, Array] | None = None,
     base_soil: Soil | None = None,
     commands: DriveCommands | None = None,
     show_ground: bool = True,
@@ -119,8 +120,9 @@ def run_traverse(
     the origin, heading ``+x``), ``soil_map``, ``fields`` and ``base_soil`` the soil under each
     wheel (default: ``soil`` everywhere), all as for ``numpy-rover``'s
     :class:`~uqmob_numpy_rover.simulation.RoverSystem`, which places the rover at rest on the
-    ground. On a plane through the origin from the default start this is the planar rover
-    exactly; on any other terrain each wheel meets the tangent plane of the ground under it
+    ground; ``field_grid`` is the grid ``(x, y)`` the ``fields`` were expanded on. On a plane
+    through the origin from the default start this is the planar rover exactly; on any other
+    terrain each wheel meets the tangent plane of the ground under it
     (:mod:`uqmob_bullet_rover.ground`) and a wheel whose contact point leaves the map stops the
     run with status ``off map``. ``commands`` (default: ``drive`` throughout) is a drive plan or a
     waypoint follower (:mod:`uqmob_numpy_rover.drive_plan`), asked on ``numpy-rover``'s step
@@ -168,7 +170,7 @@ def run_traverse(
     damping = np.asarray(contact.damping, dtype=np.float64).reshape(-1)
     one_damping = bool(np.all(damping == damping[0]))
     soils = system.soils
-    cached = _SoilCache(soils, soil_map)
+    cached = _SoilCache(soils, soil_map, field_grid)
     normals = None if system.start_ground is None else system.start_ground.normals[0]
     body = read_body(p, rover)
     for k in range(n_steps + 1):
@@ -258,23 +260,50 @@ def run_traverse(
 
 
 class _SoilCache:
-    """Each wheel's soil (numpy-rover's :class:`~uqmob_numpy_rover.ground.WheelSoils`), looked up
-    again only when a wheel enters another soil-map cell class or a random field is read."""
+    """Each wheel's soil (numpy-rover's :class:`~uqmob_numpy_rover.ground.WheelSoils`), cheaply.
 
-    def __init__(self, soils: WheelSoils, soil_map: SoilClassMap | None) -> None:
+    ``WheelSoils.at`` costs about half a millisecond for four wheels (longer than a Bullet step),
+    so it is called only when a wheel enters a cell of another soil-map class (or at every step
+    for a random field without a separable KL expansion). A random field whose expansion is
+    separable is read at every step from its realisation on the grid (``RandomField.grid_values``)
+    by :func:`~uqmob_bullet_rover._compiled.bilinear`: its modes are products of 1-D eigenvectors
+    interpolated linearly between nodes, so the bilinear interpolant of the grid values is the
+    field itself (to round-off, tested); a lognormal field is interpolated in its logarithm,
+    ``mu + s g``, for the same reason.
+    """
+
+    def __init__(
+        self, soils: WheelSoils, soil_map: SoilClassMap | None, grid: tuple[Array, Array] | None
+    ) -> None:
         self.soils = soils
-        self.soil_map = soil_map if not soils.fields else None
+        self.soil_map = soil_map
         self.rows: npt.NDArray[np.intp] | None = None
         self.soil: Soil | None = None
+        self.fast: dict[str, tuple[Array, bool]] = {}
+        for name, (field, xi) in soils.fields.items():
+            if grid is not None and field.expansion.method == "separable":
+                values = np.asarray(field.grid_values(xi), dtype=np.float64)[0]
+                log = field.spec.distribution == "lognormal"
+                self.fast[name] = (np.ascontiguousarray(np.log(values) if log else values), log)
+        self.grid = grid
+        self.exact_every_step = len(self.fast) < len(soils.fields)
 
     def at(self, x: Array, y: Array) -> Soil:
         """The soil under wheels whose contact points are at ``(x, y)`` (4,): fields (1, 4)."""
+        renew = self.soil is None or self.exact_every_step
         if self.soil_map is not None:
             rows = self.soil_map.rows_at(x, y)
-            if self.soil is not None and self.rows is not None and np.array_equal(rows, self.rows):
-                return self.soil
+            renew = renew or self.rows is None or not np.array_equal(rows, self.rows)
             self.rows = rows
-        self.soil = self.soils.at(x[None], y[None])
+        if renew:
+            self.soil = self.soils.at(x[None], y[None])
+        assert self.soil is not None
+        if self.fast and not self.exact_every_step:
+            assert self.grid is not None
+            for name, (values, log) in self.fast.items():
+                here = bilinear(values, self.grid[0], self.grid[1], x, y)
+                target = getattr(self.soil, name)
+                target[0] = np.exp(here) if log else here
         return self.soil
 
 
