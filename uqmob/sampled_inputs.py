@@ -536,6 +536,52 @@ def backend_problems(
     return problems, units
 
 
+def range_problems(
+    samples: SampledInputs, declared: Mapping[str, Any], backend: str, source: str, only_rows: bool
+) -> tuple[list[str], list[str]]:
+    """``(errors, warnings)``: the mass each input's kernel density puts outside the backend's valid range.
+
+    Draws inside the range are checked by :func:`samples_problems`' caller (a draw outside is an
+    error: that row's run would fail). The density's tails reach past a bound the draws crowd:
+    above :data:`uqmob.study.bounds.MAX_MASS_OUTSIDE` that is an error unless every method is
+    Monte Carlo (``only_rows``: it runs the rows themselves), else a warning.
+    """
+    from uqmob.study.bounds import MAX_MASS_OUTSIDE, NEGLIGIBLE_MASS
+
+    errors: list[str] = []
+    warnings: list[str] = []
+    here = f"{source}: [{TABLE}]"
+    densities = {m.name: m.density for m in samples.marginals()}
+    for name, row in zip(samples.names, samples.draws, strict=True):
+        info = declared.get(name)
+        if info is None:
+            continue
+        lower = -math.inf if info.lower is None else float(info.lower)
+        upper = math.inf if info.upper is None else float(info.upper)
+        outside = np.flatnonzero((row < lower) | (row > upper))
+        if outside.size:
+            errors.append(
+                f"{here}: {name} is outside {backend}'s valid range [{lower:g}, {upper:g}] in {outside.size} "
+                f"draws (draw {_rows_text(outside)}, counted from 1): those runs would fail"
+            )
+            continue
+        density = densities[name]
+        assert density is not None
+        mass = float(density.cdf(np.array([lower]))[0]) if math.isfinite(lower) else 0.0
+        mass += 1.0 - float(density.cdf(np.array([upper]))[0]) if math.isfinite(upper) else 0.0
+        if mass <= NEGLIGIBLE_MASS:
+            continue
+        line = (
+            f"{here}: the kernel density of {name}'s draws puts {100 * mass:.2g} % of its probability "
+            f"outside {backend}'s valid range [{lower:g}, {upper:g}] (the draws crowd a bound): the designs "
+            "other than Monte Carlo (which runs the rows themselves) may place runs there"
+        )
+        (errors if mass > MAX_MASS_OUTSIDE and not only_rows else warnings).append(
+            line + (f" (at most {100 * MAX_MASS_OUTSIDE:g} % allowed)" if mass > MAX_MASS_OUTSIDE else "")
+        )
+    return errors, warnings
+
+
 def with_units(samples: SampledInputs, units: Mapping[str, str]) -> SampledInputs:
     """``samples`` with every input's units filled in (the backend's where the file states none)."""
     filled = {n: samples.units.get(n) or units.get(n, "") for n in samples.names}
@@ -550,5 +596,6 @@ __all__ = [
     "SampledMarginal",
     "SampledParameterSpace",
     "backend_problems",
+    "range_problems",
     "samples_problems",
 ]

@@ -50,7 +50,7 @@ class SampledLinear(BaseBackend):
     description = "a linear model of three inputs (tests of inputs given as draws)"
     PARAMETERS = (
         ParameterInfo("a", "m", 0.0, "first input"),
-        ParameterInfo("b", "m", 1.0, "second input"),
+        ParameterInfo("b", "m", 1.0, "second input", lower=0.0),
         ParameterInfo("c", "m", 0.0, "an input given a distribution"),
     )
 
@@ -127,6 +127,7 @@ def draws_dir(tmp_path_factory) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_monte_carlo_resamples_whole_rows_and_matches_the_closed_form(
     draws_dir: Path, tmp_path: Path
 ) -> None:
@@ -163,6 +164,7 @@ def test_pce_through_the_kernel_density_copula_matches_the_draws_and_the_closed_
     assert abs(var - EXACT_VAR) < 0.02 * EXACT_VAR + 4 * EXACT_VAR * math.sqrt(2 * 2 / N_DRAWS)
 
 
+@pytest.mark.slow
 def test_csv_and_netcdf_of_the_same_draws_give_the_same_results(draws_dir: Path, tmp_path: Path) -> None:
     csv = _run(_study(draws_dir, 'file = "draws.csv"\nparameters = ["a", "b"]'), tmp_path / "csv")
     nc = _run(_study(draws_dir, 'file = "draws.nc"\nparameters = ["a", "b"]'), tmp_path / "nc")
@@ -196,6 +198,8 @@ def _validate(path: Path, capsys) -> list[str]:
 NO_FILE = "[parameters_from_samples].file = 'nowhere.csv': no such file"
 IN_CM = "a is drawn in 'cm' (file 'd.csv'); backend 'sampled-linear' takes a in 'm'"
 NAN_ROWS = "b is not a finite number in 2 of 60 draws (draw 3, 7,"
+NEGATIVE = "b is outside sampled-linear's valid range [0, inf] in 1 draws (draw 4, counted from 1)"
+CROWDED = "the kernel density of b's draws puts 2.3 % of its probability outside sampled-linear's valid range"
 MISSPELT = "[parameters_from_samples].paramters: unknown key (did you mean 'parameters'?)"
 
 
@@ -210,6 +214,8 @@ MISSPELT = "[parameters_from_samples].paramters: unknown key (did you mean 'para
         ("plain", 'file = "d.csv"\nparameters = ["a"]\nunits = {a = "km"}', "a is drawn in 'km'"),
         ("good", 'file = "d.csv"\nparameters = ["a", "z"]', "backend 'sampled-linear' has no parameter 'z'"),
         ("good", 'file = "d.csv"\nparamters = ["a"]', MISSPELT),
+        ("negative", 'file = "d.csv"\nparameters = ["a", "b"]', NEGATIVE),
+        ("crowded", 'file = "d.csv"\nparameters = ["a", "b"]', CROWDED),
     ],
 )
 def test_each_bad_input_gets_one_clear_message(tmp_path: Path, capsys, make, table, message) -> None:
@@ -218,7 +224,11 @@ def test_each_bad_input_gets_one_clear_message(tmp_path: Path, capsys, make, tab
         d["b"][[2, 6]] = np.nan
     if make == "few":
         d = _draws(49)
-    if make == "good" or make == "nan" or make == "few":
+    if make == "negative":
+        d["b"][3] = -0.5
+    if make == "crowded":  # uniform on [0, 1]: the density's tail reaches below 0
+        d["b"] = np.random.default_rng(1).uniform(0.0, 1.0, 60)
+    if make in ("good", "nan", "few", "negative", "crowded"):
         _write_csv(tmp_path / "d.csv", d)
     if make == "cm":
         _write_csv(tmp_path / "d.csv", d, units=" [cm]")
@@ -244,3 +254,31 @@ def test_every_problem_at_once(tmp_path: Path, capsys) -> None:
         "[parameters.a].std = -1.0: must be > 0",
     ):
         assert part in text, text
+
+
+def test_latin_hypercube_samples_the_fitted_copula(draws_dir: Path) -> None:
+    """LHS stratifies the independent standard variables of the kernel-density copula, not the rows."""
+    study = uqmob.load_study(_study(draws_dir, 'file = "draws.csv"\nparameters = ["a", "b"]'))
+    from uqmob.methods import make_method
+
+    method = make_method("latin-hypercube", study.parameter_space(), samples=2000)
+    design = method.design(seed=5)
+    rows = set(_draws()["a"].tolist())
+    assert not any(float(a) in rows for a in design["a"].values)  # new points of the fitted model
+    y = C[0] * design["a"].values + C[1] * design["b"].values
+    assert abs(float(y.mean()) - EXACT_MEAN) < 4 * math.sqrt(EXACT_VAR / 2000)
+    assert abs(float(y.var(ddof=1)) - EXACT_VAR) < 4 * EXACT_VAR * math.sqrt(2 * 2 / 2000)
+    r = np.corrcoef(design["a"], design["b"])[0, 1]
+    assert r == pytest.approx(PEARSON_AB, abs=4 * (1 - PEARSON_AB**2) / math.sqrt(1000))
+
+
+def test_a_density_past_a_bound_only_warns_when_every_method_runs_the_rows(tmp_path: Path, capsys) -> None:
+    d = _draws(60)
+    d["b"] = np.random.default_rng(1).uniform(0.0, 1.0, 60)
+    _write_csv(tmp_path / "d.csv", d)
+    path = _study(tmp_path, 'file = "d.csv"\nparameters = ["a", "b"]')
+    text = path.read_text()
+    path.write_text(text[: text.index('[[methods]]\nname = "pce"')])
+    assert main(["validate", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert "puts 2.3 % of its probability outside" in captured.out + captured.err

@@ -264,6 +264,13 @@ def parse_study(
             raw_samples, source, Path(base_dir), check_files, declared, parameters, backend_name,
             problems, check_backend,
         )  # fmt: skip
+        if samples is not None and check_backend and declared:
+            from uqmob.sampled_inputs import range_problems
+
+            only_rows = all(m.kind == "monte-carlo" for _, m in sections.methods)
+            errors, small = range_problems(samples, declared, str(backend_name), source, only_rows)
+            problems.extend(errors)
+            warnings.extend(small)
     sampled_names = list(samples.names) if samples is not None else _sample_names(raw_samples)
     expanded = expand_modes(parameters, fields)  # a field's NAME replaced by its KL modes
     # A name the backend lacks is reported with its suggestion; its definition is still checked,
