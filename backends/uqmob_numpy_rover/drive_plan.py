@@ -60,13 +60,16 @@ DRIVE_ENTRY_KEYS = (
     "yaw_rate_deg_s",
 )
 #: The ``controller`` options of waypoint following and their defaults.
-CONTROLLER_DEFAULTS: Mapping[str, float] = {
+CONTROLLER_DEFAULTS: Mapping[str, Any] = {
     "lookahead_m": 0.3,
     "speed_rad_s": 0.3,
     "max_steering_deg": 30.0,
     "goal_tolerance_m": 0.05,
     "control_interval_s": 0.5,
+    "heading": "course",
 }
+#: What the controller takes as the rover's heading: its direction of travel or its yaw.
+HEADINGS = ("course", "yaw")
 #: Times closer than this are the same instant [s] (output times are rounded to the nanosecond).
 TIME_TOLERANCE_S = 1e-9
 
@@ -503,6 +506,12 @@ class ControllerOptions:
         The rover stops (wheel speed 0) within this distance [m] of the last waypoint.
     control_interval_s : float
         The controller reads the pose and updates the commands every this many seconds.
+    heading : {"course", "yaw"}
+        The direction pure pursuit steers: ``"course"``, the direction the rover travelled since the
+        last update (its yaw where it moved less than a tenth of its rim travel, or more than 90 deg
+        from its yaw, and at the first update), which steers the slipping rover's motion itself
+        onto the path; ``"yaw"``, the body's heading (classic pure pursuit: a rover crabbing at a
+        steady slip angle ``beta`` settles ``lookahead_m tan(beta)`` to the side of the path).
     """
 
     lookahead_m: float = CONTROLLER_DEFAULTS["lookahead_m"]
@@ -510,6 +519,7 @@ class ControllerOptions:
     max_steering_deg: float = CONTROLLER_DEFAULTS["max_steering_deg"]
     goal_tolerance_m: float = CONTROLLER_DEFAULTS["goal_tolerance_m"]
     control_interval_s: float = CONTROLLER_DEFAULTS["control_interval_s"]
+    heading: str = CONTROLLER_DEFAULTS["heading"]
 
 
 class WaypointFollower(DriveCommands):
@@ -566,6 +576,7 @@ class WaypointFollower(DriveCommands):
         self._stopped: npt.NDArray[np.bool_] = np.zeros(0, dtype=bool)
         self._speed: Array = np.zeros((0, 4))
         self._steering: Array = np.zeros((0, 4))
+        self._last_xy: Array | None = None
 
     def _window(self) -> float:
         # how far along the path the nearest point may move between two updates: the look-ahead,
@@ -580,6 +591,7 @@ class WaypointFollower(DriveCommands):
         self._speed = np.zeros((n, 4))
         self._steering = np.zeros((n, 4))
         self._next_update = 0.0
+        self._last_xy = None
 
     def changes_at(self, t: float, dt: float) -> bool:
         interval = self.options.control_interval_s
@@ -616,8 +628,21 @@ class WaypointFollower(DriveCommands):
         steering.flags.writeable = False
         return speed, steering
 
+    def heading(self, xy: Array, yaw: Array) -> Array:
+        """The heading [rad] pure pursuit steers from (see :attr:`ControllerOptions.heading`)."""
+        last, self._last_xy = self._last_xy, np.array(xy)
+        if self.options.heading == "yaw" or last is None:
+            return yaw
+        dx, dy = (xy - last).T
+        course = np.arctan2(dy, dx)
+        options = self.options
+        enough = 0.1 * abs(options.speed_rad_s) * self.geometry.radius * options.control_interval_s
+        ahead = np.cos(course - yaw) > 0.0
+        return np.asarray(np.where((np.hypot(dx, dy) >= enough) & ahead, course, yaw))
+
     def _update(self, xy: Array, yaw: Array) -> None:
         options = self.options
+        yaw = self.heading(xy, yaw)
         self._progress, _ = self.path.locate(xy, self._progress, self._window())
         to_goal = np.hypot(*(xy - self._goal).T)
         arrived = (self._progress >= self.path.last_segment_start) & (to_goal <= options.goal_tolerance_m)
@@ -964,8 +989,18 @@ def parse_controller(value: Any, duration_s: float) -> tuple[ControllerOptions |
         "goal_tolerance_m": (math.inf, "m"),
         "control_interval_s": (duration_s if math.isfinite(duration_s) else math.inf, "s"),
     }
-    values: dict[str, float] = {}
+    values: dict[str, Any] = {}
+    heading = value.get("heading", CONTROLLER_DEFAULTS["heading"])
+    if heading in HEADINGS:
+        values["heading"] = heading
+    else:
+        problems.append(
+            f"scenario controller.heading = {_short(heading)}: must be one of {', '.join(HEADINGS)}"
+            f"{did_you_mean(str(heading), HEADINGS)}"
+        )
     for key, default in CONTROLLER_DEFAULTS.items():
+        if key == "heading":
+            continue
         v = value.get(key, default)
         high, units = limits[key]
         if not (_finite(v) and 0.0 < v <= high):

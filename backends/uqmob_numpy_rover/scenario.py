@@ -96,7 +96,8 @@ SCENARIO_KEYS: tuple[ScenarioKey, ...] = (
     ScenarioKey(
         "controller",
         "waypoint follower options {lookahead_m = 0.3, speed_rad_s = 0.3, max_steering_deg = 30, "
-        "goal_tolerance_m = 0.05, control_interval_s = 0.5}; only with waypoints",
+        "goal_tolerance_m = 0.05, control_interval_s = 0.5, heading = 'course' or 'yaw'}; only with "
+        "waypoints",
         None,
     ),
     ScenarioKey(

@@ -58,7 +58,9 @@ def body_velocity(speed: np.ndarray, steering: np.ndarray, xy: np.ndarray, radiu
     return wheel @ np.linalg.pinv(rows).T
 
 
-def drive(commands: DriveCommands, xy0: np.ndarray, yaw0: np.ndarray, duration: float, dt: float):
+def drive(
+    commands: DriveCommands, xy0: np.ndarray, yaw0: np.ndarray, duration: float, dt: float, crab: float = 0.0
+):
     """The kinematic rover under ``commands`` (exact per step): times, xy (n, t, 2), yaw, steering."""
     xy, yaw = np.array(xy0, dtype=float), np.array(yaw0, dtype=float)
     wheels = wheel_xy()
@@ -70,6 +72,8 @@ def drive(commands: DriveCommands, xy0: np.ndarray, yaw0: np.ndarray, duration: 
         speed, steering = commands.at(t, position, yaw)
         steering_seen.append(np.array(steering))
         v = body_velocity(np.asarray(speed), np.asarray(steering), wheels, RADIUS)
+        # a side slope's drift, kinematically: the body travels at ``crab`` [rad] from where the wheels roll
+        v[:, :2] = v[:, :2] @ np.array([[math.cos(crab), math.sin(crab)], [-math.sin(crab), math.cos(crab)]])
         # the exact motion at a constant body velocity over the step (a circular arc)
         turn = v[:, 2] * dt
         along, across = dt * np.sinc(turn / np.pi), dt * 0.5 * turn * np.sinc(turn / (2 * np.pi)) ** 2
@@ -368,3 +372,19 @@ def test_the_follower_starts_afresh_when_time_goes_back_and_holds_between_update
     assert np.array_equal(again[1], first) and np.all(again[0] > 0)
     with pytest.raises(ValueError, match="read-only"):
         again[0][0, 0] = 1.0
+
+
+@pytest.mark.parametrize("heading", ["course", "yaw"])
+def test_a_crabbing_rover_holds_the_path_on_its_course_and_settles_aside_of_it_on_its_yaw(
+    heading: str,
+) -> None:
+    beta, lookahead = math.radians(-20.0), 0.3  # travelling 20 deg to the right of its heading
+    options = ControllerOptions(speed_rad_s=1.0, lookahead_m=lookahead, heading=heading)
+    follower = WaypointFollower(np.array([[3.0, 0.0]]), options, Geometry())
+    times, path, yaw, _ = drive(follower, np.zeros((1, 2)), np.zeros(1), 45.0, 0.05, crab=beta)
+    error = follower.cross_track_error(path)[0]
+    steady = times > 30.0
+    # the pure-pursuit fixed point on the yaw: heading -beta points at the target lookahead ahead
+    expected = 0.0 if heading == "course" else lookahead * math.tan(beta)
+    assert np.abs(error[steady] - expected).max() < 2e-3
+    assert np.abs(yaw[0, steady] + beta).max() < 0.01  # either way the body turns to hold its course
