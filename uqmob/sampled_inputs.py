@@ -582,6 +582,16 @@ def range_problems(
     return errors, warnings
 
 
+def copula_problems(samples: SampledInputs, source: str) -> list[str]:
+    """Why the draws' normal scores make no Gaussian copula (one input a function of the others)."""
+    block = samples.copula(samples.marginals())
+    return [
+        f"{source}: [{TABLE}].file = {samples.file!r}: the draws' normal scores: {p} (is one column a "
+        "function of the others?)"
+        for p in matrix_problems(block, samples.names)
+    ]
+
+
 def with_units(samples: SampledInputs, units: Mapping[str, str]) -> SampledInputs:
     """``samples`` with every input's units filled in (the backend's where the file states none)."""
     filled = {n: samples.units.get(n) or units.get(n, "") for n in samples.names}
@@ -596,6 +606,7 @@ __all__ = [
     "SampledMarginal",
     "SampledParameterSpace",
     "backend_problems",
+    "copula_problems",
     "range_problems",
     "samples_problems",
 ]

@@ -282,3 +282,27 @@ def test_a_density_past_a_bound_only_warns_when_every_method_runs_the_rows(tmp_p
     assert main(["validate", str(path)]) == 0
     captured = capsys.readouterr()
     assert "puts 2.3 % of its probability outside" in captured.out + captured.err
+
+
+def test_a_column_that_is_a_function_of_another_is_refused(tmp_path: Path, capsys) -> None:
+    d = _draws(60)
+    d["b"] = 2 * d["a"] + 5  # the normal scores of a and b coincide: a singular copula
+    _write_csv(tmp_path / "d.csv", d)
+    lines = _validate(_study(tmp_path, 'file = "d.csv"\nparameters = ["a", "b"]'), capsys)
+    singular = "the draws' normal scores: every correlation must be strictly between -1 and 1"
+    assert [line for line in lines if singular in line], lines
+
+
+def test_the_posterior_file_of_uqmob_calibrate_is_read_as_it_is_written(tmp_path: Path) -> None:
+    """``DIR/posterior.nc`` as :mod:`uqmob.calibration.posterior` writes it is a valid file of draws."""
+    from uqmob.calibration.posterior import posterior_dataset
+    from uqmob.parameters import ParameterSpace
+
+    space = ParameterSpace.from_mapping(
+        {n: {"distribution": "normal", "mean": 0.0, "std": 1.0, "units": "m"} for n in ("a", "b")}
+    )
+    xi = np.random.default_rng(2).standard_normal((300, 2)) + np.array([0.0, 10.0])  # b stays > 0
+    posterior_dataset(space, xi).to_netcdf(tmp_path / "posterior.nc", engine="h5netcdf")
+    study = uqmob.load_study(_study(tmp_path, 'file = "posterior.nc"\nparameters = ["a", "b"]'))
+    np.testing.assert_array_equal(study.samples.draws, xi.T)
+    assert study.samples.units == {"a": "m", "b": "m"}

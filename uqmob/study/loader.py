@@ -264,6 +264,10 @@ def parse_study(
             raw_samples, source, Path(base_dir), check_files, declared, parameters, backend_name,
             problems, check_backend,
         )  # fmt: skip
+        if samples is not None:
+            from uqmob.sampled_inputs import copula_problems
+
+            problems.extend(copula_problems(samples, source))
         if samples is not None and check_backend and declared:
             from uqmob.sampled_inputs import range_problems
 
