@@ -306,3 +306,19 @@ def test_the_posterior_file_of_uqmob_calibrate_is_read_as_it_is_written(tmp_path
     study = uqmob.load_study(_study(tmp_path, 'file = "posterior.nc"\nparameters = ["a", "b"]'))
     np.testing.assert_array_equal(study.samples.draws, xi.T)
     assert study.samples.units == {"a": "m", "b": "m"}
+
+
+@pytest.mark.parametrize("fit", ["lars", "omp"])
+def test_a_sparse_pce_works_through_the_copula_too(draws_dir: Path, fit: str) -> None:
+    from uqmob.methods import make_method
+
+    study = uqmob.load_study(_study(draws_dir, 'file = "draws.csv"\nparameters = ["a", "b"]'))
+    method = make_method("pce", study.parameter_space(), order=1, max_order=4, fit=fit, design="sobol",
+                         samples=64, sobol_bootstrap=0)  # fmt: skip
+    design = method.design(seed=1)
+    y = (C[0] * design["a"] + C[1] * design["b"]).assign_attrs(units="m")
+    result = method.analyze(design, xr.Dataset({"y": y}))
+    d = _draws()
+    drawn = C[0] * d["a"] + C[1] * d["b"]
+    assert float(result.mean()["y"]) == pytest.approx(float(drawn.mean()), rel=2e-3)
+    assert float(result.var()["y"]) == pytest.approx(float(drawn.var(ddof=1)), rel=0.03)
