@@ -22,7 +22,7 @@ import xarray as xr
 
 from uqmob.contract import SAMPLE
 from uqmob.errors import UserInputError
-from uqmob_bullet_rover.client import import_pybullet
+from uqmob_bullet_rover.client import display_problem, import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse, substeps
 from uqmob_numpy_rover.dynamics import RoverState
 from uqmob_numpy_rover.outputs import trajectory_dataset
@@ -48,6 +48,9 @@ class BulletRover(RoverBackend):
         steps. With ``dt_s = "auto"`` (the default) the search starts from it: the scenario step is
         then the Bullet step, halved until halving it moves no final position by
         ``step_tolerance_m`` (see :meth:`~uqmob_numpy_rover.rover_backend.RoverBackend.step_choice`).
+    gui : bool
+        Run the samples in PyBullet's GUI window, the terrain shown as a heightfield (default
+        False: a DIRECT client, no window). Results are the same either way; it needs a display.
 
     Examples
     --------
@@ -64,7 +67,7 @@ class BulletRover(RoverBackend):
         "The paper's 4-wheeled rover as a PyBullet multibody (same scenario and outputs as numpy-rover)"
     )
 
-    OPTIONS = (*RoverBackend.OPTIONS, "max_step_s")
+    OPTIONS = (*RoverBackend.OPTIONS, "max_step_s", "gui")
     #: One sample at a time in this process: batches of one give every worker of a process or
     #: Dask executor its share of a small study (the runner cuts batches by this).
     preferred_batch_size = 1
@@ -79,11 +82,15 @@ class BulletRover(RoverBackend):
         step_tolerance_m: float = DEFAULT_STEP_TOLERANCE_M,
         min_step_s: float = DEFAULT_MIN_STEP_S,
         max_step_s: float = DEFAULT_MAX_STEP,
+        gui: bool = False,
     ) -> None:
         super().__init__(
             terrain_model, terrain_options, damping_ratio, creep_speed, gravity, step_tolerance_m, min_step_s
         )
         self.max_step_s = check_number_option(self.name, "max_step_s", max_step_s, positive=True)
+        if not isinstance(gui, bool):
+            raise UserInputError(f"{self.name} option gui = {gui!r}: must be true or false")
+        self.gui = gui
 
     def auto_start_step(self) -> float:
         """``dt_s = "auto"`` starts from the longest Bullet step, ``max_step_s``."""
@@ -103,6 +110,10 @@ class BulletRover(RoverBackend):
         self.check_inputs(inputs, scenario)
         resolved, sc = self.scenario_to_run(scenario)
         import_pybullet()  # says what is missing before any work is done
+        if self.gui and display_problem():
+            raise UserInputError(
+                f"{self.name} option gui = true: {display_problem()}; run without it, or where a display is"
+            )
         params = self.parameters(resolved)
         values = self.parameter_values(inputs, resolved)
         n = inputs.sizes[SAMPLE]
@@ -144,6 +155,7 @@ class BulletRover(RoverBackend):
                 fields=fields,
                 field_grid=self._field_grid(sc) if fields else None,
                 commands=None if sc.constant_drive else sc.commands(vehicle),
+                gui=self.gui,
             )
         except UserInputError:
             raise

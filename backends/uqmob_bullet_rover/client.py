@@ -92,11 +92,23 @@ def _flush_c_stdio() -> None:
         pass
 
 
-def physics_client() -> int:
+def display_problem() -> str:
+    """Why PyBullet's GUI cannot open in this process ('' when it can, as far as can be told).
+
+    On Linux the GUI needs an X display; without one pybullet prints "cannot connect to X server"
+    and ends the whole process, so the backend asks first.
+    """
+    if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+        return "no display to open PyBullet's GUI on (DISPLAY is not set)"
+    return ""
+
+
+def physics_client(gui: bool = False) -> int:
     """This process's (this thread's) DIRECT-mode physics client, connected on first use.
 
     A forked child does not inherit a usable client, so the id is tied to the process id; each
-    thread gets its own.
+    thread gets its own. ``gui``: the GUI client instead (one per process; check
+    :func:`display_problem` first).
 
     Examples
     --------
@@ -104,15 +116,17 @@ def physics_client() -> int:
     True
     """
     p = import_pybullet()
-    client, pid = getattr(_local, "client", None), getattr(_local, "pid", None)
+    key = "gui_client" if gui else "client"
+    client, pid = getattr(_local, key, None), getattr(_local, f"{key}_pid", None)
     if client is None or pid != os.getpid() or not p.isConnected(physicsClientId=client):
-        client = p.connect(p.DIRECT)
-        _local.client, _local.pid = client, os.getpid()
+        client = p.connect(p.GUI if gui else p.DIRECT)
+        setattr(_local, key, client)
+        setattr(_local, f"{key}_pid", os.getpid())
     return int(client)
 
 
-def fresh_world(gravity: tuple[float, float, float], time_step: float) -> int:
-    """Empty this process's world and set gravity [m/s^2] and the fixed time step [s].
+def fresh_world(gravity: tuple[float, float, float], time_step: float, gui: bool = False) -> int:
+    """Empty this process's world (the GUI's with ``gui``) and set gravity [m/s^2] and the time step [s].
 
     Every sample starts from here, so a sample's result does not depend on which samples the
     process ran before (``resetSimulation`` also clears the solver's warm-start caches).
@@ -124,7 +138,7 @@ def fresh_world(gravity: tuple[float, float, float], time_step: float) -> int:
     0.001
     """
     p = import_pybullet()
-    client = physics_client()
+    client = physics_client(gui)
     p.resetSimulation(physicsClientId=client)
     p.setGravity(*gravity, physicsClientId=client)
     # numSubSteps=0: one stepSimulation is exactly one step of `time_step`, so the wheel-soil forces

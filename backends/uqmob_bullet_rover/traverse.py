@@ -109,6 +109,7 @@ def run_traverse(
     base_soil: Soil | None = None,
     commands: DriveCommands | None = None,
     show_ground: bool = True,
+    gui: bool = False,
 ) -> Trajectory:
     """Simulate one rover (scalar ``vehicle`` and ``soil`` fields) in Bullet; a one-sample Trajectory.
 
@@ -130,7 +131,7 @@ def run_traverse(
     joint, a new steering rebuilds the rover in the same motion
     (:func:`~uqmob_bullet_rover.multibody.resteer`). ``show_ground`` adds the terrain to the
     Bullet world as a static body without collisions (:mod:`uqmob_bullet_rover.heightfield`), for
-    a viewer.
+    a viewer; ``gui`` runs in PyBullet's GUI window, the camera on the rover's start.
     """
     p = import_pybullet()
     system = RoverSystem(
@@ -149,10 +150,12 @@ def run_traverse(
     n_out = n_steps // every + 1
     time = output_times(n_out, every // parts, dt)
 
-    client = fresh_world((0.0, 0.0, -gravity), step)
-    if show_ground:
+    client = fresh_world((0.0, 0.0, -gravity), step, gui)
+    if show_ground or gui:
         load_ground(p, client, system.terrain)
     initial = system.initial_state()
+    if gui:
+        p.resetDebugVisualizerCamera(1.2, -60.0, -25.0, initial.position[0].tolist(), physicsClientId=client)
     rover = build_rover(p, client, vehicle, drive.steering, initial.position[0], initial.rotation[0])
     set_wheel_speeds(p, rover, drive.wheel_speed)
 

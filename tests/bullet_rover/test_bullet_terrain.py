@@ -4,6 +4,7 @@ off-map status, soil maps and random fields, and a crater-wall drive against num
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 import xarray as xr
 from scipy.spatial.transform import Rotation
 
+from uqmob.errors import UserInputError
 from uqmob.fields import RandomField, parse_field
 from uqmob_bullet_rover._compiled import (
     bilinear,
@@ -266,3 +268,13 @@ def test_crater_wall_traverse_agrees_with_numpy_rover(soil: str) -> None:
     assert abs(mean_slip[0] - mean_slip[1]) < 0.03, mean_slip
     for angle in ("roll", "pitch", "yaw"):
         assert float(abs(bullet[angle] - numpy_rover[angle]).max()) < 2.0, angle
+
+
+def test_the_gui_option_is_checked_and_says_when_there_is_no_display(monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(UserInputError, match=r"bullet-rover option gui = 'yes': must be true or false"):
+        BulletRover(gui="yes")  # type: ignore[arg-type]
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    # Without a display pybullet would end the process: the backend refuses first, in words.
+    with pytest.raises(UserInputError, match=r"gui = true: no display .*DISPLAY is not set.*run without it"):
+        BulletRover(gui=True).simulate(ONE, {"duration_s": 0.1, "output_interval_s": 0.1, "dt_s": 0.01})
