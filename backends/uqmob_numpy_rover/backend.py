@@ -198,4 +198,9 @@ class NumpyRover(RoverBackend):
             jacobian_model=self.jacobian_model,
             engine=self.engine,
             jacobian=self.jacobian,
+            terrain=sc.terrain,
+            start=sc.start,
+            soil_map=sc.soil_map,
+            fields=self.field_values(sc, values, n),
+            base_soil=sc.soil,
         )

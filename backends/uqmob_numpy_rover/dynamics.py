@@ -98,7 +98,13 @@ class WheelGeometry:
 
 
 def wheel_geometry(
-    state: RoverState, offsets_body: Array, steering: Array, slope: Slope, radius: float
+    state: RoverState,
+    offsets_body: Array,
+    steering: Array,
+    slope: Slope,
+    radius: float,
+    normals: Array | None = None,
+    ground: Array | None = None,
 ) -> WheelGeometry:
     """The wheel frames, sinkages and velocity maps of every wheel.
 
@@ -107,26 +113,41 @@ def wheel_geometry(
     state : RoverState
     offsets_body : ndarray, shape (n, 4, 3)
         Wheel centres relative to the centre of mass, body frame.
-    steering : ndarray, shape (4,)
+    steering : ndarray, shape (4,) or (n, 4)
         Steering angles [rad], positive turning the wheel to the left.
     slope : Slope
+        The plane, unless ``normals`` are given.
     radius : float
         Wheel radius [m].
+    normals : ndarray, shape (n, 4, 3), optional
+        The ground's unit normal under each wheel (default: the plane's normal).
+    ground : ndarray, shape (n, 4), optional
+        The offsets ``d = n . g`` of the tangent planes under the wheels (``g`` the ground point
+        under the wheel; default 0, the plane through the origin): a centre ``c`` is ``c . n - d``
+        above the ground.
     """
     rot = state.rotation
     offset = offsets_body @ np.swapaxes(rot, 1, 2)  # row k: R @ offsets_body[k]
     cos_d, sin_d = np.cos(steering), np.sin(steering)
     zeros = np.zeros_like(cos_d)
-    forward_body = np.stack([cos_d, sin_d, zeros], axis=-1)  # (4, 3)
+    forward_body = np.stack([cos_d, sin_d, zeros], axis=-1)  # (4, 3) or (n, 4, 3)
     axle_body = np.stack([-sin_d, cos_d, zeros], axis=-1)
-    forward = np.swapaxes(rot @ forward_body.T, 1, 2)
-    axle = np.swapaxes(rot @ axle_body.T, 1, 2)
-    normal = np.broadcast_to(slope.normal, forward.shape)
+    if forward_body.ndim == 2:
+        forward = np.swapaxes(rot @ forward_body.T, 1, 2)
+        axle = np.swapaxes(rot @ axle_body.T, 1, 2)
+    else:
+        forward = np.einsum("nij,nkj->nki", rot, forward_body)
+        axle = np.einsum("nij,nkj->nki", rot, axle_body)
+    normal = np.broadcast_to(slope.normal if normals is None else normals, forward.shape)
     heading = forward - np.sum(forward * normal, axis=-1, keepdims=True) * normal
     heading = heading / np.linalg.norm(heading, axis=-1, keepdims=True)
     lateral = cross(normal, heading)
     centre = state.position[:, None, :] + offset
-    sinkage = radius - centre @ slope.normal
+    if normals is None:
+        sinkage = radius - centre @ slope.normal
+    else:
+        height = np.sum(centre * normal, axis=-1)
+        sinkage = radius - (height if ground is None else height - ground)
 
     rows = np.zeros((*offset.shape[:2], 4, 6))
     for i, e in enumerate((heading, lateral, normal)):

@@ -127,10 +127,15 @@ def _slip(vx, vy, rim, creep_speed):  # type: ignore[no-untyped-def]
 
 
 @numba.njit(cache=True, inline="always")
-def _geometry(rotation, position, velocity, omega, offset_body, cos_d, sin_d, normal, radius, rows, axle):  # type: ignore[no-untyped-def]
+def _geometry(
+    rotation, position, velocity, omega, offset_body, cos_d, sin_d, normal, ground, radius, rows, axle
+):  # type: ignore[no-untyped-def]
     """One wheel's velocity rows ``(4, 6)`` and world axle ``(3,)`` (filled in place); returns its sinkage.
 
-    :func:`~uqmob_numpy_rover.dynamics.wheel_geometry` for one sample and wheel.
+    :func:`~uqmob_numpy_rover.dynamics.wheel_geometry` for one sample and wheel: ``normal`` (3,) is
+    the ground's unit normal under the wheel and ``ground`` the offset ``d = n . g`` of its tangent
+    plane (``g`` the ground point under the wheel; 0 on a plane through the origin), so the wheel
+    centre ``c`` is ``c . n - d`` above the ground.
     """
     ob0, ob1, ob2 = offset_body[0], offset_body[1], offset_body[2]
     r0 = rotation[0, 0] * ob0 + rotation[0, 1] * ob1 + rotation[0, 2] * ob2
@@ -161,7 +166,7 @@ def _geometry(rotation, position, velocity, omega, offset_body, cos_d, sin_d, no
     for i in range(3):
         rows[3, 3 + i] = radius * axle[i]
     centre = (position[0] + r0) * normal[0] + (position[1] + r1) * normal[1] + (position[2] + r2) * normal[2]
-    return radius - centre
+    return radius - (centre - ground)
 
 
 @numba.njit(cache=True, inline="always")
@@ -181,27 +186,28 @@ def _local(rows, velocity, omega, joint_rim, local):  # type: ignore[no-untyped-
 
 @numba.njit(cache=True)
 def _model_states_rows(
-    lo, hi, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    lo, hi, position, rotation, velocity, omega, offsets_body, steering, normals, ground, radius, wheel_speed,
     creep_speed, out,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
     """The terrain model's inputs of every wheel into ``out`` (3, m, n, 4): sinkage, slip ratio, slip angle.
 
     ``m = 1``: the current state; ``m = 4``: also the forward-difference perturbations in slip ratio,
     slip angle and sinkage (``WheelContact.evaluate``'s stacked batch), for the Jacobians.
+    ``steering`` and ``wheel_speed`` are each wheel's commands (n, 4); ``normals`` (n, 4, 3) and
+    ``ground`` (n, 4) the ground's tangent plane under each wheel (see :func:`_geometry`).
     """
     m = out.shape[1]
     rows = np.empty((4, 6))
     axle = np.empty(3)
     local = np.empty(4)
-    cos_steer, sin_steer = np.cos(steering), np.sin(steering)
     for i in range(lo, hi):
         for k in range(4):
-            cos_d, sin_d = cos_steer[k], sin_steer[k]
+            cos_d, sin_d = math.cos(steering[i, k]), math.sin(steering[i, k])
             h = _geometry(
                 rotation[i], position[i], velocity[i], omega[i], offsets_body[i, k], cos_d, sin_d,
-                normal, radius, rows, axle,
+                normals[i, k], ground[i, k], radius, rows, axle,
             )  # fmt: skip
-            _local(rows, velocity[i], omega[i], radius * wheel_speed[k], local)
+            _local(rows, velocity[i], omega[i], radius * wheel_speed[i, k], local)
             slip = _slip(local[0], local[1], local[3], creep_speed)
             s, beta = slip[0], slip[1]
             for j in range(m):
@@ -270,7 +276,7 @@ def _secant_along_sliding(jac, f, vx, vy):  # type: ignore[no-untyped-def]
 
 @numba.njit(cache=True)
 def _wheel_loads_rows(
-    lo, hi, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    lo, hi, position, rotation, velocity, omega, offsets_body, steering, normals, ground, radius, wheel_speed,
     creep_speed, damping, raw, derivatives, mass, inertia_body, spin_inertia, gravity,
     force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
@@ -283,10 +289,11 @@ def _wheel_loads_rows(
     derivatives : (n, 4, 4, 3) or (0, 4, 4, 3)
         ``d raw / d (h, s, beta)`` (:func:`finite_differences` or the analytic ones); no rows: keep
         ``damping_jacobian`` and ``stiffness`` as they are (reused from an earlier step).
-    damping : (n,)
-        Vertical damping coefficient of each sample's wheels [N s/m].
+    damping : (n, 4)
+        Vertical damping coefficient of each wheel [N s/m].
 
-    The other outputs are the per-wheel results (n, 4, 4) and (n, 4) of ``ContactResult``.
+    The commands and the ground are those of :func:`_model_states_rows`. The other outputs are the
+    per-wheel results (n, 4, 4) and (n, 4) of ``ContactResult``.
     """
     refresh = derivatives.shape[0] > 0
     rows = np.empty((4, 6))
@@ -305,7 +312,6 @@ def _wheel_loads_rows(
     tmp = np.empty((3, 3))
     d_acc = np.empty((6, 6))
     k_acc = np.empty((6, 6))
-    cos_steer, sin_steer = np.cos(steering), np.sin(steering)
     for i in range(lo, hi):
         for j in range(6):
             force[i, j] = 0.0
@@ -314,14 +320,14 @@ def _wheel_loads_rows(
                 k_acc[j, l] = 0.0
         spin[0] = spin[1] = spin[2] = 0.0
         for k in range(4):
-            cos_d, sin_d = cos_steer[k], sin_steer[k]
+            cos_d, sin_d = math.cos(steering[i, k]), math.sin(steering[i, k])
             h = _geometry(
                 rotation[i], position[i], velocity[i], omega[i], offsets_body[i, k], cos_d, sin_d,
-                normal, radius, rows, axle,
+                normals[i, k], ground[i, k], radius, rows, axle,
             )  # fmt: skip
-            _local(rows, velocity[i], omega[i], radius * wheel_speed[k], local)
+            _local(rows, velocity[i], omega[i], radius * wheel_speed[i, k], local)
             slip = _slip(local[0], local[1], local[3], creep_speed)
-            in_contact, pulls = _contact(raw[i, k], slip, h, local[2], damping[i], f)
+            in_contact, pulls = _contact(raw[i, k], slip, h, local[2], damping[i, k], f)
             sinkage[i, k] = h
             slip_ratio[i, k] = slip[0]
             slip_angle[i, k] = slip[1]
@@ -339,7 +345,7 @@ def _wheel_loads_rows(
                 for a in range(4):
                     acc += cols[j, a] * f[a]
                 force[i, j] += acc
-            w = spin_inertia[i] * wheel_speed[k]
+            w = spin_inertia[i] * wheel_speed[i, k]
             for j in range(3):
                 spin[j] += w * axle[j]
             if not refresh:
@@ -376,11 +382,11 @@ def _wheel_loads_rows(
                     jac[a, 3] = factor[a] * d_rim + direction * dsl_drim * r[a]
                 jac[a, 2] = 0.0
                 jac[a, 4] = factor[a] * d_h[a]
-            jac[2, 2] = -damping[i] if in_contact else 0.0
+            jac[2, 2] = -damping[i, k] if in_contact else 0.0
             if pulls:
                 for b in range(5):
                     jac[2, b] = 0.0
-            if wheel_speed[k] == 0.0:
+            if wheel_speed[i, k] == 0.0:
                 _secant_along_sliding(jac, f, local[0], local[1])
             # d f / d u = jac[:, :4] @ rows; the sinkage follows the normal row: d h / d x = -normal.
             for a in range(4):
@@ -491,7 +497,8 @@ def _implicit_euler_step_rows(
     """One linearly implicit Euler step of every ``alive`` sample, in place; failures in ``codes``.
 
     A sample whose new state is not finite or too fast (``DIVERGED``) or tilted beyond
-    ``max_tilt_deg`` from the terrain normal (``TIPPED``) keeps its old state; dead samples stand still.
+    ``max_tilt_deg`` from its terrain normal ``normal[i]`` (``TIPPED``) keeps its old state; dead
+    samples stand still. ``wheel_speed`` (n, 4) turns the wheels.
     """
     system = np.empty((6, 6))
     rhs = np.empty(6)
@@ -538,7 +545,11 @@ def _implicit_euler_step_rows(
         if not (finite and speed < max_speed and spin < max_angular_speed):
             codes[i] = DIVERGED
             continue
-        up = new_rotation[0, 2] * normal[0] + new_rotation[1, 2] * normal[1] + new_rotation[2, 2] * normal[2]
+        up = (
+            new_rotation[0, 2] * normal[i, 0]
+            + new_rotation[1, 2] * normal[i, 1]
+            + new_rotation[2, 2] * normal[i, 2]
+        )
         if math.degrees(math.acos(min(1.0, max(-1.0, up)))) > max_tilt_deg:
             codes[i] = TIPPED
             continue
@@ -549,7 +560,7 @@ def _implicit_euler_step_rows(
             for b in range(3):
                 rotation[i, a, b] = new_rotation[a, b]
         for k in range(4):
-            wheel_angle[i, k] += dt * wheel_speed[k]
+            wheel_angle[i, k] += dt * wheel_speed[i, k]
 
 
 # -- the per-step kernels: one thread, or the samples split over numba's threads ----------------------
@@ -574,7 +585,7 @@ def model_states(*args):  # type: ignore[no-untyped-def]
 
 @numba.njit(parallel=True, cache=True)
 def model_states_parallel(
-    chunks, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    chunks, position, rotation, velocity, omega, offsets_body, steering, normals, ground, radius, wheel_speed,
     creep_speed, out,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
     """:func:`model_states` split into ``chunks`` contiguous runs of samples on numba's threads."""
@@ -582,7 +593,7 @@ def model_states_parallel(
     for c in numba.prange(chunks):
         _model_states_rows(
             c * n // chunks, (c + 1) * n // chunks, position, rotation, velocity, omega, offsets_body,
-            steering, normal, radius, wheel_speed, creep_speed, out,
+            steering, normals, ground, radius, wheel_speed, creep_speed, out,
         )  # fmt: skip
 
 
@@ -596,7 +607,7 @@ def wheel_loads(*args):  # type: ignore[no-untyped-def]
 
 @numba.njit(parallel=True, cache=True)
 def wheel_loads_parallel(
-    chunks, position, rotation, velocity, omega, offsets_body, steering, normal, radius, wheel_speed,
+    chunks, position, rotation, velocity, omega, offsets_body, steering, normals, ground, radius, wheel_speed,
     creep_speed, damping, raw, derivatives, mass, inertia_body, spin_inertia, gravity,
     force, mass_matrix, damping_jacobian, stiffness, wheel_forces, slip_ratio, slip_angle, sinkage,
 ):  # type: ignore[no-untyped-def]  # fmt: skip
@@ -605,7 +616,7 @@ def wheel_loads_parallel(
     for c in numba.prange(chunks):
         _wheel_loads_rows(
             c * n // chunks, (c + 1) * n // chunks, position, rotation, velocity, omega, offsets_body,
-            steering, normal, radius, wheel_speed, creep_speed, damping, raw, derivatives, mass,
+            steering, normals, ground, radius, wheel_speed, creep_speed, damping, raw, derivatives, mass,
             inertia_body, spin_inertia, gravity, force, mass_matrix, damping_jacobian, stiffness,
             wheel_forces, slip_ratio, slip_angle, sinkage,
         )  # fmt: skip

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -36,6 +37,8 @@ from uqmob_numpy_rover.step_size import (
     start_step,
 )
 from uqmob_numpy_rover.vehicle import WHEEL_NAMES, Vehicle, vehicle_parameters
+from uqmob_terrain.heightmap import HeightmapTerrain
+from uqmob_terrain.scenario import file_digest
 from uqmob_terramechanics.protocol import TerrainModel
 from uqmob_terramechanics.registry import DEFAULT_TERRAIN_MODEL, get_terrain_model_class, load_terrain_model
 from uqmob_terramechanics.soil import NUMERIC_FIELDS as SOIL_FIELDS
@@ -117,6 +120,8 @@ def invalid_samples(
     for name in params:
         v = values[name]
         low, low_inc, high, high_inc = VALID_RANGES.get(name, (0.0, False, math.inf, False))
+        if _MODE.match(name) and params[name].units == "1":  # a random field's KL mode: any real
+            low, low_inc, high, high_inc = -math.inf, False, math.inf, False
         with np.errstate(invalid="ignore"):
             ok = (
                 np.isfinite(v)
@@ -126,6 +131,11 @@ def invalid_samples(
         if not ok.all():
             out[name] = ~ok
     return out
+
+
+_MODE = re.compile(r"^.+_mode_[1-9][0-9]*$")
+#: Random fields built per (name, table, grid), kept per process: a KL expansion takes up to a second.
+_FIELDS: dict[str, Any] = {}
 
 
 def invalid_input_reasons(values: Mapping[str, np.ndarray], params: Mapping[str, ParameterInfo]) -> list[str]:
@@ -238,9 +248,102 @@ class RoverBackend(BaseBackend):
 
     # -- declarations ---------------------------------------------------------------------------
     def parameters(self, scenario: Mapping[str, Any] | None = None) -> Mapping[str, ParameterInfo]:
-        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle."""
+        """Every numeric soil and vehicle field, nominal values from the scenario's soil and vehicle.
+
+        A soil field declared as a random field (``scenario["fields"]``) is replaced by its KL
+        modes ``NAME_mode_1 ... _m``: independent standard normals (units ``1``, nominal 0).
+        """
         sc = parse_scenario(self.resolve_scenario(scenario))
-        return {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
+        params = {**soil_parameters(sc.soil), **vehicle_parameters(sc.vehicle)}
+        for name, field in self.random_fields(sc).items():
+            params.pop(name, None)
+            for mode in field.mode_parameters():
+                params[mode.name] = ParameterInfo(mode.name, "1", 0.0, mode.description)
+        return params
+
+    def resolve_scenario(self, scenario: Mapping[str, Any] | None) -> dict[str, Any]:
+        """The base class's, plus the SHA-256 of each map file in ``terrain`` and ``soil_map``.
+
+        The run cache keys runs on the resolved scenario, so a map file whose content changed
+        (even under the same name) never reuses runs made on the old one.
+        """
+        resolved = super().resolve_scenario(scenario)
+        for key in ("terrain", "soil_map"):
+            table = resolved.get(key)
+            if isinstance(table, Mapping) and "file" in table:
+                digest = file_digest(table["file"])
+                if digest is not None:
+                    resolved[key] = {**table, "sha256": digest}
+        return resolved
+
+    # -- terrain maps and random fields -------------------------------------------------------------
+    def field_grid(self, scenario: Mapping[str, Any] | None) -> tuple[np.ndarray, np.ndarray]:
+        """The grid ``(x, y)`` [m] (increasing) random soil fields are discretised on.
+
+        The heightmap's grid, else the soil map's; a scenario with neither has no map to put a
+        field on (a ``UserInputError`` saying so).
+        """
+        sc = parse_scenario(self.resolve_scenario(scenario))
+        return self._field_grid(sc)
+
+    @staticmethod
+    def _field_grid(sc: RoverScenario) -> tuple[np.ndarray, np.ndarray]:
+        if isinstance(sc.terrain, HeightmapTerrain):
+            return sc.terrain.x, sc.terrain.y
+        if sc.soil_map is not None:
+            return sc.soil_map.x, sc.soil_map.y
+        raise UserInputError(
+            "a random soil field needs a map to live on: give the scenario a heightmap terrain "
+            '(terrain = {type = "heightmap", file = ...}) or a soil_map; on the plane use a scalar '
+            "parameter instead"
+        )
+
+    def random_fields(self, sc: RoverScenario) -> dict[str, Any]:
+        """The scenario's random soil fields, ``{soil field: uqmob.fields.RandomField}`` (built once)."""
+        from uqmob.fields import RandomField, parse_field
+
+        if not sc.fields:
+            return {}
+        x, y = self._field_grid(sc)
+        units = {name: info.units for name, info in soil_parameters(sc.soil).items()}
+        out = {}
+        problems = []
+        for name, table in sc.fields.items():
+            if name not in SOIL_FIELDS:
+                problems.append(
+                    f"scenario fields.{name}: only soil fields can be random fields over the map "
+                    f"(allowed: {', '.join(SOIL_FIELDS)})"
+                )
+                continue
+            key = json.dumps(
+                [name, dict(table), [float(x[0]), float(x[-1]), len(x), float(y[0]), float(y[-1]), len(y)]],
+                sort_keys=True,
+                default=repr,
+            )
+            field = _FIELDS.get(key)
+            if field is None:
+                spec = parse_field(name, table)
+                field = RandomField(spec, x, y, units=units.get(name, ""))
+                _FIELDS[key] = field
+            out[name] = field
+        if problems:
+            raise UserInputError("; ".join(problems))
+        return out
+
+    def field_values(
+        self, sc: RoverScenario, values: Mapping[str, Any], n: int
+    ) -> dict[str, tuple[Any, np.ndarray]] | None:
+        """Each random field with its samples' mode values ``xi`` (n, m), from the inputs' ``values``."""
+        fields = self.random_fields(sc)
+        if not fields:
+            return None
+        out = {}
+        for name, field in fields.items():
+            xi = np.stack(
+                [np.broadcast_to(np.asarray(values[m], dtype=np.float64), (n,)) for m in field.names], axis=1
+            )
+            out[name] = (field, xi)
+        return out
 
     @property
     def model(self) -> TerrainModel:

@@ -14,9 +14,10 @@ built from :mod:`~uqmob_numpy_rover.dynamics`, :mod:`~uqmob_numpy_rover.wheel_co
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
 
 import numba
 import numpy as np
@@ -26,11 +27,17 @@ from uqmob_numpy_rover import kernels
 from uqmob_numpy_rover.dynamics import RoverState, body_forces, mass_matrix, wheel_geometry, wrench_map
 from uqmob_numpy_rover.energy import EnergyAudit, SoilSpring, mechanical_energy
 from uqmob_numpy_rover.frames import Slope, roll_pitch_yaw
+from uqmob_numpy_rover.ground import Ground, GroundModel, PerWheelDerivatives, WheelSoils
 from uqmob_numpy_rover.integrator import advance, velocity_increment
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle, mass_properties
 from uqmob_numpy_rover.wheel_contact import ContactResult, WheelContact
-from uqmob_terramechanics.protocol import TerrainModel, exact_force_derivatives
+from uqmob_terrain.contact import local_frames
+from uqmob_terrain.plane import PlaneTerrain
+from uqmob_terrain.protocol import Terrain
+from uqmob_terrain.scenario import StartPose
+from uqmob_terrain.soil_map import SoilClassMap
+from uqmob_terramechanics.protocol import TerrainModel, WheelState, exact_force_derivatives
 from uqmob_terramechanics.soil import Soil
 from uqmob_terramechanics.wheel import Wheel
 
@@ -42,6 +49,8 @@ OK = "ok"
 MAX_SPEED = 5.0  # m/s, |v| of the centre of mass (the rover drives at about 0.01 m/s)
 MAX_ANGULAR_SPEED = 20.0  # rad/s
 MAX_TILT_DEG = 60.0  # angle between the body's up axis and the terrain normal
+#: The status reason of a rover whose wheel's contact point left the map.
+OFF_MAP = "off map: a wheel left the terrain map"
 #: A rover is stuck when it makes headway at less than this fraction of its wheels' rim speed
 #: over the last quarter of the run (:func:`stuck_reasons`).
 STUCK_SPEED_FRACTION = 0.05
@@ -57,10 +66,13 @@ JACOBIAN_METHODS: tuple[str, ...] = ("analytic", "finite-difference")
 
 @dataclass(frozen=True)
 class Drive:
-    """What the wheels are told to do: joint speed [rad/s] and steering angle [rad], per wheel."""
+    """What the wheels are told to do: joint speed [rad/s] and steering angle [rad], per wheel.
 
-    wheel_speed: Array  # (4,)
-    steering: Array  # (4,)
+    Each is (4,) (every sample alike) or (n, 4) (a command per sample).
+    """
+
+    wheel_speed: Array  # (4,) or (n, 4)
+    steering: Array  # (4,) or (n, 4)
 
 
 class RoverSystem:
@@ -91,6 +103,17 @@ class RoverSystem:
         ``"analytic"``: exact derivatives of the Jacobian model where
         :func:`~uqmob_terramechanics.protocol.exact_force_derivatives` provides them (the
         ``ishigami-wheel`` model), forward differences otherwise. :attr:`jacobian_method` says which.
+    terrain : Terrain, optional
+        The ground (:mod:`uqmob_terrain`); default the plane of ``slope``. Off the plane the ground
+        under every wheel is evaluated at every step (:mod:`uqmob_numpy_rover.ground`).
+    start : StartPose, optional
+        Where the rover starts and which way it faces (default: the origin, heading world +x).
+    soil_map : SoilClassMap, optional
+        Soil classes over the map; the classes whose soil is ``base_soil`` take the samples' values.
+    fields : mapping, optional
+        Random soil fields ``{soil field: (RandomField, xi (n, m))}`` read at each wheel's contact.
+    base_soil : Soil, optional
+        The scenario's soil before the samples' values (which soil-map classes are it).
     """
 
     def __init__(
@@ -107,6 +130,11 @@ class RoverSystem:
         jacobian_model: TerrainModel | None = None,
         engine: str = "numba",
         jacobian: str = "analytic",
+        terrain: Terrain | None = None,
+        start: StartPose | None = None,
+        soil_map: SoilClassMap | None = None,
+        fields: Mapping[str, tuple[Any, Array]] | None = None,
+        base_soil: Soil | None = None,
     ) -> None:
         if engine not in ENGINES:
             raise ValueError(f"engine {engine!r}: must be one of {ENGINES}")
@@ -121,25 +149,114 @@ class RoverSystem:
         self.props = mass_properties(vehicle, n)
         self.wheel = Wheel(self.radius, float(vehicle.wheel_width))
         self.soil = _per_sample(soil, n)
-        derivatives = None
-        if jacobian == "analytic":
+        #: Each wheel's commands (n, 4): steering [rad] and joint speed [rad/s].
+        self.steering = np.array(np.broadcast_to(drive.steering, (n, 4)), dtype=np.float64, order="C")
+        self.wheel_speed = np.array(np.broadcast_to(drive.wheel_speed, (n, 4)), dtype=np.float64, order="C")
+        self.terrain: Terrain = (
+            terrain if terrain is not None else PlaneTerrain(slope.slope_deg, slope.heading_deg)
+        )
+        self.start = start if start is not None else StartPose()
+        self.ground_model = GroundModel(self.terrain, self.props.wheel_offsets, self.radius)
+        #: Whether the rover drives today's plane from the origin (the ground never changes).
+        self.planar = self.ground_model.planar
+        self.soils = WheelSoils(self.soil, n, soil_map, fields, base_soil)
+        derivatives: Any = None
+        self.per_wheel_derivatives: PerWheelDerivatives | None = None
+        if jacobian == "analytic" and not self.soils.varies:
             derivatives = exact_force_derivatives(jacobian_model or model, self.soil, self.wheel, (n, 4))
+        elif jacobian == "analytic":
+            self.per_wheel_derivatives = PerWheelDerivatives.build(
+                jacobian_model or model, self._possible_soils(soil_map), self.wheel, n
+            )
+            derivatives = self.per_wheel_derivatives
         #: The method in use: "analytic" or "finite-difference".
         self.jacobian_method = "finite-difference" if derivatives is None else "analytic"
         self.contact = WheelContact(
             model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model, derivatives,
-            stopped=np.broadcast_to(drive.wheel_speed, (4,)) == 0.0,
+            stopped=(np.asarray(drive.wheel_speed) if np.ndim(drive.wheel_speed) == 1 else self.wheel_speed) == 0.0,
         )  # fmt: skip
-        self.static_sinkage = self._static_sinkage()
+        if self.planar and self.start == StartPose() and not self.soils.varies:
+            self.start_ground: Ground | None = None
+            self.static_sinkage = self._static_sinkage()
+        else:
+            self.start_ground = self._place_on_ground()
+            self.static_sinkage = self._static_sinkage()
         stiffness = self._normal_stiffness(self.static_sinkage)
         quarter_mass = self.props.mass[:, None] / 4.0
-        self.contact.damping = 2.0 * damping_ratio * np.sqrt(np.maximum(stiffness, 0.0) * quarter_mass)
+        damping = 2.0 * damping_ratio * np.sqrt(np.maximum(stiffness, 0.0) * quarter_mass)
+        self.contact.damping = np.broadcast_to(damping, (n, 4)) if self.soils.varies else damping
+
+    def _possible_soils(self, soil_map: SoilClassMap | None) -> Soil:
+        """Every soil a wheel may stand on, one per row (k, 1): for the exact derivatives' check."""
+        from uqmob_terramechanics.soil import NUMERIC_FIELDS
+
+        base = self.soils.base
+        rows: dict[str, list[Array]] = {name: [] for name in NUMERIC_FIELDS}
+        soils = [base] + ([] if soil_map is None else list(soil_map.table.values()))
+        for soil in soils:
+            for name in NUMERIC_FIELDS:
+                rows[name].append(
+                    np.broadcast_to(np.asarray(getattr(soil, name), dtype=np.float64).reshape(-1), (self.n,))
+                )
+        pressure_sinkage = soil_map.pressure_sinkage if soil_map is not None else base.pressure_sinkage
+        return base.replace(
+            **{k: np.concatenate(v)[:, None] for k, v in rows.items()}, pressure_sinkage=pressure_sinkage
+        )
 
     # -- the resting rover --------------------------------------------------------------------------
     def wheel_load(self) -> Array:
         """A quarter of the weight component normal to the terrain [N], shape (n, 1)."""
+        if self.start_ground is not None:
+            return (self.props.mass * self.gravity * self.start_ground.tilt_normal[:, 2] / 4.0)[:, None]
         alpha = np.deg2rad(self.slope.slope_deg)
         return (self.props.mass * self.gravity * np.cos(alpha) / 4.0)[:, None]
+
+    def _place_on_ground(self, iterations: int = 4) -> Ground:
+        """The start attitude and the ground under the wheels there (the plane at the origin aside).
+
+        The body's z axis is the mean of the four wheels' normals, its x axis in that plane above
+        the start heading; the centre of mass is above the start point. Iterated (the wheels'
+        contact points move with the attitude); :meth:`initial_state` then sets the height.
+        """
+        n, start = self.n, self.start
+        psi = np.deg2rad(start.heading_deg)
+        heading = np.array([np.cos(psi), np.sin(psi)])
+        position = np.zeros((n, 3))
+        position[:, 0], position[:, 1] = start.x, start.y
+        ground_height = float(self.terrain.height(start.x, start.y))
+        position[:, 2] = ground_height - self.props.wheel_offsets[:, 0, 2] + self.radius
+        normal = np.broadcast_to(self.terrain.normal(start.x, start.y), (n, 3))
+        previous: Array | None = None
+        ground = None
+        for _ in range(iterations):
+            rotation = local_frames(normal, heading)
+            ground = self.ground_model.evaluate(position, rotation, previous)
+            previous, normal = ground.normals, ground.tilt_normal
+            position[:, 2] = self._height_on(ground, position, rotation, np.zeros((n, 1)))
+        assert ground is not None
+        self._start_rotation = local_frames(normal, heading)
+        self._start_position = position
+        self.contact.soil = self._soil_now(ground)
+        return ground
+
+    def _height_on(self, ground: Ground, position: Array, rotation: Array, sinkage: Array) -> Array:
+        """The centre of mass height at which the wheels' mean height above their tangent planes is
+        ``radius - sinkage`` (mean over the wheels)."""
+        arms = np.einsum("nij,nkj->nki", rotation, self.props.wheel_offsets)
+        n_k = ground.normals
+        rest = position[:, None, 0] * n_k[..., 0] + position[:, None, 1] * n_k[..., 1]
+        rest = rest + np.sum(arms * n_k, axis=-1) - ground.offsets
+        target = self.radius - np.broadcast_to(sinkage, (self.n, 4))
+        return np.asarray((target - rest).mean(axis=1) / n_k[..., 2].mean(axis=1))
+
+    def _soil_now(self, ground: Ground) -> Soil:
+        """The soil under every wheel (n, 4) where it varies, else the samples' soil (n, 1)."""
+        if not self.soils.varies:
+            return self.soil
+        soil = self.soils.at(ground.contact_x, ground.contact_y)
+        if self.per_wheel_derivatives is not None:
+            self.per_wheel_derivatives.set_soil(soil)
+        return soil
 
     def _static_sinkage(self, iterations: int = 60) -> Array:
         """Sinkage at which the normal force carries the wheel load (no slip), by bisection, (n, 1)."""
@@ -163,9 +280,16 @@ class RoverSystem:
         """At rest on the slope, body parallel to the terrain, every wheel at the static sinkage.
 
         The centre of mass starts straight above the world origin (where the terrain surface crosses
-        z = 0), so ``x = y = 0`` at t = 0.
+        z = 0), so ``x = y = 0`` at t = 0. On other ground, or from another start pose, it starts
+        above the start point, the body's z axis along the mean normal under the wheels and the
+        wheels' mean height above their tangent planes their radius less the static sinkage.
         """
         n = self.n
+        if self.start_ground is not None:
+            position = self._start_position.copy()
+            rotation = self._start_rotation.copy()
+            position[:, 2] = self._height_on(self.start_ground, position, rotation, self.static_sinkage)
+            return RoverState(position, rotation, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)))
         rotation = np.broadcast_to(self.slope.initial_attitude(), (n, 3, 3)).copy()
         # Height of the centre of mass above the surface: com_height less the sinkage.
         above = -self.props.wheel_offsets[:, 0, 2] + self.radius - self.static_sinkage[:, 0]
@@ -175,16 +299,33 @@ class RoverSystem:
         return RoverState(position, rotation, np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4)))
 
     # -- forces -----------------------------------------------------------------------------------
-    def evaluate(self, state: RoverState, reuse: Linearisation | None = None) -> Evaluation:
+    def evaluate(
+        self, state: RoverState, reuse: Linearisation | None = None, ground: Ground | None = None
+    ) -> Evaluation:
         """All forces on the rovers, and the wheel forces' Jacobians unless ``reuse`` gives them.
 
         ``reuse`` is the linearisation of an earlier step: the Jacobians change slowly while the
-        rover drives, and computing them costs three more calls of the terrain model.
+        rover drives, and computing them costs three more calls of the terrain model. ``ground``:
+        the ground under the wheels (default the plane of ``slope``).
         """
-        geo = wheel_geometry(state, self.props.wheel_offsets, self.drive.steering, self.slope, self.radius)
+        steering = self.drive.steering if np.ndim(self.drive.steering) == 1 else self.steering
+        if ground is None:
+            geo = wheel_geometry(state, self.props.wheel_offsets, steering, self.slope, self.radius)
+        else:
+            geo = wheel_geometry(
+                state,
+                self.props.wheel_offsets,
+                steering,
+                self.slope,
+                self.radius,
+                ground.normals,
+                ground.offsets,
+            )
         u = np.concatenate([state.velocity, state.angular_velocity], axis=1)
         local = (geo.rows @ u[:, None, :, None])[..., 0]
-        local[..., 3] += self.radius * self.drive.wheel_speed
+        local[..., 3] += self.radius * (
+            self.drive.wheel_speed if np.ndim(self.drive.wheel_speed) == 1 else self.wheel_speed
+        )
         result = self.contact.evaluate(
             local[..., 0], local[..., 1], local[..., 2], local[..., 3], geo.sinkage, jacobian=reuse is None
         )
@@ -200,7 +341,7 @@ class RoverSystem:
             stiffness = stacked_map @ (jac[..., 4, None] * geo.rows[..., None, 2, :]).reshape(n, 16, 6)
             reuse = Linearisation(damping, stiffness)
         m, inertia = mass_matrix(self.props.mass, self.props.inertia, state.rotation)
-        spin = self.props.wheel_spin_inertia[:, None, None] * self.drive.wheel_speed[None, :, None] * geo.axle
+        spin = self.props.wheel_spin_inertia[:, None, None] * self.wheel_speed[:, :, None] * geo.axle
         force = wheel_wrench + body_forces(self.props.mass, inertia, state, spin.sum(axis=1), self.gravity)
         return Evaluation(geo.sinkage, result, force, m, reuse, u)
 
@@ -208,8 +349,11 @@ class RoverSystem:
         """The energy stored in the soil under the wheels, tabulated for these samples' soils."""
 
         def normal_force(h: Array) -> Array:
+            # The samples' soil (n, 1): where the soil varies under the wheels, the audit's path
+            # integral of the model's normal force beyond this spring counts the difference.
             zero = np.zeros_like(h)
-            return np.asarray(self.contact.soil_forces(h, zero, zero)[..., 2])
+            state = WheelState(sinkage=h, slip_ratio=zero, slip_angle=zero)
+            return np.asarray(self.contact.model.forces(state, self.soil, self.wheel).as_array()[..., 2])
 
         return SoilSpring(normal_force, self.n, self.radius)
 
@@ -272,6 +416,9 @@ def run(
     """Integrate every sample from ``state`` (default: :meth:`RoverSystem.initial_state`).
 
     Steps: ``round(duration/dt)``; outputs every ``round(output_interval/dt)`` steps, t = 0 included.
+    Off the plane the ground under the wheels is evaluated at the start of every step and held
+    during it (:mod:`uqmob_numpy_rover.ground`); a rover whose wheel's contact point leaves the
+    map stops with status ``off map``.
     """
     n_steps = round(duration / dt)
     every = max(1, round(output_interval / dt))
@@ -279,9 +426,7 @@ def run(
     n = system.n
     state = system.initial_state() if state is None else state
     rec = _Recorder(n, n_out)
-    audit = EnergyAudit(
-        n, n_out, system.drive.wheel_speed, system.props.mass, system.radius, system.soil_spring()
-    )
+    audit = EnergyAudit(n, n_out, system.wheel_speed, system.props.mass, system.radius, system.soil_spring())
     alive = np.ones(n, dtype=bool)
     status = [OK] * n
     if system.engine == "numba":
@@ -290,9 +435,19 @@ def run(
         audit.flag(status, alive)
         return rec.trajectory(output_times(n_out, every, dt), status, final, audit.energy)
     linear: Linearisation | None = None
-    wheel_speed = np.broadcast_to(system.drive.wheel_speed, (n, 4))
+    tracked = not system.planar or system.soils.varies
+    previous = None if system.start_ground is None else system.start_ground.normals
+    tilt_normal = np.broadcast_to(system.slope.normal, (n, 3))
     for step in range(n_steps + 1):
-        ev = system.evaluate(state, None if step % jacobian_interval == 0 else linear)
+        ground = None
+        if tracked:
+            ground = system.ground_model.evaluate(state.position, state.rotation, previous)
+            previous, tilt_normal = ground.normals, ground.tilt_normal
+            _fail(status, alive, alive & ~ground.inside.all(axis=1), OFF_MAP, step * dt)
+            system.contact.soil = system._soil_now(ground)
+        ev = system.evaluate(
+            state, None if step % jacobian_interval == 0 else linear, ground if not system.planar else None
+        )
         linear = ev.linearisation
         sank = alive & (ev.sinkage.max(axis=1) >= system.radius)
         _fail(status, alive, sank, "stuck: a wheel sank deeper than its radius", step * dt)
@@ -312,10 +467,10 @@ def run(
             damping = np.where(alive[:, None, None], damping, 0.0)
             stiffness = np.where(alive[:, None, None], stiffness, 0.0)
         du = velocity_increment(matrix, force, damping, stiffness, ev.velocity, dt)
-        new = advance(state, ev.velocity + du, wheel_speed, dt)
+        new = advance(state, ev.velocity + du, system.wheel_speed, dt)
         diverged = alive & ~_sane(new)
         _fail(status, alive, diverged, "diverged", (step + 1) * dt)
-        tipped = alive & (_tilt_deg(new, system.slope) > MAX_TILT_DEG)
+        tipped = alive & (_tilt_deg(new, tilt_normal) > MAX_TILT_DEG)
         _fail(status, alive, tipped, "tipped over", (step + 1) * dt)
         state = new if alive.all() else new.select(alive, state)
     _flag_stuck(status, rec, system, dt * every)
@@ -341,15 +496,22 @@ def _run_compiled(
         np.array(a, dtype=np.float64, order="C")
         for a in (state.position, state.rotation, state.velocity, state.angular_velocity, state.wheel_angle)
     )
+    # The ground under the wheels: the plane's normal and offset 0 everywhere, or refreshed every step.
+    normals = np.array(np.broadcast_to(system.slope.normal, (n, 4, 3)), dtype=np.float64, order="C")
+    ground_offsets = np.zeros((n, 4))
+    tilt_normal = np.array(np.broadcast_to(system.slope.normal, (n, 3)), dtype=np.float64, order="C")
+    tracked = not system.planar or system.soils.varies
+    previous = None if system.start_ground is None else system.start_ground.normals
     geometry = (
         np.ascontiguousarray(props.wheel_offsets, dtype=np.float64),
-        np.ascontiguousarray(np.broadcast_to(system.drive.steering, (4,)), dtype=np.float64),
-        np.ascontiguousarray(system.slope.normal, dtype=np.float64),
+        system.steering,
+        normals,
+        ground_offsets,
         system.radius,
-        np.ascontiguousarray(np.broadcast_to(system.drive.wheel_speed, (4,)), dtype=np.float64),
+        system.wheel_speed,
         contact.creep_speed,
     )
-    damping = np.ascontiguousarray(np.broadcast_to(contact.damping, (n, 4))[:, 0], dtype=np.float64)
+    damping = np.ascontiguousarray(np.broadcast_to(contact.damping, (n, 4)), dtype=np.float64)
     inertia = (
         np.ascontiguousarray(props.mass, dtype=np.float64),
         np.ascontiguousarray(props.inertia, dtype=np.float64),
@@ -366,9 +528,18 @@ def _run_compiled(
     slip_ratio, slip_angle, sinkage = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4))
     codes = np.zeros(n, dtype=np.int64)
     limits = (MAX_SPEED, MAX_ANGULAR_SPEED, MAX_TILT_DEG)
-    wheel_speed = geometry[4]
+    wheel_speed = system.wheel_speed
     model_states, wheel_loads, implicit_euler_step = _step_kernels(n)
     for step in range(n_steps + 1):
+        if tracked:
+            ground = system.ground_model.evaluate(position, rotation, previous)
+            previous = ground.normals
+            if not system.planar:
+                normals[...] = ground.normals
+                ground_offsets[...] = ground.offsets
+                tilt_normal[...] = ground.tilt_normal
+            _fail(status, alive, alive & ~ground.inside.all(axis=1), OFF_MAP, step * dt)
+            contact.soil = system._soil_now(ground)
         refresh = step % jacobian_interval == 0
         states = states_jacobian if refresh and exact is None else states_now
         model_states(position, rotation, velocity, omega, *geometry, states)
@@ -401,7 +572,7 @@ def _run_compiled(
             break
         implicit_euler_step(
             position, rotation, velocity, omega, wheel_angle, force, mass_matrix, damping_jacobian,
-            stiffness, wheel_speed, dt, alive, geometry[2], *limits, codes,
+            stiffness, wheel_speed, dt, alive, tilt_normal, *limits, codes,
         )  # fmt: skip
         if codes.any():
             _fail(status, alive, alive & (codes == kernels.DIVERGED), "diverged", (step + 1) * dt)
@@ -443,10 +614,11 @@ def _sane(state: RoverState) -> Mask:
     return np.asarray(finite & slow)
 
 
-def _tilt_deg(state: RoverState, slope: Slope) -> Array:
+def _tilt_deg(state: RoverState, normal: Array) -> Array:
+    """Each rover's tilt [deg] from its terrain normal ``normal`` (n, 3)."""
     up = state.rotation[:, :, 2]
     with np.errstate(invalid="ignore"):
-        return np.asarray(np.rad2deg(np.arccos(np.clip(up @ slope.normal, -1.0, 1.0))))
+        return np.asarray(np.rad2deg(np.arccos(np.clip(np.sum(up * normal, axis=1), -1.0, 1.0))))
 
 
 def failure_status(reason: str, t: float) -> str:
@@ -529,6 +701,8 @@ def stuck_reasons(
     first = (3 * (n_out - 1)) // 4
     if n == 0 or not turning.any() or n_out - 1 - first < 1:
         return [""] * n
+    if speeds.ndim == 2:  # a command per sample: judge each sample's turning wheels
+        return _stuck_reasons_per_sample(position, yaw, drive, radius, interval, wheel_offsets, first)
     heading = np.unwrap(yaw[:, first:], axis=1)
     velocity = np.diff(position[:, first:, :2], axis=1) / interval  # (n, m, 2)
     yaw_rate = np.diff(heading, axis=1) / interval  # (n, m)
@@ -552,10 +726,57 @@ def stuck_reasons(
     ]
 
 
+def _stuck_reasons_per_sample(
+    position: Array,
+    yaw: Array,
+    drive: Drive,
+    radius: float,
+    interval: float,
+    wheel_offsets: Array,
+    first: int,
+) -> list[str]:
+    """:func:`stuck_reasons` with commands (n, 4): the median over each sample's own turning wheels."""
+    n = position.shape[0]
+    speeds = np.broadcast_to(np.asarray(drive.wheel_speed, dtype=np.float64), (n, 4))
+    steering = np.broadcast_to(np.asarray(drive.steering, dtype=np.float64), (n, 4))
+    turning = speeds != 0.0
+    heading = np.unwrap(yaw[:, first:], axis=1)
+    velocity = np.diff(position[:, first:, :2], axis=1) / interval
+    yaw_rate = np.diff(heading, axis=1) / interval
+    mid = 0.5 * (heading[:, 1:] + heading[:, :-1])
+    cos_h, sin_h = np.cos(mid)[..., None], np.sin(mid)[..., None]
+    offsets = np.broadcast_to(wheel_offsets, (n, 4, 3))[:, None, :, :2]
+    off_x = cos_h * offsets[..., 0] - sin_h * offsets[..., 1]
+    off_y = sin_h * offsets[..., 0] + cos_h * offsets[..., 1]
+    ground_x = velocity[..., 0, None] - yaw_rate[..., None] * off_y
+    ground_y = velocity[..., 1, None] + yaw_rate[..., None] * off_x
+    rolling = mid[..., None] + steering[:, None, :]
+    along = ground_x * np.cos(rolling) + ground_y * np.sin(rolling)
+    safe = np.where(turning, radius * speeds, 1.0)
+    ratio = np.where(turning, along.mean(axis=1) / safe, np.nan)
+    reasons = []
+    for i in range(n):
+        if not turning[i].any():
+            reasons.append("")
+            continue
+        with np.errstate(invalid="ignore"):
+            a = float(np.median(ratio[i, turning[i]]))
+        reasons.append(
+            "stuck: no headway over the last quarter of the run "
+            f"(the wheels advanced at {100 * a:.0f} % of their rim speed)"
+            if a < STUCK_SPEED_FRACTION
+            else ""
+        )
+    return reasons
+
+
 def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem, interval: float) -> None:
     """Mark the samples that ran without failing but made no headway (:func:`stuck_reasons`)."""
+    drive = system.drive
+    if np.ndim(drive.wheel_speed) != 1 or np.ndim(drive.steering) != 1:
+        drive = Drive(system.wheel_speed, system.steering)
     reasons = stuck_reasons(
-        rec.position, rec.angles[..., 2], system.drive, system.radius, interval, system.props.wheel_offsets
+        rec.position, rec.angles[..., 2], drive, system.radius, interval, system.props.wheel_offsets
     )
     for i, reason in enumerate(reasons):
         if reason and status[i] == OK:

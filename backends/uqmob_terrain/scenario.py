@@ -1,6 +1,6 @@
 """The scenario's ``terrain``, ``start`` and ``soil_map`` tables, checked and turned into objects.
 
-For the rover backends' scenario code (not wired in yet, see docs/terrain.md)::
+For the rover backends' scenario code (:mod:`uqmob_numpy_rover.scenario`, see docs/terrain.md)::
 
     terrain = {type = "plane", slope_deg = 10, heading_deg = 0}
     terrain = {type = "heightmap", file = "data/terrain/crater.nc", variable = "elevation",
@@ -13,10 +13,18 @@ Each ``parse_*`` function returns the object (None if the table is invalid) and 
 problem found, each a line naming the key, the value and what is allowed, so the caller can gather
 them with its own into one :class:`~uqmob.errors.ScenarioError`. Relative file names are taken
 relative to ``base_dir`` (the study file's folder).
+
+Parsing a map file is slow next to a rover step, and a scenario is parsed many times (parameters,
+output template, every batch): the parsed terrain and soil map are kept per file (resolved path,
+modification time and size) and options, so an edited file is read again. A table may carry a
+``sha256`` of its file's content (:func:`file_digest`), which the rover backends add so that the
+run cache keys runs on the file's content (a changed map never reuses runs); it is not checked here.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -33,11 +41,56 @@ from uqmob_terrain.soil_map import SoilClassMap
 TERRAIN_TYPES = ("plane", "heightmap")
 _KEYS = {
     "plane": ("type", "slope_deg", "heading_deg"),
-    "heightmap": ("type", "file", "variable", "interpolation"),
+    "heightmap": ("type", "file", "variable", "interpolation", "sha256"),
 }
 START_KEYS = ("x", "y", "heading_deg")
-SOIL_MAP_KEYS = ("file", "variable", "classes")
+SOIL_MAP_KEYS = ("file", "variable", "classes", "sha256")
 MAX_SLOPE_DEG = 45.0
+#: Parsed maps kept per process (a few, each well under a megabyte for the shipped maps).
+CACHE_SIZE = 16
+_PARSED: dict[tuple[Any, ...], Any] = {}
+_DIGESTS: dict[tuple[str, int, int], str] = {}
+
+
+def _file_key(path: Path) -> tuple[str, int, int] | None:
+    try:
+        stat = path.stat()
+    except OSError:
+        return None
+    return (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+def file_digest(file: Any, base_dir: Path | None = None) -> str | None:
+    """The SHA-256 of a map file's content (None if it cannot be read), kept per path, mtime and size.
+
+    Examples
+    --------
+    >>> file_digest("no/such/file.nc") is None
+    True
+    """
+    path = _resolve(file, base_dir)
+    key = _file_key(path)
+    if key is None:
+        return None
+    known = _DIGESTS.get(key)
+    if known is None:
+        try:
+            known = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError:
+            return None
+        _DIGESTS[key] = known
+    return known
+
+
+def _cached(key: tuple[Any, ...] | None, build: Any) -> Any:
+    """``build()``, kept under ``key`` (None: not kept); a build that raises is not kept."""
+    if key is None:
+        return build()
+    if key not in _PARSED:
+        if len(_PARSED) >= CACHE_SIZE:
+            _PARSED.pop(next(iter(_PARSED)))
+        _PARSED[key] = build()
+    return _PARSED[key]
 
 
 @dataclass(frozen=True)
@@ -119,8 +172,15 @@ def parse_terrain(
         problems.append("scenario terrain.file: missing (a heightmap needs the file of its heights)")
     if problems:
         return None, problems
+    path = _resolve(spec["file"], base_dir)
+    file_key = _file_key(path)
+    key = (
+        None
+        if file_key is None
+        else ("heightmap", file_key, variable, method, None if area is None else tuple(area))
+    )
     try:
-        terrain = HeightmapTerrain.from_file(_resolve(spec["file"], base_dir), variable, area, method)
+        terrain = _cached(key, lambda: HeightmapTerrain.from_file(path, variable, area, method))
     except UserInputError as exc:
         return None, [f"scenario terrain.file = {spec['file']!r}: {exc}"]
     return terrain, []
@@ -182,10 +242,16 @@ def parse_soil_map(
     if problems:
         return None, problems
     assert isinstance(classes, Mapping)
+    path = _resolve(spec["file"], base_dir)
+    variable = str(spec.get("variable", "soil_class"))
+    file_key = _file_key(path)
     try:
-        soil_map = SoilClassMap.from_file(
-            _resolve(spec["file"], base_dir), classes, str(spec.get("variable", "soil_class"))
-        )
+        table_key = json.dumps(classes, sort_keys=True, default=repr)
+    except (TypeError, ValueError):
+        table_key = None
+    key = None if file_key is None or table_key is None else ("soil_map", file_key, variable, table_key)
+    try:
+        soil_map = _cached(key, lambda: SoilClassMap.from_file(path, classes, variable))
     except UserInputError as exc:
         return None, [f"scenario soil_map: {exc}"]
     return soil_map, []

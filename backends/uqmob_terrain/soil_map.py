@@ -123,6 +123,21 @@ class SoilClassMap:
         first = soils[int(self._codes[0])]
         self._pressure_sinkage = first.pressure_sinkage
 
+    @property
+    def codes(self) -> npt.NDArray[np.int64]:
+        """The class numbers of the table, increasing: :meth:`rows_at` indexes them."""
+        return self._codes
+
+    @property
+    def pressure_sinkage(self) -> str:
+        """The pressure-sinkage form all classes share."""
+        return str(self._pressure_sinkage)
+
+    def rows_at(self, x: npt.ArrayLike, y: npt.ArrayLike) -> npt.NDArray[np.intp]:
+        """Index into :attr:`codes` of the nearest cell's class at each point (a rover's per-step lookup)."""
+        xb, yb = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+        return np.asarray(self._rows[_axis_index(self.x, xb), _axis_index(self.y, yb)])
+
     def class_at(self, x: npt.ArrayLike, y: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """The class of the nearest cell at each point."""
         xb, yb = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))

@@ -40,10 +40,11 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
     n, contact, props = system.n, system.contact, system.props
     geometry = (
         props.wheel_offsets,
-        np.broadcast_to(system.drive.steering, (4,)).astype(float),
-        system.slope.normal,
+        np.broadcast_to(system.drive.steering, (n, 4)).astype(float),
+        np.broadcast_to(system.slope.normal, (n, 4, 3)).copy(),
+        np.zeros((n, 4)),
         system.radius,
-        np.broadcast_to(system.drive.wheel_speed, (4,)).astype(float),
+        np.broadcast_to(system.drive.wheel_speed, (n, 4)).astype(float),
         contact.creep_speed,
     )
     body = (state.position, state.rotation, state.velocity, state.angular_velocity)
@@ -70,7 +71,7 @@ def _compiled_evaluation(system: RoverSystem, state: RoverState, jacobian: bool)
     kernels.wheel_loads(
         *body,
         *geometry,
-        np.broadcast_to(contact.damping, (n, 4))[:, 0].copy(),
+        np.broadcast_to(contact.damping, (n, 4)).copy(),
         raw,
         derivatives,
         props.mass,
@@ -147,9 +148,10 @@ def test_implicit_euler_step_equals_velocity_increment_and_advance() -> None:
     wheel_angle, codes = np.zeros((n, 4)), np.zeros(n, dtype=np.int64)
     alive = np.ones(n, dtype=bool)
     alive[3] = False
+    speeds = np.broadcast_to(wheel_speed, (n, 4)).copy()
     kernels.implicit_euler_step(
-        *arrays, wheel_angle, force, mass_matrix, damping, stiffness, wheel_speed, dt, alive,
-        np.array([0.0, 0.0, 1.0]), 1e9, 1e9, MAX_TILT_DEG, codes,
+        *arrays, wheel_angle, force, mass_matrix, damping, stiffness, speeds, dt, alive,
+        np.tile([0.0, 0.0, 1.0], (n, 1)), 1e9, 1e9, MAX_TILT_DEG, codes,
     )  # fmt: skip
     assert (codes == kernels.FINE).all()
     live = alive
@@ -175,7 +177,7 @@ def test_implicit_euler_step_flags_divergence_and_keeps_the_old_state() -> None:
     codes = np.zeros(n, dtype=np.int64)
     kernels.implicit_euler_step(
         position, rotation, velocity, omega, np.zeros((n, 4)), force, mass_matrix, zero, zero,
-        np.zeros(4), 0.01, np.ones(n, dtype=bool), np.array([0.0, 0.0, 1.0]), MAX_SPEED,
+        np.zeros((n, 4)), 0.01, np.ones(n, dtype=bool), np.tile([0.0, 0.0, 1.0], (n, 1)), MAX_SPEED,
         MAX_ANGULAR_SPEED, MAX_TILT_DEG, codes,
     )  # fmt: skip
     assert codes.tolist() == [kernels.FINE, kernels.DIVERGED]
