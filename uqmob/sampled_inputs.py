@@ -592,6 +592,39 @@ def copula_problems(samples: SampledInputs, source: str) -> list[str]:
     ]
 
 
+#: How the draws are modelled, as summary.json states it.
+MARGINALS = "gaussian-kde (Scott's bandwidth, variance-corrected: the draws' mean and variance)"
+COPULA = "gaussian (the correlation of the draws' normal scores)"
+
+
+def summary_entry(study: Any) -> dict[str, Any]:
+    """summary.json's ``{"parameters_from_samples": {...}}`` for a study with drawn inputs, else ``{}``.
+
+    ``file``, ``sha256``, ``draws``, ``parameters``, ``marginals`` and ``copula`` (how every design
+    but Monte Carlo models the draws), ``monte_carlo`` (``"resamples rows"``) and the copula's
+    ``correlation`` matrix as ``{name: {name: rho}}``.
+    """
+    samples = getattr(study, "samples", None)
+    if samples is None:
+        return {}
+    matrix = samples.copula(samples.marginals())
+    names = list(samples.names)
+    return {
+        TABLE: {
+            "file": samples.file,
+            "sha256": samples.sha256,
+            "draws": samples.n_draws,
+            "parameters": names,
+            "monte_carlo": "resamples rows",
+            "marginals": MARGINALS,
+            "copula": COPULA,
+            "correlation": {
+                a: {b: float(matrix[i, j]) for j, b in enumerate(names)} for i, a in enumerate(names)
+            },
+        }
+    }
+
+
 def with_units(samples: SampledInputs, units: Mapping[str, str]) -> SampledInputs:
     """``samples`` with every input's units filled in (the backend's where the file states none)."""
     filled = {n: samples.units.get(n) or units.get(n, "") for n in samples.names}

@@ -31,7 +31,11 @@ Schema (documented in ``docs/study-files.md``)::
                         "sobol_grouped": {OUTPUT: {FIELD: V}}}},
      # only when the study has random-field parameters ([parameters.NAME] field = {...}):
      "fields": {FIELD: {"n_modes": int, "variance_captured": float, "kernel": str,
-                        "correlation_length_m": float, "eigen_solver": str}}}
+                        "correlation_length_m": float, "eigen_solver": str}},
+     # only with [parameters_from_samples] (uqmob.sampled_inputs.summary_entry):
+     "parameters_from_samples": {"file": str, "sha256": str, "draws": int, "parameters": [str],
+                                 "monte_carlo": str, "marginals": str, "copula": str,
+                                 "correlation": {NAME: {NAME: float}}}}
 
 ``V`` is a number at the last time step; for an output with other dims (``wheel``) a mapping by
 coordinate value (wheel name); ``I`` is ``[low, high]``, a 95 % interval (per wheel: a mapping to
@@ -233,7 +237,17 @@ def summarize(study_run: Any) -> dict[str, Any]:
         "chosen_scenario": dict(getattr(study_run, "chosen_scenario", {}) or {}),
         "methods": _methods(study_run),
         **_fields(study),
+        **_drawn_inputs(study),
     }
+
+
+def _drawn_inputs(study: Any) -> dict[str, Any]:
+    """``{"parameters_from_samples": ...}`` for a study with inputs given as draws, else ``{}``."""
+    if getattr(study, "samples", None) is None:
+        return {}
+    from uqmob.sampled_inputs import summary_entry
+
+    return summary_entry(study)
 
 
 def _fields(study: Any) -> dict[str, Any]:

@@ -8,6 +8,7 @@ each bad table or file is one clear line of ``uqmob validate`` (exit 2).
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -144,6 +145,11 @@ def test_monte_carlo_resamples_whole_rows_and_matches_the_closed_form(
     assert abs(float(mc.var()["y"]) - EXACT_VAR) < 4 * EXACT_VAR * math.sqrt(2 * 2 / n) * 1.5
     r = np.corrcoef(runs["a"], runs["b"])[0, 1]
     assert r == pytest.approx(PEARSON_AB, abs=4 * (1 - PEARSON_AB**2) / math.sqrt(n))
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    entry = summary["parameters_from_samples"]
+    assert entry["draws"] == N_DRAWS and entry["parameters"] == ["a", "b"] and entry["file"] == "draws.csv"
+    assert entry["monte_carlo"] == "resamples rows" and entry["marginals"].startswith("gaussian-kde")
+    assert entry["correlation"]["a"]["b"] == pytest.approx(RHO, abs=4 / math.sqrt(N_DRAWS))
 
 
 def test_pce_through_the_kernel_density_copula_matches_the_draws_and_the_closed_form(
