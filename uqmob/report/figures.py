@@ -166,9 +166,7 @@ def paths_figures(study_run: Any) -> list[Figure]:
                 ax.set_xlabel(_label("x", units))
         ratio = _elongation(study_run)
         if ratio > 5:
-            fig.text(
-                0.5,
-                -0.01,
+            fig.supxlabel(  # inside the layout (a note below the figure would widen its box)
                 (
                     f"The ellipses are up to {ratio:.0f} times longer than wide"
                     if np.isfinite(ratio)
@@ -176,8 +174,6 @@ def paths_figures(study_run: Any) -> list[Figure]:
                 )
                 + "; the final ones, with the minor axis drawn to its own scale, are in the final-position "
                 "figure.",
-                ha="center",
-                va="top",
                 fontsize=6.5,
                 style="italic",
             )

@@ -25,9 +25,12 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib as mpl
+import matplotlib.image
+import numpy as np
 from cycler import cycler
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.transforms import Bbox
 
 from uqmob.store import atomic_write
 
@@ -90,22 +93,55 @@ def context() -> Iterator[None]:
 
 def new_figure(width_in: float, height_in: float) -> Figure:
     """A figure with constrained layout on an Agg canvas (no pyplot, no display, no global state)."""
-    fig = Figure(figsize=(width_in, height_in), layout="constrained")
+    fig = Figure(figsize=(width_in, height_in), layout="constrained", dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
 
 
+#: Blank margin around a figure's content in its files, in inches.
+PAD_IN = 0.03
+
+
 def save(fig: Figure, png: Path) -> Path:
-    """Write ``fig`` as ``png`` (at :data:`DPI`) and as the same name with ``.pdf``; return ``png``."""
+    """Write ``fig`` as ``png`` (at :data:`DPI`) and as the same name with ``.pdf``; return ``png``.
+
+    Both files hold the figure's content cropped to it (a margin of :data:`PAD_IN`), as
+    ``savefig(bbox_inches="tight")`` would, but laid out and drawn fewer times: ``savefig`` draws
+    the figure twice per format (once to lay it out and find its content, once to render), and text
+    layout is most of a figure's drawing time. Here the figure is drawn once on its Agg canvas at
+    :data:`DPI` (laying it out), the PNG is that picture cropped to the content, and the layout is
+    then fixed so that the PDF is one more drawing of the same layout.
+    """
     png.parent.mkdir(parents=True, exist_ok=True)
     with context():
+        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+        fig.set_dpi(DPI)
+        canvas.draw()  # the layout engine runs here, once
+        bbox = fig.get_tightbbox(canvas.get_renderer()).padded(PAD_IN)
+        fig.set_layout_engine(None)  # laid out: the PDF reuses it
+        pixels = _crop(np.asarray(canvas.buffer_rgba()), bbox, fig.bbox.height)
         for fmt in FORMATS:
 
             def draw(tmp: Path, fmt: str = fmt) -> None:
-                fig.savefig(tmp, format=fmt, dpi=DPI, bbox_inches="tight", pad_inches=0.03)
+                if fmt == "png" and pixels is not None:
+                    mpl.image.imsave(tmp, pixels, format="png", dpi=DPI)
+                else:  # content outside the canvas (or another format): render the box itself
+                    fig.savefig(tmp, format=fmt, dpi=DPI, bbox_inches=bbox)
 
             atomic_write(png.with_suffix(f".{fmt}"), draw)
     return png
+
+
+def _crop(rgba: np.ndarray, bbox: Bbox, height_px: float) -> np.ndarray | None:
+    """The pixels of ``rgba`` (a canvas of ``height_px`` rows at :data:`DPI`) inside ``bbox``
+    (inches, from the bottom left), sized as ``savefig(bbox_inches=bbox)`` sizes its image;
+    ``None`` when the box reaches beyond the canvas."""
+    x0, y0 = bbox.x0 * DPI, bbox.y0 * DPI
+    width, height = int(bbox.width * DPI), int(bbox.height * DPI)
+    left, bottom = round(x0), round(height_px - y0)  # rows count from the top
+    if left < 0 or bottom > rgba.shape[0] or bottom - height < 0 or left + width > rgba.shape[1]:
+        return None
+    return rgba[bottom - height : bottom, left : left + width].copy()  # the canvas is drawn on again
 
 
 def pages(n_items: int, per_page: int = PANELS_PER_PAGE) -> list[range]:
