@@ -171,10 +171,11 @@ class RoverSystem:
             derivatives = self.per_wheel_derivatives
         #: The method in use: "analytic" or "finite-difference".
         self.jacobian_method = "finite-difference" if derivatives is None else "analytic"
+        # Commands for every sample alike keep a (4,) mask (bullet-rover reads it per wheel).
+        speeds = np.asarray(drive.wheel_speed) if np.ndim(drive.wheel_speed) == 1 else self.wheel_speed
         self.contact = WheelContact(
-            model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model, derivatives,
-            stopped=(np.asarray(drive.wheel_speed) if np.ndim(drive.wheel_speed) == 1 else self.wheel_speed) == 0.0,
-        )  # fmt: skip
+            model, self.soil, self.wheel, 0.0, creep_speed, jacobian_model, derivatives, stopped=speeds == 0.0
+        )
         if self.planar and self.start == StartPose() and not self.soils.varies:
             self.start_ground: Ground | None = None
             self.static_sinkage = self._static_sinkage()
