@@ -39,7 +39,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_triangular
-from sklearn.linear_model import orthogonal_mp
 
 from uqmob.pce.fit import Fit, constant_columns, relative_loo, single_blas_thread, spread_about_mean
 from uqmob.pce.lar import lar_order
@@ -190,6 +189,8 @@ def omp_order(x: np.ndarray, z: np.ndarray, max_terms: int) -> np.ndarray:
     >>> omp_order(x, 3 * x[:, 4] + x[:, 1], 2).tolist()
     [4, 1]
     """
+    from sklearn.linear_model import orthogonal_mp  # 0.3-0.5 s to import: only when OMP runs
+
     with warnings.catch_warnings():
         # OMP stops early (with a warning) once the residual is in the span of the chosen columns.
         warnings.simplefilter("ignore", RuntimeWarning)
