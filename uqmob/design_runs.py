@@ -589,3 +589,36 @@ class DesignRuns:
             self.study.backend, self.options_json, self.scenario, inputs, keys, self.backend_class
         )
         return simulate_batch(task).outputs
+
+
+def method_view(runs: xr.Dataset) -> xr.Dataset:
+    """Runs as a method sees them: without the cache's bookkeeping, each failed run's reason in ``status``."""
+    from uqmob.contract import failure_reasons
+
+    data = runs.drop_vars([v for v in ("run_key", "compute_time_s") if v in runs])
+    data[STATUS] = (SAMPLE, np.array(failure_reasons(data), dtype=object))
+    return data
+
+
+class FolderDesignRunner:
+    """Designs of ``study`` run through the run cache in ``runs_dir`` (created), on ``executor``.
+
+    ``run(design)`` returns the runs as a method sees them (:func:`method_view`). What
+    ``calibrate`` uses for its designs; a thin wrapper of :class:`DesignRuns`.
+    """
+
+    def __init__(self, study: Any, executor: Any, runs_dir: Any) -> None:
+        from pathlib import Path
+
+        from uqmob.store import RunCache
+
+        Path(runs_dir).mkdir(parents=True, exist_ok=True)
+        self.design_runs = DesignRuns(study, executor, RunCache(Path(runs_dir)))
+
+    @property
+    def chosen(self) -> dict[str, Any]:
+        """Scenario values the warm-up chose."""
+        return self.design_runs.chosen
+
+    def run(self, design: xr.Dataset) -> xr.Dataset:
+        return method_view(self.design_runs.run(design).runs)
