@@ -231,8 +231,9 @@ class DriveCommands:
     Notes
     -----
     One object per run: :class:`WaypointFollower` keeps each sample's progress along the path
-    between calls and starts afresh when ``t`` goes back (a new run from ``t = 0``). Returned
-    arrays are read-only views; copy before writing into them.
+    between calls and starts afresh when ``t`` goes back (a new run from ``t = 0``) or the number
+    of samples changes, so pass every sample of the batch at every call (a failed sample's frozen
+    pose is fine). Returned arrays are read-only views; copy before writing into them.
     """
 
     constant: bool = False
