@@ -159,13 +159,16 @@ def test_the_ground_body_changes_no_result(terrain: object) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("soil", ["lunar-simulant", "toyoura-sand"])
 def test_tilted_plane_heightmap_reproduces_the_planar_slope(soil: str) -> None:
-    """5 s here; tilted_plane_60s.py runs the issue's 60 s (both agree to round-off, see docs/rover.md)."""
-    scenario = {"soil": soil, "duration_s": 5.0, "dt_s": 0.02, "output_interval_s": 1.0}
+    """Issue 16's check at its full 60 s (two 60 s Bullet runs, about 6 s each on a quiet machine)."""
+    scenario = {"soil": soil, "duration_s": 60.0, "dt_s": 0.02, "output_interval_s": 5.0}
     plane = BulletRover().simulate(ONE, scenario)
     tilted = BulletRover().simulate(ONE, {**scenario, "terrain": heightmap("tilted-plane-10deg.nc")})
     assert plane["status"].values[0] == tilted["status"].values[0] == "ok"
-    assert float(plane["x"][0, -1]) > 0.04  # it drove
-    # The two differ by round-off (1e-16 m over 5 s): 1 um is the 1 mm of the issue with room to spare.
+    assert np.hypot(float(plane["x"][0, -1]), float(plane["y"][0, -1])) > 0.5  # it drove
+    # 1 mm is the issue's tolerance; measured 1.4e-15 m (lunar simulant) and 1.1e-15 m (Toyoura
+    # sand): round-off, so the whole path is held to a micrometre.
+    final = np.array([float(tilted[v][0, -1] - plane[v][0, -1]) for v in ("x", "y", "z")])
+    assert np.linalg.norm(final) < 1e-3
     for name in ("x", "y", "z"):
         assert float(abs(plane[name] - tilted[name]).max()) < 1e-6, name
     for name in ("roll", "pitch", "yaw", "slip_ratio", "sinkage", "energy"):
