@@ -388,3 +388,14 @@ def test_a_crabbing_rover_holds_the_path_on_its_course_and_settles_aside_of_it_o
     expected = 0.0 if heading == "course" else lookahead * math.tan(beta)
     assert np.abs(error[steady] - expected).max() < 2e-3
     assert np.abs(yaw[0, steady] + beta).max() < 0.01  # either way the body turns to hold its course
+
+
+def test_the_follower_limits_each_sample_by_its_own_geometry() -> None:
+    sc = scenario(waypoints=[[0.0, 1.0]], controller={"max_steering_deg": 20.0})  # a target to the left
+    vehicle = Vehicle(wheelbase=np.array([0.33, 0.5]), track=np.array([0.24, 0.3]))
+    speed, steering = sc.commands(vehicle).at(0.0, np.zeros((2, 3)), np.zeros(2))
+    assert speed.shape == steering.shape == (2, 4)
+    assert np.rad2deg(np.abs(steering)).max(axis=1) == pytest.approx([20.0, 20.0])  # both at the limit
+    for k, (base, track) in enumerate(((0.33, 0.24), (0.5, 0.3))):
+        kappa = float(max_curvature(math.radians(20.0), base / 2, track / 2))
+        assert steering[k] == pytest.approx(ackermann(kappa, base / 2, track / 2)[0])
