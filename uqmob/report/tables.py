@@ -7,6 +7,7 @@ not apply (e.g. the backend has no ``x``/``y`` position). Values are at the last
 from __future__ import annotations
 
 import math
+import weakref
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,46 @@ Table = tuple[pd.DataFrame | None, str]
 
 #: Table IV of the paper: vehicle orientation and the slip of one wheel.
 TABLE_IV = (("roll", "Roll"), ("yaw", "Yaw"), ("slip_ratio", "Slip ratio"), ("slip_angle", "Slip angle"))
+
+
+#: Answers of result queries the report asks for more than once, per result object (a result does not
+#: change once made): Table IV alone asked for each method's standard errors once per quantity.
+_ANSWERS: weakref.WeakKeyDictionary[Any, dict[tuple[Any, ...], tuple[bool, Any]]]
+_ANSWERS = weakref.WeakKeyDictionary()
+
+
+def ask(result: Any, query: str, *args: Any) -> Any:
+    """``getattr(result, query)(*args)``, computed once per result and arguments (an
+    :class:`~uqmob.results.UnsupportedQuery` too is raised again, not re-computed).
+
+    The answer is shared: callers select from it, never change it.
+
+    Examples
+    --------
+    >>> class Counting:
+    ...     calls = 0
+    ...     def double(self, x):
+    ...         self.calls += 1
+    ...         return 2 * x
+    >>> r = Counting()
+    >>> ask(r, "double", [1, 2]), ask(r, "double", [1, 2]), r.calls
+    ([1, 2, 1, 2], [1, 2, 1, 2], 1)
+    """
+    key = (query, *(tuple(a) if isinstance(a, list) else a for a in args))
+    try:
+        answers = _ANSWERS.setdefault(result, {})
+        hash(key)
+    except TypeError:  # not weakly referable, or arguments that are not hashable: no memory
+        return getattr(result, query)(*args)
+    if key not in answers:
+        try:
+            answers[key] = (True, getattr(result, query)(*args))
+        except UnsupportedQuery as exc:
+            answers[key] = (False, exc)
+    ok, answer = answers[key]
+    if not ok:
+        raise answer
+    return answer
 
 
 def reference_method(study_run: Any) -> str | None:
@@ -76,7 +117,7 @@ def timing_table(study_run: Any) -> Table:
 def standard_errors(result: Any) -> tuple[xr.Dataset, xr.Dataset] | None:
     """The standard errors of the mean and of the std of a sampling method, else None."""
     try:
-        return result.standard_error(), result.std_standard_error()
+        return ask(result, "standard_error"), ask(result, "std_standard_error")
     except UnsupportedQuery:
         return None
 
@@ -148,6 +189,7 @@ def distribution_table(
     their 95 % bootstrap intervals (rows ``95 % lower`` and ``95 % upper``)."""
     levels = list(FINAL_QUANTILES)
     rows = []
+    intervals: dict[str, xr.Dataset | None] = {}  # every output's, bootstrapped once per method
     for output, wheel in outputs:
         label = f"{output}[{wheel}]" if wheel else output
         for name, ds in draws.items():
@@ -158,11 +200,15 @@ def distribution_table(
             kind = study_run.methods[name].kind
             base = {"output": label, "units": str(ds[output].attrs.get("units", "")), "method": name}
             rows.append({**base, "from": _source(kind, da), **_quantile_cells(q)})
-            try:
-                interval = study_run.methods[name].result.quantile_interval(levels)[output]
-            except UnsupportedQuery:
+            if name not in intervals:
+                try:
+                    intervals[name] = ask(study_run.methods[name].result, "quantile_interval", levels)
+                except UnsupportedQuery:
+                    intervals[name] = None
+            found = intervals[name]
+            if found is None:
                 continue
-            interval = _final(interval, wheel)
+            interval = _final(found[output], wheel)
             for bound in ("lower", "upper"):
                 cells = _quantile_cells(interval.sel(bound=bound).values)
                 rows.append({**base, "from": f"95 % {bound}", **cells})
@@ -217,7 +263,7 @@ def orientation_slip_table(study_run: Any) -> Table:
 
 def final_ellipses(run: Any, probabilities: tuple[float, ...]) -> xr.Dataset:
     """The final-position ellipses of one method."""
-    ellipses = run.result.ellipses("x", "y", probabilities)
+    ellipses = ask(run.result, "ellipses", "x", "y", probabilities)
     return ellipses.isel({TIME: -1}) if TIME in ellipses.dims else ellipses
 
 
@@ -478,8 +524,8 @@ def surrogate_quality(study_run: Any) -> pd.DataFrame | None:
     rows = []
     for name, run in study_run.methods.items():
         try:
-            loo = run.result.loo_error()
-            kept, degree = run.result.kept_terms(), run.result.degree()
+            loo = ask(run.result, "loo_error")
+            kept, degree = ask(run.result, "kept_terms"), ask(run.result, "degree")
         except UnsupportedQuery:
             continue
         candidates = int(kept.attrs.get("n_candidates", kept.sizes.get("term", 0)))
