@@ -128,7 +128,7 @@ def run_traverse(
     run with status ``off map``. ``commands`` (default: ``drive`` throughout) is a drive plan or a
     waypoint follower (:mod:`uqmob_numpy_rover.drive_plan`), asked on ``numpy-rover``'s step
     grid (every ``dt``) whenever its commands may change: a new speed is taken at once by every
-    joint, a new steering rebuilds the rover in the same motion
+    joint (and by the energy audit's work), a new steering rebuilds the rover in the same motion
     (:func:`~uqmob_bullet_rover.multibody.resteer`). ``show_ground`` adds the terrain to the
     Bullet world as a static body without collisions (:mod:`uqmob_bullet_rover.heightfield`), for
     a viewer; ``gui`` runs in PyBullet's GUI window, the camera on the rover's start.
@@ -161,7 +161,7 @@ def run_traverse(
 
     record = _Record(n_out)
     props = system.props
-    # The commands now; the audit reads the speeds from this array, which the plan updates in place.
+    # The commands in force (a drive plan changes them; the energy audit is told).
     speeds = np.array(np.broadcast_to(drive.wheel_speed, (1, 4)), dtype=np.float64, order="C")
     steering = np.array(np.broadcast_to(drive.steering, (4,)), dtype=np.float64)
     planned = commands is not None and not commands.constant
@@ -192,6 +192,7 @@ def run_traverse(
                 if not np.array_equal(new_speeds, speeds[0]):
                     change_wheel_speeds(p, rover, new_speeds)
                     speeds[0] = new_speeds
+                    audit.set_wheel_speed(speeds)
         if planar:
             wheels = read_wheels(p, rover, body.rotation, normal, radius)
         else:
