@@ -247,3 +247,10 @@ def test_field_problems_come_with_every_other_problem(tmp_path: Path, capsys) ->
 def test_the_fields_scenario_key_is_reserved(tmp_path: Path, capsys) -> None:
     err = _validate(_study(tmp_path, extra="\n[scenario]\nfields = {cohesion = {mean = 1.0}}\n"), capsys)
     assert "[scenario].fields = {'cohesion': {'mean': 1.0}}: reserved: uqmob fills it" in err
+
+
+def test_the_default_srsm_design_over_many_modes_is_refused_by_validate(tmp_path: Path, capsys) -> None:
+    path = _study(tmp_path)
+    path.write_text(path.read_text().replace('design = "sobol"\n', ""))
+    err = _validate(path, capsys)
+    assert "design = 'srsm' (the default): its candidate grid for 18 parameters at order 1 has more" in err

@@ -669,10 +669,33 @@ def _check_uq(
             )
             continue
         try:
-            make_method(method.kind, space, **method.settings())
+            made = make_method(method.kind, space, **method.settings())
         except UserInputError as exc:
             problems.extend(f"{where}: {line}" for line in str(exc).splitlines())
+            continue
+        problems.extend(f"{where}: {line}" for line in _srsm_size_problems(made))
     return problems
+
+
+def _srsm_size_problems(method: Any) -> list[str]:
+    """The SRSM design's candidate grid is too large to enumerate (many inputs: a random field's modes).
+
+    Its first grid has at least ``order + 1`` nodes per input, so ``(order + 1)^d`` above
+    :data:`uqmob.designs.MAX_SRSM_CANDIDATES` fails when the design is drawn; said here instead.
+    """
+    from uqmob.designs import MAX_SRSM_CANDIDATES
+
+    settings = getattr(method, "settings", {})
+    if method.kind != "pce" or settings.get("design") != "srsm":
+        return []
+    d, order = method.space.dimension, int(settings["order"])
+    if (order + 1) ** d <= MAX_SRSM_CANDIDATES:
+        return []
+    return [
+        f"design = 'srsm' (the default): its candidate grid for {d} parameters at order {order} has more "
+        f"than {MAX_SRSM_CANDIDATES} points; set design = 'sobol' or 'latin-hypercube' (a random field's KL "
+        "modes count as parameters; with many of them a sparse fit, fit = 'lars', needs fewer runs)"
+    ]
 
 
 def _check_analysis(
