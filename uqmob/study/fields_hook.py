@@ -142,7 +142,7 @@ def build_fields(
             try:
                 x, y = grid_of(dict(scenario))
                 axes = (np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-            except (UserInputError, ValueError, TypeError) as exc:
+            except (UserInputError, ValueError, TypeError, KeyError, OSError) as exc:  # e.g. a map file
                 report.append(f"{here}: backend {backend_name!r} gives no grid for the field: {exc}")
                 return
         try:
