@@ -841,11 +841,17 @@ def scenario_problems(message: str) -> list[str]:
     ...     print(line)
     [scenario].soil = 'sand': unknown preset; allowed: a, b
     [scenario].dt_s = 0: must be > 0
+    >>> for line in scenario_problems(
+    ...     "scenario drive[0].duration_s = -1: must be positive; scenario terrain.file: missing"):
+    ...     print(line)
+    [scenario].drive[0].duration_s = -1: must be positive
+    [scenario].terrain.file: missing
     >>> scenario_problems("numpy-rover: unknown scenario key 'slope'")
     ["[scenario]: numpy-rover: unknown scenario key 'slope'"]
     """
-    parts = re.split(r"; (?=scenario \w+ = )", message)
-    if not all(re.match(r"scenario \w+ = ", part) for part in parts):
+    key = r"scenario [\w.\[\]]+(?: = |: )"  # a key path: terrain.file, drive[0].duration_s
+    parts = re.split(f"; (?={key})", message)
+    if not all(re.match(key, part) for part in parts):
         return [f"[scenario]: {message}"]
     return ["[scenario]." + part.removeprefix("scenario ") for part in parts]
 
