@@ -357,6 +357,11 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from uqmob.report.stored_routes import rewrite_routes_report, stored_routes
+
+    if stored_routes(Path(args.dir)) is not None:  # [[scenarios]]: every route's, then the ranking's
+        print(f"report: {rewrite_routes_report(args.dir)}")
+        return EXIT_OK
     from uqmob.api import open_results
 
     print(f"report: {open_results(args.dir).write_report()}")
