@@ -1,11 +1,14 @@
 """Predict the next drive with the posterior: the same study run with the prior and with the posterior.
 
-The posterior enters the next study as a correlated input distribution: each calibrated input a
-normal with the posterior's mean and standard deviation, tied by a Gaussian copula with the
-posterior's correlation matrix (:mod:`uqmob.dependence`). That is exact for a Gaussian posterior
-and a moment-matched approximation otherwise (the posterior's skewness is not carried over; the
-corner plot shows how Gaussian it is). Inputs of the next study that were not calibrated keep
-their own definitions; calibrated inputs the next study does not have are left out.
+The posterior enters the next study as inputs given as draws (``[parameters_from_samples]`` on
+``DIR/posterior.nc``, :mod:`uqmob.sampled_inputs`): Monte Carlo runs the posterior draws
+themselves, so their dependence and skewness are kept exactly; the other methods see them through
+kernel-density marginals in a fitted Gaussian copula. A calibration kept in memory (no ``DIR``)
+has no draws file: its posterior enters as each calibrated input a normal with the posterior's
+mean and standard deviation, tied by a Gaussian copula with the posterior's correlation matrix
+(:mod:`uqmob.dependence`), exact for a Gaussian posterior and a moment-matched approximation
+otherwise. Inputs of the next study that were not calibrated keep their own definitions;
+calibrated inputs the next study does not have are left out.
 
 Both runs go to ``DIR/predict-prior`` and ``DIR/predict-posterior`` (each a complete study
 folder with its summary and report) and ``DIR/predict/compare.md`` sets them side by side.
@@ -26,6 +29,21 @@ def posterior_study_dict(next_study: Any, result: CalibrationResult) -> dict[str
     posterior = result.posterior_parameters()
     parameters = dict(data.get("parameters", {}))
     calibrated = [name for name in parameters if name in posterior]
+    draws = result.out / "posterior.nc" if result.out is not None else None
+    if draws is not None and draws.is_file() and calibrated:
+        if "parameters_from_samples" in data:
+            from uqmob.errors import UserInputError
+
+            raise UserInputError(
+                f"{next_study.source}: [parameters_from_samples]: the study already draws inputs from a "
+                "file; a prediction with the posterior draws from posterior.nc: remove the table"
+            )
+        for name in calibrated:
+            del parameters[name]
+        data["parameters"] = parameters
+        data["parameters_from_samples"] = {"file": str(draws.resolve()), "parameters": calibrated}
+        _rename(data)
+        return data
     for name in calibrated:
         units = parameters[name].get("units") if isinstance(parameters[name], dict) else None
         parameters[name] = {**posterior[name], **({"units": units} if units else {})}
@@ -46,10 +64,14 @@ def posterior_study_dict(next_study: Any, result: CalibrationResult) -> dict[str
                 "with the posterior replaces them: remove [correlation] from the next study"
             )
         data["correlation"] = {"pairs": pairs}
+    _rename(data)
+    return data
+
+
+def _rename(data: dict[str, Any]) -> None:
     study = dict(data.get("study", {}))
     study["name"] = f"{study.get('name', 'next')}-posterior"
     data["study"] = study
-    return data
 
 
 def predict(
