@@ -17,7 +17,7 @@ import xarray as xr
 from uqmob.contract import SAMPLE, is_real_number
 from uqmob.errors import UserInputError, did_you_mean
 from uqmob_numpy_rover.kernels import PARALLEL_MIN_SAMPLES
-from uqmob_numpy_rover.outputs import trajectory_dataset
+from uqmob_numpy_rover.outputs import add_waypoint_outputs, trajectory_dataset
 from uqmob_numpy_rover.rover_backend import (
     DEFAULT_TERRAIN_OPTIONS,
     VALID_RANGES,
@@ -94,6 +94,7 @@ class NumpyRover(RoverBackend):
     #: batches of 63, 11.9 s in 125, 9.9 s in 250 and 8.8 s in one of 500 (2 numba threads); 256
     #: keeps most of that gain and still gives a long study several batches to resume from.
     preferred_batch_size = 256
+    reports_waypoints = True
     #: A single sample and a batch large enough for numba's threads run different kernels.
     WARM_UP_BATCHES = (1, 2 * PARALLEL_MIN_SAMPLES)
 
@@ -177,6 +178,9 @@ class NumpyRover(RoverBackend):
         trajectory = run(system, sc.duration_s, sc.dt_s, sc.output_interval_s, self.jacobian_interval)
         status = [reason or ran for reason, ran in zip(reasons, trajectory.status, strict=True)]
         out = trajectory_dataset(trajectory, self.sample_coordinates(inputs), status, sc, backend=self.name)
+        if sc.waypoints is not None:
+            assert system.commands is not None
+            out = add_waypoint_outputs(out, system.commands, trajectory)
         if failed.any():
             out = out.where(~xr.DataArray(failed, dims=SAMPLE))
             out["status"] = (SAMPLE, np.asarray(status, dtype=object), out["status"].attrs)
@@ -203,4 +207,5 @@ class NumpyRover(RoverBackend):
             soil_map=sc.soil_map,
             fields=self.field_values(sc, values, n),
             base_soil=sc.soil,
+            commands=sc.commands(vehicle),
         )

@@ -223,7 +223,8 @@ class EnergyAudit:
         self.gain = np.full(n, -np.inf)  # the largest E(t) + S(t) - E(0) - S(0) - W(t) [J]
         self.energy = np.full((n, n_out), np.nan)  # the motors' work at the output times [J]
         self._start: Array | None = None
-        self._speeds = np.ascontiguousarray(self.wheel_speed)
+        self._speeds = np.array(self.wheel_speed, dtype=np.float64, order="C")
+        self._radius = float(radius)
         # The no-slip spring's table (a zero force when there is none), for the compiled step.
         self._grid = spring.grid if spring is not None else np.array([0.0, 1.0])
         self._table = np.ascontiguousarray(spring.fz if spring is not None else np.zeros((n, 2)))
@@ -231,6 +232,17 @@ class EnergyAudit:
         self._last_beyond = np.zeros((n, 4))
         self._last_sinkage = np.zeros((n, 4))
         self._started = False
+
+    def set_wheel_speed(self, wheel_speed: Array) -> None:
+        """The joint speeds [rad/s] (n, 4) from now on (a drive plan's new commands).
+
+        The motors' power at each step is its torque times its own step's speeds, so the
+        trapezoidal work stays right across a change; the tolerance takes the fastest rim speed
+        commanded so far.
+        """
+        np.copyto(self._speeds, np.broadcast_to(wheel_speed, self._speeds.shape))
+        self.wheel_speed = self._speeds
+        self.rim_speed = max(self.rim_speed, float(self._radius * np.abs(self._speeds).max(initial=0.0)))
 
     def step(self, dt: float, torque: Array, fz: Array, sinkage: Array, alive: Mask) -> None:
         """Add the stretch since the previous call, from the wheels' torques, the model's normal

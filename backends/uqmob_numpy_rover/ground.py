@@ -171,6 +171,10 @@ class WheelSoils:
         self.soil_map = soil_map
         self.fields = dict(fields or {})
         self.varies = soil_map is not None or bool(self.fields)
+        #: Whether the last :meth:`at` gave other soils than the call before it.
+        self.changed = True
+        self._last_rows: npt.NDArray[np.intp] | None = None
+        self._last: Soil | None = None
         self._table: dict[str, Array] = {}
         if soil_map is not None:
             # Per sample and class, each soil field (n, C): the one lookup soil_at makes per step.
@@ -194,6 +198,11 @@ class WheelSoils:
         changes: dict[str, Any] = {}
         if self.soil_map is not None:
             rows = self.soil_map.rows_at(x, y)
+            # A wheel stays in one cell for many steps: the same classes are the same soils.
+            if not self.fields and self._last is not None and np.array_equal(rows, self._last_rows):
+                self.changed = False
+                return self._last
+            self._last_rows = rows
             for name, table in self._table.items():
                 changes[name] = np.take_along_axis(table, rows, axis=1)
         else:
@@ -203,7 +212,9 @@ class WheelSoils:
                 ).copy()
         for name, (field, xi) in self.fields.items():
             changes[name] = field.values_per_sample(xi, x, y)
-        return self.base.replace(**changes, pressure_sinkage=self._pressure_sinkage)
+        self.changed = True
+        self._last = self.base.replace(**changes, pressure_sinkage=self._pressure_sinkage)
+        return self._last
 
 
 def _same_soil(a: Soil, b: Soil) -> bool:

@@ -59,6 +59,40 @@ WHEEL_OUTPUTS: dict[str, OutputSpec] = {
 }
 
 
+#: The outputs of a run that follows ``waypoints``.
+WAYPOINT_OUTPUTS: dict[str, OutputSpec] = {
+    "cross_track_error": OutputSpec(
+        "m", "signed distance of the centre of mass to the waypoint path, left positive"
+    ),
+    "time_to_goal": OutputSpec(
+        "s", "when the rover came within the goal tolerance of the last waypoint (NaN: never)"
+    ),
+}
+
+
+def add_waypoint_outputs(out: xr.Dataset, commands: Any, trajectory: Trajectory | None = None) -> xr.Dataset:
+    """``out`` with :data:`WAYPOINT_OUTPUTS` from the recorded path and the waypoint follower ``commands``.
+
+    ``cross_track_error`` is (sample, time), ``time_to_goal`` (sample,); without a trajectory
+    (an output template) both are empty.
+    """
+    n, n_t = out.sizes[SAMPLE], out.sizes[TIME]
+    if trajectory is None or n == 0:
+        cross, goal = np.empty((n, n_t)), np.empty(n)
+    else:
+        xy = trajectory.position[..., :2]
+        cross = np.asarray(commands.cross_track_error(xy))
+        goal = np.asarray(commands.time_to_goal(xy, trajectory.time))
+    out = out.copy()
+    for name, dims, values in (
+        ("cross_track_error", (SAMPLE, TIME), cross),
+        ("time_to_goal", (SAMPLE,), goal),
+    ):
+        spec = WAYPOINT_OUTPUTS[name]
+        out[name] = (dims, values, {"units": spec.units, "long_name": spec.long_name})
+    return out
+
+
 def rover_dataset(
     sample: Sequence[Any] | npt.NDArray[Any],
     time: Array,

@@ -23,7 +23,7 @@ import xarray as xr
 from uqmob.backend import BaseBackend, ParameterInfo, nominal_inputs
 from uqmob.contract import SAMPLE, is_real_number
 from uqmob.errors import UserInputError
-from uqmob_numpy_rover.outputs import BODY_OUTPUTS, WHEEL_OUTPUTS, rover_dataset
+from uqmob_numpy_rover.outputs import BODY_OUTPUTS, WHEEL_OUTPUTS, add_waypoint_outputs, rover_dataset
 from uqmob_numpy_rover.scenario import SCENARIO_KEYS, RoverScenario, parse_scenario
 from uqmob_numpy_rover.simulation import output_times
 from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
@@ -330,6 +330,44 @@ class RoverBackend(BaseBackend):
             raise UserInputError("; ".join(problems))
         return out
 
+    def map_layers(self, scenario: Mapping[str, Any] | None = None) -> xr.Dataset | None:
+        """The scenario's map as layers on one grid, for figures of paths on the map (None on a plane).
+
+        Variables over ``(y, x)`` [m]: ``elevation`` [m] (a heightmap's grid, else the soil map's,
+        where the ground is the plane), ``soil_class`` (the nearest class, where a soil map is
+        given) and, for each random soil field ``NAME``, ``NAME_example``: one realisation
+        (standard normal mode values from seed 0) in the field's units.
+
+        Examples
+        --------
+        >>> from uqmob_numpy_rover.backend import NumpyRover
+        >>> NumpyRover().map_layers({"slope_deg": 10.0}) is None
+        True
+        """
+        sc = parse_scenario(self.resolve_scenario(scenario))
+        if not isinstance(sc.terrain, HeightmapTerrain) and sc.soil_map is None:
+            return None
+        x, y = self._field_grid(sc)
+        gx, gy = np.meshgrid(x, y)  # (y, x)
+        units = {name: info.units for name, info in soil_parameters(sc.soil).items()}
+        data: dict[str, Any] = {
+            "elevation": (("y", "x"), sc.terrain.height(gx, gy), {"units": "m", "long_name": "ground height"})
+        }
+        if sc.soil_map is not None:
+            data["soil_class"] = (
+                ("y", "x"), sc.soil_map.class_at(gx, gy),
+                {"units": "1", "long_name": "soil class (nearest cell of the soil map)"},
+            )  # fmt: skip
+        for name, field in self.random_fields(sc).items():
+            xi = np.random.default_rng(0).standard_normal((1, len(field.names)))
+            data[f"{name}_example"] = (
+                ("y", "x"), field.grid_values(xi)[0].T,
+                {"units": units.get(name, ""), "long_name": f"one realisation of the {name} field (seed 0)",
+                 "description": field.describe()},
+            )  # fmt: skip
+        coords = {"x": ("x", x, {"units": "m"}), "y": ("y", y, {"units": "m"})}
+        return xr.Dataset(data, coords=coords)
+
     def field_values(
         self, sc: RoverScenario, values: Mapping[str, Any], n: int
     ) -> dict[str, tuple[Any, np.ndarray]] | None:
@@ -375,6 +413,9 @@ class RoverBackend(BaseBackend):
     #: wheels' secant, the headway stuck rule and the rounded output times (2026-12-13); 3 since
     #: the energy audit and the ``energy`` output (2026-12-21).
     revision = 3
+    #: Whether :meth:`simulate` adds ``cross_track_error`` and ``time_to_goal`` when the scenario
+    #: has ``waypoints`` (numpy-rover does; a backend that does not follow them yet says False).
+    reports_waypoints = False
     #: Batch sizes of :meth:`warm_up`'s runs: each compiles the kernels a batch of that size uses.
     WARM_UP_BATCHES: tuple[int, ...] = (1,)
 
@@ -524,13 +565,16 @@ class RoverBackend(BaseBackend):
         """
         sc = parse_scenario(self.resolve_scenario(scenario))
         n_out = sc.n_outputs
-        return rover_dataset(
+        out = rover_dataset(
             np.arange(0),
             output_times(n_out, sc.output_every, sc.dt_s),
             {name: np.empty((0, n_out)) for name in BODY_OUTPUTS},
             {name: np.empty((0, n_out, len(WHEEL_NAMES))) for name in WHEEL_OUTPUTS},
             [],
         )
+        if sc.waypoints is not None and self.reports_waypoints:  # how well a run followed them
+            out = add_waypoint_outputs(out, None)
+        return out
 
     def effective_options(self) -> dict[str, Any]:
         """The options in use, defaults merged in (the run cache keys runs on them).

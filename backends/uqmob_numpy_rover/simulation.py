@@ -114,6 +114,10 @@ class RoverSystem:
         Random soil fields ``{soil field: (RandomField, xi (n, m))}`` read at each wheel's contact.
     base_soil : Soil, optional
         The scenario's soil before the samples' values (which soil-map classes are it).
+    commands : DriveCommands, optional
+        Commands that change over the run (:mod:`uqmob_numpy_rover.drive_plan`: a drive plan or a
+        waypoint follower); :func:`run` asks them whenever they may have changed. Default (or a
+        ``constant`` one): ``drive`` throughout.
     """
 
     def __init__(
@@ -135,6 +139,7 @@ class RoverSystem:
         soil_map: SoilClassMap | None = None,
         fields: Mapping[str, tuple[Any, Array]] | None = None,
         base_soil: Soil | None = None,
+        commands: Any = None,
     ) -> None:
         if engine not in ENGINES:
             raise ValueError(f"engine {engine!r}: must be one of {ENGINES}")
@@ -156,6 +161,7 @@ class RoverSystem:
             terrain if terrain is not None else PlaneTerrain(slope.slope_deg, slope.heading_deg)
         )
         self.start = start if start is not None else StartPose()
+        self.commands = None if commands is None or getattr(commands, "constant", False) else commands
         self.ground_model = GroundModel(self.terrain, self.props.wheel_offsets, self.radius)
         #: Whether the rover drives today's plane from the origin (the ground never changes).
         self.planar = self.ground_model.planar
@@ -203,6 +209,23 @@ class RoverSystem:
         return base.replace(
             **{k: np.concatenate(v)[:, None] for k, v in rows.items()}, pressure_sinkage=pressure_sinkage
         )
+
+    def update_commands(
+        self, t: float, dt: float, position: Array, rotation: Array, first: bool = False
+    ) -> bool:
+        """Ask the drive commands for ``t`` if they may have changed in ``(t - dt, t]`` (or ``first``).
+
+        The new commands are written into :attr:`wheel_speed` and :attr:`steering` in place (the
+        arrays the kernels read), and the stopped-wheel mask follows. Returns whether they were asked.
+        """
+        commands = self.commands
+        if commands is None or not (first or commands.changes_at(t, dt)):
+            return False
+        speed, steering = commands.at(t, position, roll_pitch_yaw(rotation)[:, 2])
+        np.copyto(self.wheel_speed, np.broadcast_to(speed, (self.n, 4)))
+        np.copyto(self.steering, np.broadcast_to(steering, (self.n, 4)))
+        self.contact.stopped = self.wheel_speed == 0.0
+        return True
 
     # -- the resting rover --------------------------------------------------------------------------
     def wheel_load(self) -> Array:
@@ -255,7 +278,7 @@ class RoverSystem:
         if not self.soils.varies:
             return self.soil
         soil = self.soils.at(ground.contact_x, ground.contact_y)
-        if self.per_wheel_derivatives is not None:
+        if self.per_wheel_derivatives is not None and self.soils.changed:
             self.per_wheel_derivatives.set_soil(soil)
         return soil
 
@@ -309,7 +332,8 @@ class RoverSystem:
         rover drives, and computing them costs three more calls of the terrain model. ``ground``:
         the ground under the wheels (default the plane of ``slope``).
         """
-        steering = self.drive.steering if np.ndim(self.drive.steering) == 1 else self.steering
+        fixed = self.commands is None
+        steering = self.drive.steering if fixed and np.ndim(self.drive.steering) == 1 else self.steering
         if ground is None:
             geo = wheel_geometry(state, self.props.wheel_offsets, steering, self.slope, self.radius)
         else:
@@ -325,7 +349,7 @@ class RoverSystem:
         u = np.concatenate([state.velocity, state.angular_velocity], axis=1)
         local = (geo.rows @ u[:, None, :, None])[..., 0]
         local[..., 3] += self.radius * (
-            self.drive.wheel_speed if np.ndim(self.drive.wheel_speed) == 1 else self.wheel_speed
+            self.drive.wheel_speed if fixed and np.ndim(self.drive.wheel_speed) == 1 else self.wheel_speed
         )
         result = self.contact.evaluate(
             local[..., 0], local[..., 1], local[..., 2], local[..., 3], geo.sinkage, jacobian=reuse is None
@@ -426,6 +450,7 @@ def run(
     n_out = n_steps // every + 1
     n = system.n
     state = system.initial_state() if state is None else state
+    system.update_commands(0.0, dt, state.position, state.rotation, first=True)
     rec = _Recorder(n, n_out)
     audit = EnergyAudit(n, n_out, system.wheel_speed, system.props.mass, system.radius, system.soil_spring())
     alive = np.ones(n, dtype=bool)
@@ -440,6 +465,8 @@ def run(
     previous = None if system.start_ground is None else system.start_ground.normals
     tilt_normal = np.broadcast_to(system.slope.normal, (n, 3))
     for step in range(n_steps + 1):
+        if step and system.update_commands(step * dt, dt, state.position, state.rotation):
+            audit.set_wheel_speed(system.wheel_speed)
         ground = None
         if tracked:
             ground = system.ground_model.evaluate(state.position, state.rotation, previous)
@@ -532,6 +559,8 @@ def _run_compiled(
     wheel_speed = system.wheel_speed
     model_states, wheel_loads, implicit_euler_step = _step_kernels(n)
     for step in range(n_steps + 1):
+        if step and system.update_commands(step * dt, dt, position, rotation):
+            audit.set_wheel_speed(wheel_speed)
         if tracked:
             ground = system.ground_model.evaluate(position, rotation, previous)
             previous = ground.normals
@@ -773,8 +802,8 @@ def _stuck_reasons_per_sample(
 
 def _flag_stuck(status: list[str], rec: _Recorder, system: RoverSystem, interval: float) -> None:
     """Mark the samples that ran without failing but made no headway (:func:`stuck_reasons`)."""
-    drive = system.drive
-    if np.ndim(drive.wheel_speed) != 1 or np.ndim(drive.steering) != 1:
+    drive = system.drive  # judged on the last commands (a plan's last leg, a follower's stop)
+    if system.commands is not None or np.ndim(drive.wheel_speed) != 1 or np.ndim(drive.steering) != 1:
         drive = Drive(system.wheel_speed, system.steering)
     reasons = stuck_reasons(
         rec.position, rec.angles[..., 2], drive, system.radius, interval, system.props.wheel_offsets

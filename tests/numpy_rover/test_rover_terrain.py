@@ -246,3 +246,30 @@ samples = 2
     assert study_run_context(study, rover) == before
     write_map(path, x, y, "elevation", 0.01 * np.ones((9, 11)), "m")
     assert study_run_context(study, rover) != before
+
+
+def test_map_layers_give_the_map_on_one_grid(rover: NumpyRover) -> None:
+    assert rover.map_layers({"slope_deg": 10.0}) is None
+    layers = rover.map_layers(
+        {
+            "terrain": {"type": "heightmap", "file": str(DATA / "crater.nc")},
+            "soil_map": {
+                "file": str(DATA / "crater-soil.nc"),
+                "classes": {"1": "lunar-simulant", "2": "toyoura-sand"},
+            },
+        }
+    )
+    assert (
+        layers is not None
+        and layers["elevation"].dims == ("y", "x")
+        and layers["elevation"].attrs["units"] == "m"
+    )
+    crater = HeightmapTerrain.from_file(DATA / "crater.nc")
+    assert float(layers["elevation"].sel(x=15.0, y=0.0)) == pytest.approx(
+        float(crater.height(15.0, 0.0)), abs=1e-9
+    )
+    # the weak patch of crater-soil.nc: centred at (15, -5) m on the south inner wall
+    assert (
+        int(layers["soil_class"].sel(x=15.0, y=-5.0)) == 2
+        and int(layers["soil_class"].sel(x=15.0, y=5.0)) == 1
+    )
