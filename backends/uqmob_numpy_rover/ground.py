@@ -199,7 +199,13 @@ class WheelSoils:
         if self.soil_map is not None:
             rows = self.soil_map.rows_at(x, y)
             # A wheel stays in one cell for many steps: the same classes are the same soils.
-            if not self.fields and self._last is not None and np.array_equal(rows, self._last_rows):
+            last_rows = self._last_rows
+            if (
+                not self.fields
+                and self._last is not None
+                and last_rows is not None
+                and np.array_equal(rows, last_rows)
+            ):
                 self.changed = False
                 return self._last
             self._last_rows = rows
