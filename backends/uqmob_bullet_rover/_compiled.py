@@ -289,3 +289,37 @@ def bilinear(values, x, y, px, py):  # type: ignore[no-untyped-def]
             (1.0 - wx) * values[i, j + 1] + wx * values[i + 1, j + 1]
         )
     return out
+
+
+@numba.njit(cache=True)
+def hold_locked_wheels(forces, local, stopped, previous, held, dt_over_mass):  # type: ignore[no-untyped-def]
+    """The horizontal soil forces on wheels whose joints are told to stand still, made stable (in place).
+
+    A locked wheel sliding slower than the creep speed meets a horizontal force that fades
+    linearly with its speed: a damper of about ``F / creep_speed`` (30,000 N s/m per wheel on the
+    paper's soils), far stiffer than an explicit 2 ms Bullet step can carry (``c dt / m < 2`` needs
+    under 3,000 N s/m), so applied as computed it chatters: the force flips every step and the
+    rover slides and turns where it should stand. Each such wheel's force ``(fx, fy)`` (rows of
+    ``forces`` (k, 4), wheel frame) is replaced by ``(k F_prev + F) / (1 + k)`` with
+    ``k = c dt / m``, ``c = |F| / |v|`` the force's secant damping at the wheel's horizontal
+    velocity ``local[:, :2]`` and ``m`` the wheel's share of the rover's mass
+    (``dt_over_mass = dt / m``): the linearly implicit Euler step of that damper with the other
+    forces on the wheel taken as balancing its previous force. Stable for any ``c``, and equal to
+    the soil's force wherever the wheel settles (so a locked rover creeps down a slope at the
+    speed the soil allows). ``previous`` (k, 2) and ``held`` (k,) carry each wheel's last force
+    between calls; a wheel that starts or stops standing still starts afresh.
+    """
+    for k in range(forces.shape[0]):
+        if not stopped[k]:
+            held[k] = False
+            continue
+        fx, fy = forces[k, 0], forces[k, 1]
+        if held[k]:
+            speed = math.sqrt(local[k, 0] ** 2 + local[k, 1] ** 2)
+            c = math.sqrt(fx * fx + fy * fy) / speed if speed > 0.0 else 0.0
+            gain = c * dt_over_mass
+            fx = (gain * previous[k, 0] + fx) / (1.0 + gain)
+            fy = (gain * previous[k, 1] + fy) / (1.0 + gain)
+            forces[k, 0], forces[k, 1] = fx, fy
+        previous[k, 0], previous[k, 1] = fx, fy
+        held[k] = True

@@ -25,7 +25,7 @@ from uqmob.errors import UserInputError
 from uqmob_bullet_rover.client import display_problem, import_pybullet
 from uqmob_bullet_rover.traverse import DEFAULT_MAX_STEP, run_traverse, substeps
 from uqmob_numpy_rover.dynamics import RoverState
-from uqmob_numpy_rover.outputs import trajectory_dataset
+from uqmob_numpy_rover.outputs import add_waypoint_outputs, trajectory_dataset
 from uqmob_numpy_rover.rover_backend import RoverBackend, check_number_option, invalid_input_reasons
 from uqmob_numpy_rover.scenario import RoverScenario
 from uqmob_numpy_rover.simulation import Trajectory, output_times
@@ -71,6 +71,8 @@ class BulletRover(RoverBackend):
     #: One sample at a time in this process: batches of one give every worker of a process or
     #: Dask executor its share of a small study (the runner cuts batches by this).
     preferred_batch_size = 1
+    #: With ``waypoints``, the outputs gain ``cross_track_error`` and ``time_to_goal``.
+    reports_waypoints = True
 
     def __init__(
         self,
@@ -128,6 +130,8 @@ class BulletRover(RoverBackend):
         trajectory = _concatenate(runs)
         sample = self.sample_coordinates(inputs)
         out = trajectory_dataset(trajectory, sample, trajectory.status, sc, backend=self.name)
+        if sc.waypoints is not None:  # how well each run followed them, as numpy-rover reports it
+            out = add_waypoint_outputs(out, sc.commands(), trajectory)
         out.attrs.update(max_step_s=self.max_step_s)
         return out
 

@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_bullet_rover._compiled import FAILURES, bilinear, failure_code, world_loads
+from uqmob_bullet_rover._compiled import FAILURES, bilinear, failure_code, hold_locked_wheels, world_loads
 from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels, read_wheels_on
 from uqmob_bullet_rover.ground import Ground
@@ -175,6 +175,9 @@ def run_traverse(
     soils = system.soils
     cached = _SoilCache(soils, soil_map, field_grid)
     normals = None if system.start_ground is None else system.start_ground.normals[0]
+    # Locked wheels' horizontal forces made stable (_compiled.hold_locked_wheels), a quarter of the mass each.
+    held_force, held = np.zeros((4, 2)), np.zeros(4, dtype=bool)
+    hold_gain = step / (float(props.mass[0]) / 4.0)
     body = read_body(p, rover)
     for k in range(n_steps + 1):
         if planned and k % parts == 0 and k < n_steps:
@@ -224,6 +227,9 @@ def run_traverse(
                 )
                 for i in range(4)
             ])  # fmt: skip
+        stopped = speeds[0] == 0.0
+        if stopped.any():
+            hold_locked_wheels(forces, wheels.local_velocity, stopped, held_force, held, hold_gain)
         world, moments = world_loads(forces, wheels.frames, wheels.axles)
         audit.step(step, forces[None, :, 3], raw[None, :, 2], wheels.sinkage[None], alive)
         if k % every == 0:
