@@ -73,6 +73,9 @@ class BulletRover(RoverBackend):
     preferred_batch_size = 1
     #: With ``waypoints``, the outputs gain ``cross_track_error`` and ``time_to_goal``.
     reports_waypoints = True
+    #: The run cache's revision (see :mod:`uqmob.backend`): numpy-rover's 3 until 2026-12-24, 4
+    #: since bullet-rover holds locked wheels stable (such runs moved).
+    revision = 4
 
     def __init__(
         self,
