@@ -100,7 +100,7 @@ def test_a_straight_run_then_an_arc_drives_as_numpy_rover_does() -> None:
 def test_waypoint_following_agrees_with_numpy_rover() -> None:
     """Two waypoints on flat ground, 40 s (the controller updates every 0.5 s, so the Bullet rover
     is rebuilt some 60 times): the same path and outputs as numpy-rover's own waypoint run, at the
-    cross-backend tolerances (2 cm of path); measured about 1 mm, and both arrive within 0.5 s."""
+    cross-backend tolerances (2 cm of path); measured 0.23 mm, and both arrive within 0.03 s."""
     scenario = {
         "slope_deg": 0.0, "duration_s": 40.0, "dt_s": 0.02, "output_interval_s": 1.0,
         "waypoints": [[0.2, 0.0], [0.35, 0.12]],
@@ -111,7 +111,7 @@ def test_waypoint_following_agrees_with_numpy_rover() -> None:
     assert set(bullet.data_vars) == set(numpy_rover.data_vars)  # cross_track_error, time_to_goal
     assert float(abs(bullet["x"] - numpy_rover["x"]).max()) < 0.02
     assert float(abs(bullet["y"] - numpy_rover["y"]).max()) < 0.02
-    assert float(abs(bullet["cross_track_error"] - numpy_rover["cross_track_error"]).max()) < 0.005
+    assert float(abs(bullet["cross_track_error"] - numpy_rover["cross_track_error"]).max()) < 0.002
     arrived = [float(ds["time_to_goal"][0]) for ds in (bullet, numpy_rover)]
     assert np.isfinite(arrived).all() and abs(arrived[0] - arrived[1]) < 1.0, arrived
     np.testing.assert_allclose(bullet["energy"], numpy_rover["energy"], rtol=0.01, atol=1e-3)
