@@ -33,6 +33,7 @@ from uqmob_numpy_rover.slip import DEFAULT_CREEP_SPEED
 from uqmob_numpy_rover.vehicle import Vehicle, mass_properties
 from uqmob_numpy_rover.wheel_contact import ContactResult, WheelContact
 from uqmob_terrain.contact import local_frames
+from uqmob_terrain.heightmap import HeightmapTerrain
 from uqmob_terrain.plane import PlaneTerrain
 from uqmob_terrain.protocol import Terrain
 from uqmob_terrain.scenario import StartPose
@@ -165,7 +166,13 @@ class RoverSystem:
         self.ground_model = GroundModel(self.terrain, self.props.wheel_offsets, self.radius)
         #: Whether the rover drives today's plane from the origin (the ground never changes).
         self.planar = self.ground_model.planar
-        self.soils = WheelSoils(self.soil, n, soil_map, fields, base_soil)
+        grid = None
+        if fields:  # the grid the study's fields live on (RoverBackend.field_grid's rule)
+            if isinstance(self.terrain, HeightmapTerrain):
+                grid = (self.terrain.x, self.terrain.y)
+            elif soil_map is not None:
+                grid = (soil_map.x, soil_map.y)
+        self.soils = WheelSoils(self.soil, n, soil_map, fields, base_soil, grid)
         derivatives: Any = None
         self.per_wheel_derivatives: PerWheelDerivatives | None = None
         if jacobian == "analytic" and not self.soils.varies:

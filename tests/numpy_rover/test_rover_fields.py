@@ -107,3 +107,29 @@ def test_long_and_short_correlation_lengths(side_slope: Path) -> None:
     assert set(averaged["status"].values) == {"ok"}
     c = final_xy(averaged)
     assert c[:, 1].std() < 0.7 * b[:, 1].std()
+
+
+@pytest.mark.parametrize("distribution", ["normal", "lognormal"])
+def test_a_field_realised_on_the_grid_reads_as_the_expansion(distribution: str) -> None:
+    """WheelSoils' per-batch grid realisation, read bilinearly, is RandomField.values_per_sample."""
+    from uqmob.fields import RandomField, parse_field
+    from uqmob_numpy_rover.ground import WheelSoils
+    from uqmob_terramechanics.soil import get_soil
+
+    x, y = np.linspace(-5.0, 35.0, 161), np.linspace(-10.0, 10.0, 81)
+    table = {
+        "mean": 8000.0,
+        "std": 1000.0,
+        "correlation_length_m": 3.0,
+        "n_modes": 20,
+        "distribution": distribution,
+    }
+    field = RandomField(parse_field("cohesion", table), x, y)
+    rng = np.random.default_rng(5)
+    xi = rng.standard_normal((30, 20))
+    px, py = rng.uniform(-6.0, 36.0, (30, 4)), rng.uniform(-11.0, 11.0, (30, 4))  # some beyond the map
+    soil = get_soil("lunar-simulant")
+    exact = WheelSoils(soil, 30, fields={"cohesion": (field, xi)}).at(px, py).cohesion
+    fast = WheelSoils(soil, 30, fields={"cohesion": (field, xi)}, grid=(x, y)).at(px, py).cohesion
+    np.testing.assert_allclose(fast, exact, rtol=1e-12)
+    np.testing.assert_allclose(exact, field.values_per_sample(xi, px, py), rtol=0, atol=0)
