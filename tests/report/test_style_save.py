@@ -9,6 +9,7 @@ rendered, not cropped).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from uqmob.report import style
@@ -51,3 +52,21 @@ def test_content_outside_the_canvas_is_kept(tmp_path):
     rows = Image.open(png).size[1]
     assert rows > canvas_rows  # the note below the canvas made the image taller
     assert abs(rows - _tight(_figure(note_below=True), tmp_path / "ref.png").shape[0]) <= 1
+
+
+def test_deferred_saves_write_every_figure_as_a_serial_save_does(tmp_path):
+    serial = [style.save(_figure(), tmp_path / f"serial{i}.png") for i in range(3)]
+    with style.deferred_saves():
+        deferred = [style.save(_figure(), tmp_path / f"deferred{i}.png") for i in range(3)]
+        assert not any(p.exists() for p in deferred)  # written at the end
+    for a, b in zip(serial, deferred, strict=True):
+        assert np.array_equal(np.asarray(Image.open(a)), np.asarray(Image.open(b)))
+        assert b.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
+
+
+def test_a_figure_that_cannot_be_drawn_fails_in_this_process(tmp_path):
+    bad = _figure()
+    bad.axes[0].set_title(r"$\frac$")  # mathtext that does not parse: drawing raises
+    with pytest.raises(ValueError), style.deferred_saves():
+        for i, fig in enumerate([_figure(), bad, _figure()]):
+            style.save(fig, tmp_path / f"f{i}.png")

@@ -9,7 +9,7 @@ from typing import Any
 
 import pandas as pd
 
-from uqmob.report import adaptive, figures, interactions, study_record, tables
+from uqmob.report import adaptive, figures, interactions, study_record, style, tables
 from uqmob.store import atomic_write, atomic_write_text
 
 REPORT = "report.md"
@@ -106,8 +106,14 @@ def write_report(study_run: Any) -> Path:
 
     A section whose outputs the study does not have (a path, a wheel, a surrogate) is left out, so
     the report of any backend holds only what applies to it; ``figures/`` is made only when
-    there is a figure to put in it.
+    there is a figure to put in it. The figures are drawn at the end, two at a time where there are
+    two CPUs (:func:`uqmob.report.style.deferred_saves`).
     """
+    with style.deferred_saves():
+        return _write_report(study_run)
+
+
+def _write_report(study_run: Any) -> Path:
     out: Path = study_run.out_dir
     (out / TABLES_DIR).mkdir(exist_ok=True)
     figures_dir = out / FIGURES_DIR

@@ -19,6 +19,9 @@ Examples
 
 from __future__ import annotations
 
+import os
+import sys
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -102,8 +105,14 @@ def new_figure(width_in: float, height_in: float) -> Figure:
 PAD_IN = 0.03
 
 
+#: The figures :func:`save` was given inside :func:`deferred_saves`, written when it ends.
+_pending: list[tuple[Figure, Path]] | None = None
+
+
 def save(fig: Figure, png: Path) -> Path:
     """Write ``fig`` as ``png`` (at :data:`DPI`) and as the same name with ``.pdf``; return ``png``.
+
+    Inside :func:`deferred_saves` the files are written when it ends.
 
     Both files hold the figure's content cropped to it (a margin of :data:`PAD_IN`), as
     ``savefig(bbox_inches="tight")`` would, but laid out and drawn fewer times: ``savefig`` draws
@@ -113,6 +122,80 @@ def save(fig: Figure, png: Path) -> Path:
     then fixed so that the PDF is one more drawing of the same layout.
     """
     png.parent.mkdir(parents=True, exist_ok=True)
+    if _pending is not None:
+        _pending.append((fig, png))
+        return png
+    _write(fig, png)
+    return png
+
+
+@contextmanager
+def deferred_saves() -> Iterator[None]:
+    """Write the figures saved inside at its end, split over two processes where there are two CPUs.
+
+    Drawing is most of a report's figure time and each figure is drawn on its own, so two
+    processes (the second forked from this one, so no figure is pickled) take about half the
+    time. One CPU, one figure, or no ``os.fork`` (not Linux): in this process, in order. A child
+    that fails leaves its figures to this process, which then raises what went wrong. Nested
+    uses write at the outermost end.
+    """
+    global _pending
+    if _pending is not None:  # nested: the outer one writes
+        yield
+        return
+    _pending = []
+    try:
+        yield
+        jobs = _pending
+    finally:
+        _pending = None
+    _write_all(jobs)
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return 1
+
+
+def _write_all(jobs: list[tuple[Figure, Path]]) -> None:
+    if len(jobs) < 2 or _cpus() < 2 or sys.platform != "linux":
+        for fig, png in jobs:
+            _write(fig, png)
+        return
+    # the two halves about equal in drawing: by panels, largest first, each to the lighter half
+    halves: tuple[list[tuple[Figure, Path]], list[tuple[Figure, Path]]] = ([], [])
+    load = [0, 0]
+    for job in sorted(jobs, key=lambda j: -len(j[0].axes)):
+        k = int(load[1] < load[0])
+        halves[k].append(job)
+        load[k] += max(len(job[0].axes), 1)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    with warnings.catch_warnings():  # Python >= 3.12 warns on fork with threads: the child draws only
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the child: its half, then out without running the parent's exit handlers
+        status = 1
+        try:
+            for fig, png in halves[1]:
+                _write(fig, png)
+            status = 0
+        finally:
+            os._exit(status)
+    try:
+        for fig, png in halves[0]:
+            _write(fig, png)
+    finally:
+        _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:  # write them here, raising whatever failed there
+        for fig, png in halves[1]:
+            _write(fig, png)
+
+
+def _write(fig: Figure, png: Path) -> None:
+    """:func:`save`'s drawing and files (see there)."""
     with context():
         canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
         fig.set_dpi(DPI)
@@ -129,7 +212,6 @@ def save(fig: Figure, png: Path) -> Path:
                     fig.savefig(tmp, format=fmt, dpi=DPI, bbox_inches=bbox)
 
             atomic_write(png.with_suffix(f".{fmt}"), draw)
-    return png
 
 
 def _crop(rgba: np.ndarray, bbox: Bbox, height_px: float) -> np.ndarray | None:
