@@ -13,8 +13,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from uqmob.adaptive_runs import loo_history
 from uqmob.store import atomic_write
@@ -55,31 +53,32 @@ def history_table(found: dict[str, Any]) -> pd.DataFrame:
 
 def history_figure(found: dict[str, Any], path: Path) -> Path:
     """LOO error against runs for every adaptive method, each target a dashed line of its colour
-    (and its ``max_runs`` a dotted one when the budget, not the target, ended the search)."""
-    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
-    ax = fig.subplots()
-    for i, (name, history) in enumerate(found.items()):
-        color = f"C{i % 10}"
-        runs = history["runs"].values
-        loo = np.asarray(history["loo_error"].values, dtype=float)
-        ax.plot(runs, loo, "o-", color=color, label=f"{name} (extension {history.attrs['extension']})")
-        for x, y, degree in zip(runs, loo, history["degree"].values, strict=True):
-            if np.isfinite(y):
-                ax.annotate(f"p={int(degree)}", (x, y), textcoords="offset points", xytext=(3, 4),
-                            fontsize="xx-small", color=color)  # fmt: skip
-        ax.axhline(float(history.attrs["target_loo"]), color=color, linestyle="--", linewidth=1.0)
-        if not int(history.attrs["target_reached"]):  # the budget stopped it: show where it is
-            ax.axvline(float(history.attrs["max_runs"]), color=color, linestyle=":", linewidth=1.0)
-    ax.set_yscale("log")
-    ax.set_xlabel("runs")
-    ax.set_ylabel("worst leave-one-out error (last time step)")
-    ax.set_title("Adaptive designs: LOO error against runs (dashed: target; dotted: max_runs if reached)")
-    ax.title.set_fontsize("small")
-    ax.legend(fontsize="x-small")
-    ax.grid(True, which="both", alpha=0.3)
-    FigureCanvasAgg(fig)
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight"))
-    return path
+    (and its ``max_runs`` a dotted one when the budget, not the target, ended the search); PNG at
+    the report's resolution and PDF (:func:`uqmob.report.style.save`)."""
+    from uqmob.report import style
+
+    with style.context():
+        fig = style.new_figure(style.PAGE_WIDTH_IN * 0.8, 3.6)
+        ax = fig.subplots()
+        for i, (name, history) in enumerate(found.items()):
+            color = style.colour(i)
+            runs = history["runs"].values
+            loo = np.asarray(history["loo_error"].values, dtype=float)
+            ax.plot(runs, loo, "o-", color=color, label=f"{name} (extension {history.attrs['extension']})")
+            for x, y, degree in zip(runs, loo, history["degree"].values, strict=True):
+                if np.isfinite(y):
+                    ax.annotate(f"p={int(degree)}", (x, y), textcoords="offset points", xytext=(3, 4),
+                                fontsize="xx-small", color=color)  # fmt: skip
+            ax.axhline(float(history.attrs["target_loo"]), color=color, linestyle="--", linewidth=1.0)
+            if not int(history.attrs["target_reached"]):  # the budget stopped it: show where it is
+                ax.axvline(float(history.attrs["max_runs"]), color=color, linestyle=":", linewidth=1.0)
+        ax.set_yscale("log")
+        ax.set_xlabel("runs")
+        ax.set_ylabel("worst leave-one-out error (last time step)")
+        ax.set_title("Adaptive designs: LOO error against runs (dashed: target; dotted: max_runs if reached)")
+        ax.legend()
+        ax.grid(True, which="both", alpha=0.3)
+    return style.save(fig, path)
 
 
 def section_lines(
@@ -116,5 +115,7 @@ def section_lines(
         f"the next round. (CSV: `{tables_dir}/{csv.name}`)",
         "",
         f"![LOO error against runs]({figures_dir}/{png.name})",
+        "",
+        f"(PDF: `{figures_dir}/{png.with_suffix('.pdf').name}`)",
         "",
     ]
