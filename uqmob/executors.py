@@ -15,8 +15,11 @@ Examples
 from __future__ import annotations
 
 import logging
+import math
 import multiprocessing
 import os
+import threading
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -50,6 +53,16 @@ class Executor(ABC):
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         """Yield ``(index, fn(item))`` for every item, in whatever order they finish."""
 
+    def prepare(self, setup: Callable[[], Any]) -> Preparation:
+        """Start ``setup()`` once in every worker, in the background; wait on the returned handle.
+
+        The runner calls it before its own warm-up, so that the workers import and build the
+        backend (:class:`uqmob.design_runs.WorkerSetup`) while it runs, and waits before the
+        first batch. ``setup`` must be picklable; what it raises is listed by
+        :meth:`Preparation.wait`, never raised. Without workers (serial) there is nothing to do.
+        """
+        return Preparation()
+
     def close(self) -> None:  # noqa: B027 (a no-op default: the serial executor holds nothing)
         """Release workers (idempotent)."""
 
@@ -63,6 +76,18 @@ class Executor(ABC):
 
     def describe(self) -> str:
         return f"{self.kind} ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+class Preparation:
+    """What :meth:`Executor.prepare` started; :meth:`wait` until every worker has run it."""
+
+    def wait(self, timeout: float | None = None) -> list[str]:
+        """Block until every worker ran the set-up (or ``timeout`` seconds); what went wrong."""
+        return []
+
+
+def _run_setup(setup: Callable[[], Any]) -> None:
+    setup()
 
 
 class SerialExecutor(Executor):
@@ -149,20 +174,139 @@ class ProcessExecutor(Executor):
         context = multiprocessing.get_context(method)
         if method == "forkserver":
             context.set_forkserver_preload(["uqmob.runner"])
-        self._pool = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=context, initializer=one_thread_per_worker
-        )
+        self._context = context
+        #: Made on first use (processes start with the first task): :meth:`prepare` gives it an
+        #: initializer that sets every worker up before it takes a task.
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _started_pool(self, setup: bytes | None = None, ready: Any = None) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=self._context,
+                initializer=_start_worker,
+                initargs=(setup, ready),
+            )
+        return self._pool
+
+    def prepare(self, setup: Callable[[], Any]) -> Preparation:
+        """Start the workers now, each running ``setup()`` before its first task (see the base class).
+
+        Workers already started (by an earlier study on this executor) run it as a task each.
+        """
+        import cloudpickle  # comes with Dask
+
+        try:
+            payload = cloudpickle.dumps(setup)
+        except Exception:  # the batches say what cannot be pickled
+            return Preparation()
+        if self._pool is not None:
+            pool = self._pool
+            futures = [
+                pool.submit(_call_pickled, _pickled(cloudpickle, _run_setup, setup))
+                for _ in range(self.workers)
+            ]
+            return _FuturesPreparation(futures)
+        ready = self._context.Queue()
+        pool = self._started_pool(payload, ready)
+        spawned: list[Future[Any]] = []
+
+        def spawn() -> None:  # a task per worker starts them all (the first waits for the forkserver)
+            spawned.extend(pool.submit(_no_op) for _ in range(self.workers))
+
+        thread = threading.Thread(target=spawn, name="uqmob-start-workers", daemon=True)
+        thread.start()
+        return _WorkersReady(ready, self.workers, thread, spawned)
 
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         import cloudpickle  # comes with Dask
 
+        pool = self._started_pool()
         futures: dict[Future[Any], int] = {}
         for i, item in enumerate(items):
-            futures[self._pool.submit(_call_pickled, _pickled(cloudpickle, fn, item))] = i
+            futures[pool.submit(_call_pickled, _pickled(cloudpickle, fn, item))] = i
         yield from _as_completed(futures)
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _start_worker(setup: bytes | None, ready: Any) -> None:
+    """Initializer of a worker process: one thread per numeric library, then the set-up, if any.
+
+    The set-up's failure is put on ``ready`` as a message, never raised: an initializer that
+    raises breaks the whole pool, and the batches report a real fault better.
+    """
+    one_thread_per_worker()
+    if setup is None:
+        return
+    problem = ""
+    try:
+        import pickle
+
+        pickle.loads(setup)()
+    except Exception as exc:
+        problem = f"a worker's set-up failed: {type(exc).__name__}: {exc}"
+    finally:
+        ready.put(problem)
+
+
+def _no_op() -> None:
+    """A task that only makes the pool start a worker."""
+
+
+class _WorkersReady(Preparation):
+    """Waits for every worker's initializer to report on ``ready``."""
+
+    def __init__(
+        self, ready: Any, workers: int, thread: threading.Thread, spawned: list[Future[Any]]
+    ) -> None:
+        self.ready, self.workers, self.thread, self.spawned = ready, workers, thread, spawned
+
+    def wait(self, timeout: float | None = None) -> list[str]:
+        import queue
+
+        deadline = math.inf if timeout is None else time.monotonic() + timeout
+        self.thread.join(None if timeout is None else timeout)
+        problems: list[str] = []
+        reported = 0
+        while reported < self.workers:
+            try:
+                message = self.ready.get(timeout=max(0.0, min(0.5, deadline - time.monotonic())))
+            except queue.Empty:
+                broken = [f for f in self.spawned if f.done() and f.exception() is not None]
+                if broken:  # the pool broke (a worker died): the batches will say so
+                    problems.append(f"the worker processes failed to start: {broken[0].exception()}")
+                    break
+                if time.monotonic() >= deadline:
+                    problems.append(
+                        f"{self.workers - reported} of {self.workers} workers not ready after {timeout:g} s"
+                    )
+                    break
+                continue
+            reported += 1
+            if message:
+                problems.append(str(message))
+        return problems
+
+
+class _FuturesPreparation(Preparation):
+    """Waits for set-up tasks (workers started before, or Dask's)."""
+
+    def __init__(self, futures: list[Any]) -> None:
+        self.futures = futures
+
+    def wait(self, timeout: float | None = None) -> list[str]:
+        from concurrent.futures import wait as wait_all
+
+        done, pending = wait_all(self.futures, timeout=timeout)
+        problems = [
+            f"a worker's set-up failed: {type(e).__name__}: {e}" for f in done if (e := f.exception())
+        ]
+        if pending:
+            problems.append(f"{len(pending)} of {len(self.futures)} workers not ready after {timeout:g} s")
+        return problems
 
 
 def _pickled(cloudpickle: Any, fn: Callable[[Any], Any], item: Any) -> bytes:
@@ -267,6 +411,19 @@ class DaskExecutor(Executor):
                 "start some with `dask worker ADDRESS`"
             ) from exc
 
+    def prepare(self, setup: Callable[[], Any]) -> Preparation:
+        """Run ``setup()`` on every worker connected now, one task pinned to each (see the base class)."""
+        try:
+            addresses = list(self._client.scheduler_info().get("workers", {}))
+        except Exception:  # pragma: no cover - the scheduler went away: the batches will say so
+            return Preparation()
+        run = _OneNumbaThread(_run_setup) if self._cluster is not None else _run_setup
+        futures = [
+            self._client.submit(run, setup, workers=[address], allow_other_workers=False, pure=False)
+            for address in addresses
+        ]
+        return _DaskPreparation(futures)
+
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
         from distributed import as_completed
 
@@ -294,6 +451,29 @@ class DaskExecutor(Executor):
     def describe(self) -> str:
         where = self.scheduler or "local cluster"
         return f"dask ({where}, {self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+class _DaskPreparation(Preparation):
+    """Waits for the set-up tasks pinned to each Dask worker."""
+
+    def __init__(self, futures: list[Any]) -> None:
+        self.futures = futures
+
+    def wait(self, timeout: float | None = None) -> list[str]:
+        from distributed import wait as wait_all
+
+        problems = []
+        try:
+            wait_all(self.futures, timeout=timeout)
+        except TimeoutError:
+            waiting = sum(1 for f in self.futures if not f.done())
+            problems.append(f"{waiting} of {len(self.futures)} Dask workers not ready after {timeout:g} s")
+        for future in self.futures:
+            if future.status == "error":
+                exc = future.exception()
+                problems.append(f"a Dask worker's set-up failed: {type(exc).__name__}: {exc}")
+        self.futures = []  # the scheduler may forget them
+        return problems
 
 
 def make_executor(kind: str = "serial", workers: int | None = None, scheduler: str | None = None) -> Executor:
