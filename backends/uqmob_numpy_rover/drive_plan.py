@@ -473,8 +473,12 @@ class Polyline:
         low = (progress[:, None] - self.starts) / self.lengths
         high = (progress[:, None] + window - self.starts) / self.lengths
         valid = (low <= 1.0) & (high >= 0.0)
-        valid[:, -1] = True  # the path's end is always a candidate (progress may round past it)
         u = np.clip(u, np.maximum(low, 0.0), np.minimum(high, 1.0))
+        # the path's end is always a candidate (progress may round past it): the end point itself
+        # where the last segment lies outside the window (clipped into the window, u would name a
+        # point on the segment's backward extension, not on the path)
+        u[:, -1] = np.where(valid[:, -1], u[:, -1], 1.0)
+        valid[:, -1] = True
         offset = rel - u[..., None] * self.delta
         distance = np.where(valid, np.hypot(offset[..., 0], offset[..., 1]), np.inf)
         j = np.argmin(distance, axis=1)
@@ -682,11 +686,14 @@ class WaypointFollower(DriveCommands):
         return self._track(path_xy)[1]
 
     def time_to_goal(self, path_xy: Array, times: Array) -> Array:
-        """When each sample first came within ``goal_tolerance_m`` of the last waypoint [s] (NaN: never).
+        """When each sample first came within ``goal_tolerance_m`` of the last waypoint [s].
 
-        Counted only once the sample's progress has reached the last segment (a closed path does
-        not arrive at its start). Between two recorded times the rover is taken to move in a
-        straight line, and the crossing of the tolerance circle is interpolated on it.
+        A sample that never did gets the last time, the deadline (a censored time: a run that
+        misses the goal is not a failed run, and a NaN would count it as one; whether the goal was
+        reached is the goal hazard's question). Counted only once the sample's progress has reached
+        the last segment (a closed path does not arrive at its start). Between two recorded times
+        the rover is taken to move in a straight line, and the crossing of the tolerance circle is
+        interpolated on it.
         """
         path_xy = np.asarray(path_xy, dtype=np.float64)
         times = np.asarray(times, dtype=np.float64)
@@ -696,7 +703,7 @@ class WaypointFollower(DriveCommands):
         inside = (np.hypot(rel[..., 0], rel[..., 1]) <= tolerance) & (
             progress >= self.path.last_segment_start
         )
-        result = np.full(len(path_xy), np.nan)
+        result = np.full(len(path_xy), times[-1] if times.size else np.nan)
         for k in np.flatnonzero(inside.any(axis=1)):
             i = int(np.argmax(inside[k]))
             if i == 0:

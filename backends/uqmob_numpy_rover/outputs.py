@@ -65,7 +65,7 @@ WAYPOINT_OUTPUTS: dict[str, OutputSpec] = {
         "m", "signed distance of the centre of mass to the waypoint path, left positive"
     ),
     "time_to_goal": OutputSpec(
-        "s", "when the rover came within the goal tolerance of the last waypoint (NaN: never)"
+        "s", "when the rover came within the goal tolerance of the last waypoint (the deadline: not by then)"
     ),
 }
 

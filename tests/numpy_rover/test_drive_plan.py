@@ -351,8 +351,15 @@ def test_cross_track_error_is_signed_left_positive_and_follows_a_closed_path_in_
     # along the first leg 3 cm left, then the right of the second leg, then near the start at the end
     path = np.array([[[0.5, 0.03], [1.02, 0.5], [0.5, 1.1], [-0.04, 0.5], [0.01, 0.02]]])
     assert follower.cross_track_error(path)[0].tolist() == pytest.approx([0.03, -0.02, -0.1, -0.04, 0.01])
-    # a closed path does not arrive where it starts: 1 cm from the start (and goal) at t = 0 is not there yet
-    assert np.isnan(follower.time_to_goal(np.array([[[0.01, 0.0]]]), np.array([0.0]))).all()
+    # a closed path does not arrive where it starts: 1 cm from the start (and goal) is not there yet,
+    # so its time to goal is the deadline (censored), not the first time
+    near_start = np.array([[[0.01, 0.0], [0.012, 0.0]]])
+    assert follower.time_to_goal(near_start, np.array([0.0, 7.5])).tolist() == [7.5]
+    # a waypoint path whose last segment lies beyond the search window: positions near the first
+    # segment are located on it, not on the last segment's backward extension
+    bent = Polyline(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 0.2], [3.0, 0.2]]))
+    progress, signed = bent.locate(np.array([[0.3, 0.19]]), np.zeros(1), 1.0)
+    assert progress.tolist() == pytest.approx([0.3]) and signed.tolist() == pytest.approx([0.19])
     # an outside corner: the distance to the vertex, on the outside's side
     line = Polyline(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]))
     progress, signed = line.locate(np.array([[1.03, -0.04]]), np.array([0.9]), 1.0)
