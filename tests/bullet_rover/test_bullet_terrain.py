@@ -281,3 +281,43 @@ def test_the_gui_option_is_checked_and_says_when_there_is_no_display(monkeypatch
     # Without a display pybullet would end the process: the backend refuses first, in words.
     with pytest.raises(UserInputError, match=r"gui = true: no display .*DISPLAY is not set.*run without it"):
         BulletRover(gui=True).simulate(ONE, {"duration_s": 0.1, "output_interval_s": 0.1, "dt_s": 0.01})
+
+
+def test_crossing_into_another_soil_class_drives_like_numpy_rover(tmp_path: Path) -> None:
+    """Flat map, lunar simulant up to x = 0.25 m and Toyoura sand beyond (nearest cell of a 0.1 m
+    class grid): at 1 rad/s the front wheels cross after about 2 s, the rear ones never. Both
+    backends at 2 ms steps, 3 s. (A start with wheels on both soils starts every wheel at their mean
+    static sinkage, and the backends then part in the settling: kept clear of here.)"""
+    x, y = np.linspace(-1.0, 2.0, 31), np.linspace(-1.0, 1.0, 21)
+    classes = np.where(x[:, None] < 0.3, 1, 2) + 0 * y[None, :]
+    soil_map = xr.Dataset(
+        {"soil_class": (("x", "y"), classes.astype(np.int8))},
+        coords={"x": ("x", x, {"units": "m"}), "y": ("y", y, {"units": "m"})},
+    )
+    soil_map.to_netcdf(tmp_path / "split.nc")
+    scenario = {
+        "duration_s": 3.0, "dt_s": 0.002, "output_interval_s": 0.5, "wheel_speed_rad_s": 1.0,
+        "terrain": heightmap("flat.nc"), "start": {"x": 0.0, "y": 0.0, "heading_deg": 0.0},
+        "soil_map": {"file": str(tmp_path / "split.nc"), "classes": {1: "lunar-simulant", 2: "toyoura-sand"}},
+    }  # fmt: skip
+    bullet = BulletRover().simulate(ONE, scenario)
+    numpy_rover = NumpyRover().simulate(ONE, scenario)
+    uniform = BulletRover().simulate(ONE, {**scenario, "soil_map": None})
+    assert bullet["status"].values[0] == numpy_rover["status"].values[0] == "ok"
+    for name, tolerance in {"x": 5e-4, "y": 5e-4, "z": 5e-4}.items():
+        assert float(abs(bullet[name] - numpy_rover[name]).max()) < tolerance, name
+    # The slip and sinkage at the short-step tolerances away from the crossing (at 2.5 s the front
+    # wheels are in its transient, which a step sooner or later shifts: 0.004 of slip there).
+    steady = [0.0, 0.5, 1.0, 1.5, 2.0, 3.0]
+    # (sinkage: 10 um, 0.13 % of the 8 mm the front wheels sink into the sand; measured 3 um)
+    for name, tolerance in {"slip_ratio": 1e-3, "sinkage": 1e-5}.items():
+        gap = abs(bullet[name] - numpy_rover[name])
+        assert float(gap.sel(time=steady).max()) < tolerance, name
+        assert float(gap.max()) < 10 * tolerance, name
+    # Into the weaker soil, the slip rises (0.32 to 0.44).
+    assert float(bullet["slip_ratio"][0, -1].mean()) > float(bullet["slip_ratio"][0, 2].mean()) + 0.05
+    front, rear = ["front_left", "front_right"], ["rear_left", "rear_right"]
+    end = bullet.isel(time=-1)
+    crossed = abs(end["sinkage"] - uniform.isel(time=-1)["sinkage"])
+    assert float(crossed.sel(wheel=front).min()) > 1e-3  # the front wheels sink into the sand
+    assert float(crossed.sel(wheel=rear).max()) < float(crossed.sel(wheel=front).min()) / 10
