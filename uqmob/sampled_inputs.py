@@ -20,13 +20,15 @@ How each method uses the draws
 ------------------------------
 ``monte-carlo``
     Whole rows of the file, so the draws' joint dependence is kept exactly and nothing is
-    fitted: the rows are taken in a random permutation (without replacement; when more runs
-    than rows are asked the permutation is cycled, each row used ``floor`` or ``ceil`` of
-    ``n / rows`` times, and the runner simulates a repeated point once).
+    fitted: the rows are taken in a random permutation, without replacement, so a Monte Carlo
+    may ask at most as many runs as there are rows (``uqmob validate`` refuses more: repeated
+    rows would make its standard errors, which assume independent draws, too small).
 every other design (PCE of any fit and design, LHS, Sobol, kriging, sampling Sobol)
     A fitted model of the draws in the independent standard space: each input's marginal is a
-    Gaussian kernel density of its draws, with Scott's bandwidth ``h = s n^(-1/5)`` (the default of
-    :class:`scipy.stats.gaussian_kde` in one dimension) and Jones' variance correction (the
+    Gaussian kernel density of its draws, with Silverman's robust bandwidth
+    ``h = 0.9 min(s, IQR / 1.349) n^(-1/5)`` (Silverman 1986, eq. 3.31: the plain ``s n^(-1/5)`` of
+    :class:`scipy.stats.gaussian_kde` oversmooths skewed draws, a lognormal's into negative values)
+    and Jones' variance correction (the
     centres shrunk towards the mean so that the density's mean and variance are the draws' own;
     Jones, 1991, Comput. Stat. Data Anal. 11:3-15); the inputs are tied by a Gaussian copula
     whose matrix is the correlation of the draws' normal scores ``u = Phi^-1(F_kde(x))``. The
@@ -101,12 +103,14 @@ class KernelDensityMap:
         n = x.size
         mean, var = float(x.mean()), float(x.var(ddof=1))
         biased = float(x.var())
-        factor = n ** (-1.0 / 5.0)  # Scott's rule in one dimension
-        # shrink the centres by a and use the bandwidth a s n^(-1/5): the mixture's variance is
-        # a^2 (biased + var factor^2), set equal to the draws' own (unbiased) variance
-        a = math.sqrt(var / (biased + var * factor**2))
+        q25, q75 = np.quantile(x, [0.25, 0.75])
+        scale = min(math.sqrt(var), float(q75 - q25) / 1.349) or math.sqrt(var)
+        h = 0.9 * scale * n ** (-1.0 / 5.0)  # Silverman's robust rule of thumb
+        # shrink the centres by a and use the bandwidth a h: the mixture's variance is
+        # a^2 (biased + h^2), set equal to the draws' own (unbiased) variance
+        a = math.sqrt(var / (biased + h**2))
         self.centres = mean + a * (x - mean)
-        self.bandwidth = a * math.sqrt(var) * factor
+        self.bandwidth = a * h
         self.mean, self.std, self.n_draws = mean, math.sqrt(var), n
         low = float(self.centres.min()) - GRID_MARGIN * self.bandwidth
         high = float(self.centres.max()) + GRID_MARGIN * self.bandwidth

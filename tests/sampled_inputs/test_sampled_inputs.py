@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -98,7 +99,7 @@ seed = 3
 [[methods]]
 name = "mc"
 kind = "monte-carlo"
-samples = 2000
+samples = {mc}
 
 [[methods]]
 name = "pce"
@@ -110,9 +111,25 @@ sobol_bootstrap = 0
 """
 
 
+def _rows(folder: Path, samples: str) -> int | None:
+    """The number of draws in the file the table names (None: no such file)."""
+    match = re.search(r'file = "([^"]+)"', samples)
+    path = folder / match.group(1) if match else None
+    if path is None or not path.is_file():
+        return None
+    if path.suffix == ".csv":
+        return len(path.read_text().splitlines()) - 1
+    with xr.open_dataset(path) as ds:
+        return int(ds.sizes["sample"])
+
+
 def _study(folder: Path, samples: str, parameters: str = "") -> Path:
+    """The study on the draws ``samples`` names; its Monte Carlo asks 2000 runs, or every row of a
+    smaller file (it may not ask more: it runs the rows without replacement)."""
     path = folder / "study.toml"
-    path.write_text(STUDY.format(samples=samples, parameters=parameters))
+    rows = _rows(folder, samples)
+    mc = 2000 if rows is None or rows < 50 else min(2000, rows)
+    path.write_text(STUDY.format(samples=samples, parameters=parameters, mc=mc))
     return path
 
 
@@ -205,7 +222,8 @@ NO_FILE = "[parameters_from_samples].file = 'nowhere.csv': no such file"
 IN_CM = "a is drawn in 'cm' (file 'd.csv'); backend 'sampled-linear' takes a in 'm'"
 NAN_ROWS = "b is not a finite number in 2 of 60 draws (draw 3, 7,"
 NEGATIVE = "b is outside sampled-linear's valid range [0, inf] in 1 draws (draw 4, counted from 1)"
-CROWDED = "the kernel density of b's draws puts 2.3 % of its probability outside sampled-linear's valid range"
+# (how much leaks past the bound is the density's business; that it is named is the message's)
+CROWDED = "% of its probability outside sampled-linear's valid range"
 MISSPELT = "[parameters_from_samples].paramters: unknown key (did you mean 'parameters'?)"
 
 
@@ -287,7 +305,7 @@ def test_a_density_past_a_bound_only_warns_when_every_method_runs_the_rows(tmp_p
     path.write_text(text[: text.index('[[methods]]\nname = "pce"')])
     assert main(["validate", str(path)]) == 0
     captured = capsys.readouterr()
-    assert "puts 2.3 % of its probability outside" in captured.out + captured.err
+    assert re.search(r"puts \d+(\.\d+)? % of its probability outside", captured.out + captured.err)
 
 
 def test_a_column_that_is_a_function_of_another_is_refused(tmp_path: Path, capsys) -> None:
@@ -295,8 +313,9 @@ def test_a_column_that_is_a_function_of_another_is_refused(tmp_path: Path, capsy
     d["b"] = 2 * d["a"] + 5  # the normal scores of a and b coincide: a singular copula
     _write_csv(tmp_path / "d.csv", d)
     lines = _validate(_study(tmp_path, 'file = "d.csv"\nparameters = ["a", "b"]'), capsys)
-    singular = "the draws' normal scores: every correlation must be strictly between -1 and 1"
-    assert [line for line in lines if singular in line], lines
+    # a correlation of 1 up to round-off: refused as |rho| >= 1 or as a matrix not positive definite
+    singular = "(is one column a function of the others?)"
+    assert [line for line in lines if singular in line and "the draws' normal scores" in line], lines
 
 
 def test_the_posterior_file_of_uqmob_calibrate_is_read_as_it_is_written(tmp_path: Path) -> None:
@@ -328,3 +347,13 @@ def test_a_sparse_pce_works_through_the_copula_too(draws_dir: Path, fit: str) ->
     drawn = C[0] * d["a"] + C[1] * d["b"]
     assert float(result.mean()["y"]) == pytest.approx(float(drawn.mean()), rel=2e-3)
     assert float(result.var()["y"]) == pytest.approx(float(drawn.var(ddof=1)), rel=0.03)
+
+
+def test_a_monte_carlo_may_not_ask_more_runs_than_there_are_rows(tmp_path: Path, capsys) -> None:
+    _write_csv(tmp_path / "d.csv", _draws(60))
+    path = _study(tmp_path, 'file = "d.csv"\nparameters = ["a", "b"]')
+    path.write_text(path.read_text().replace("samples = 60\n", "samples = 100\n", 1))
+    lines = _validate(path, capsys)
+    assert [
+        line for line in lines if "methods[0] (name 'mc').samples = 100" in line and "at most 60" in line
+    ], lines

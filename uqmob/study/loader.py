@@ -14,7 +14,7 @@ import hashlib
 import math
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -268,6 +268,7 @@ def parse_study(
             from uqmob.sampled_inputs import copula_problems
 
             problems.extend(copula_problems(samples, source))
+            problems.extend(_rows_enough(samples, sections.methods, source))
         if samples is not None and check_backend and declared:
             from uqmob.sampled_inputs import range_problems
 
@@ -379,6 +380,25 @@ def _samples(
                     f"{source}: [parameters_from_samples].parameters: {n!r} is also in [parameters]"
                 )
     return samples
+
+
+def _rows_enough(samples: Any, methods: Sequence[tuple[int, Any]], source: str) -> list[str]:
+    """A Monte Carlo over inputs given as draws may ask at most as many runs as there are rows.
+
+    It runs the rows themselves, without replacement: more runs would repeat rows, and its
+    standard errors, which assume independent draws, would come out too small.
+    """
+    rows = samples.n_draws
+    problems = []
+    for i, method in methods:
+        asked = method.settings().get("samples")
+        if method.kind == "monte-carlo" and isinstance(asked, int) and asked > rows:
+            problems.append(
+                f"{source}: methods[{i}] (name {method.name!r}).samples = {asked}: a Monte Carlo over "
+                f"[parameters_from_samples] runs the file's rows without replacement: at most {rows} "
+                "(its standard errors assume independent draws); give more draws or fewer samples"
+            )
+    return problems
 
 
 def _stored_fields(
