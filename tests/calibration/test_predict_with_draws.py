@@ -100,3 +100,20 @@ def test_a_next_study_that_already_draws_inputs_is_refused(tmp_path):
 
     with pytest.raises(UserInputError, match="already draws inputs"):
         posterior_study_dict(Next(), result)
+
+
+def test_correlation_pairs_of_calibrated_inputs_give_way_to_the_draws(tmp_path):
+    result = _skewed_posterior(tmp_path)
+    text = NEXT + '\n[correlation]\npairs = [{pair = ["x1", "x2"], rho = 0.3}]\n'
+
+    class Next:
+        source = "next.toml"
+
+    Next.text = text
+    data = posterior_study_dict(Next(), result)
+    assert "correlation" not in data  # the draws' own dependence replaces the prior's
+    Next.text = NEXT + '\n[correlation]\npairs = [{pair = ["x1", "x3"], rho = 0.3}]\n'
+    with pytest.raises(
+        UserInputError, match="ties calibrated 'x1' to an input the calibration did not touch"
+    ):
+        posterior_study_dict(Next(), result)

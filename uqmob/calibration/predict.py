@@ -42,6 +42,7 @@ def posterior_study_dict(next_study: Any, result: CalibrationResult) -> dict[str
             del parameters[name]
         data["parameters"] = parameters
         data["parameters_from_samples"] = {"file": str(draws.resolve()), "parameters": calibrated}
+        _without_calibrated_pairs(data, calibrated, str(next_study.source))
         _rename(data)
         return data
     for name in calibrated:
@@ -66,6 +67,39 @@ def posterior_study_dict(next_study: Any, result: CalibrationResult) -> dict[str
         data["correlation"] = {"pairs": pairs}
     _rename(data)
     return data
+
+
+def _without_calibrated_pairs(data: dict[str, Any], calibrated: list[str], source: str) -> None:
+    """The next study's ``[correlation]`` without the pairs of calibrated inputs (the posterior draws
+    carry their dependence); a pair tying a calibrated input to another cannot be kept: refused."""
+    table = data.get("correlation")
+    if not isinstance(table, dict) or not isinstance(table.get("pairs"), list):
+        if table is not None and any(name in str(table) for name in calibrated):
+            from uqmob.errors import UserInputError
+
+            raise UserInputError(
+                f"{source}: [correlation]: correlates calibrated inputs; a prediction with the posterior "
+                "draws them from posterior.nc with their own dependence: give [correlation] as pairs of "
+                "the other inputs, or remove it"
+            )
+        return
+    kept = []
+    for pair in table["pairs"]:
+        names = pair.get("pair", []) if isinstance(pair, dict) else []
+        touched = [n for n in names if n in calibrated]
+        if touched and len(touched) < len(names):
+            from uqmob.errors import UserInputError
+
+            raise UserInputError(
+                f"{source}: [correlation].pairs: {names!r} ties calibrated {touched[0]!r} to an input the "
+                "calibration did not touch; the posterior draws cannot carry that dependence: remove the pair"
+            )
+        if not touched:
+            kept.append(pair)
+    if kept:
+        data["correlation"] = {**table, "pairs": kept}
+    else:
+        del data["correlation"]
 
 
 def _rename(data: dict[str, Any]) -> None:
