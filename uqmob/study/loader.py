@@ -382,6 +382,50 @@ def _samples(
     return samples
 
 
+def field_bounds_problems(
+    source: str, backend: str, name: str, table: Mapping[str, Any], info: Any
+) -> list[str]:
+    """A random field's values at any point follow its declared normal (or lognormal): the same
+    limit on the probability outside the parameter's valid range as for a scalar parameter.
+
+    Examples
+    --------
+    >>> from uqmob.backend import ParameterInfo
+    >>> info = ParameterInfo("friction_angle", "deg", 35.0, "phi", lower=0.0, upper=90.0)
+    >>> table = {"field": {"mean": 30.0, "std": 40.0, "correlation_length_m": 5.0}}
+    >>> print(field_bounds_problems("s.toml", "numpy-rover", "friction_angle", table, info)[0])
+    ... # doctest: +NORMALIZE_WHITESPACE
+    s.toml: [parameters.friction_angle].field: a normal field of mean 30 and std 40 puts 22.7 % of
+    its values below 0 and 6.68 % above 90, outside the valid range [0, 90] of numpy-rover's
+    friction_angle (at most 0.1 % allowed: runs over those points would fail or be wrong); a
+    smaller std, or distribution = "lognormal" for a positive field
+    """
+    from uqmob.fields.random_field import parse_field
+    from uqmob.parameters import UncertainParameter
+    from uqmob.study.bounds import MAX_MASS_OUTSIDE, mass_outside
+
+    if not getattr(info, "bounded", False):
+        return []
+    try:
+        spec = parse_field(name, table["field"])
+    except (UserInputError, TypeError, KeyError):  # its own problems are reported elsewhere
+        return []
+    marginal = UncertainParameter(name, spec.distribution, {"mean": spec.mean, "std": spec.std})
+    below, above = mass_outside(marginal, info)
+    if below + above <= MAX_MASS_OUTSIDE:
+        return []
+    parts = [f"{100 * below:.3g} % of its values below {info.lower:g}"] if below > 0 else []
+    parts += [f"{100 * above:.3g} % above {info.upper:g}"] if above > 0 else []
+    low = "-inf" if info.lower is None else f"{info.lower:g}"
+    high = "inf" if info.upper is None else f"{info.upper:g}"
+    return [
+        f"{source}: [parameters.{toml_key(name)}].field: a {spec.distribution} field of mean {spec.mean:g} "
+        f"and std {spec.std:g} puts {' and '.join(parts)}, outside the valid range [{low}, {high}] of "
+        f"{backend}'s {name} (at most {100 * MAX_MASS_OUTSIDE:g} % allowed: runs over those points would "
+        'fail or be wrong); a smaller std, or distribution = "lognormal" for a positive field'
+    ]
+
+
 def _rows_enough(samples: Any, methods: Sequence[tuple[int, Any]], source: str) -> list[str]:
     """A Monte Carlo over inputs given as draws may ask at most as many runs as there are rows.
 
@@ -628,6 +672,8 @@ def _check_backend(
             problems.extend(errors)
             if warnings is not None:
                 warnings.extend(small)
+        elif pname in declared and fields is not None:
+            problems.extend(field_bounds_problems(source, name, pname, fields.tables[pname], declared[pname]))
     if declared_out is not None:
         declared_out.update(declared)
     if fields is not None and fields.tables:
