@@ -357,3 +357,23 @@ def test_a_monte_carlo_may_not_ask_more_runs_than_there_are_rows(tmp_path: Path,
     assert [
         line for line in lines if "methods[0] (name 'mc').samples = 100" in line and "at most 60" in line
     ], lines
+
+
+def test_the_kernel_density_follows_a_skewed_distribution_shape_not_only_its_moments() -> None:
+    """Quantiles of a lognormal's kernel density against the lognormal's own (scipy), not the draws'
+    mean and variance alone, which the variance correction matches by construction."""
+    from scipy import stats
+
+    from uqmob.sampled_inputs import KernelDensityMap
+
+    truth = stats.lognorm(s=0.6, scale=1.0)
+    kde = KernelDensityMap(truth.rvs(size=4000, random_state=np.random.default_rng(5)))
+    scores = np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+    expected = truth.ppf(stats.norm.cdf(scores))
+    # the body within 5 % (the median 3.4 % high: a Gaussian kernel smears the skew); the low tail,
+    # where the kernels leak toward zero, within 12 % (measured 10.5 % at -2 sigma; the sampling error
+    # of that quantile of 4000 draws is about 3 %): what docs/uq.md states
+    got = kde.to_value(scores)
+    np.testing.assert_allclose(got[1:], expected[1:], rtol=0.05)
+    np.testing.assert_allclose(got[0], expected[0], rtol=0.12)
+    assert float(kde.cdf(np.array([0.0]))[0]) < 0.01  # little mass below zero
