@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib as mpl
+import matplotlib.colors
 import matplotlib.image
 import numpy as np
 from cycler import cycler
@@ -202,7 +203,8 @@ def _write(fig: Figure, png: Path) -> None:
         canvas.draw()  # the layout engine runs here, once
         bbox = fig.get_tightbbox(canvas.get_renderer()).padded(PAD_IN)
         fig.set_layout_engine(None)  # laid out: the PDF reuses it
-        pixels = _crop(np.asarray(canvas.buffer_rgba()), bbox, fig.bbox.height)
+        background = np.asarray(mpl.colors.to_rgba(fig.get_facecolor(), 1.0)) * 255
+        pixels = _crop(np.asarray(canvas.buffer_rgba()), bbox, fig.bbox.height, background.round())
         for fmt in FORMATS:
 
             def draw(tmp: Path, fmt: str = fmt) -> None:
@@ -214,16 +216,24 @@ def _write(fig: Figure, png: Path) -> None:
             atomic_write(png.with_suffix(f".{fmt}"), draw)
 
 
-def _crop(rgba: np.ndarray, bbox: Bbox, height_px: float) -> np.ndarray | None:
+def _crop(rgba: np.ndarray, bbox: Bbox, height_px: float, background: np.ndarray) -> np.ndarray | None:
     """The pixels of ``rgba`` (a canvas of ``height_px`` rows at :data:`DPI`) inside ``bbox``
-    (inches, from the bottom left), sized as ``savefig(bbox_inches=bbox)`` sizes its image;
-    ``None`` when the box reaches beyond the canvas."""
+    (inches, from the bottom left), sized as ``savefig(bbox_inches=bbox)`` sizes its image; where
+    only the blank margin (:data:`PAD_IN`) reaches beyond the canvas, that part is ``background``
+    (RGBA bytes); ``None`` when content does."""
     x0, y0 = bbox.x0 * DPI, bbox.y0 * DPI
     width, height = int(bbox.width * DPI), int(bbox.height * DPI)
-    left, bottom = round(x0), round(height_px - y0)  # rows count from the top
-    if left < 0 or bottom > rgba.shape[0] or bottom - height < 0 or left + width > rgba.shape[1]:
+    left, top = round(x0), round(height_px - y0) - height  # rows count from the top
+    rows, cols = rgba.shape[:2]
+    margin = int(PAD_IN * DPI)
+    if min(left, top, cols - (left + width), rows - (top + height)) < -margin:
         return None
-    return rgba[bottom - height : bottom, left : left + width].copy()  # the canvas is drawn on again
+    out = np.empty((height, width, 4), dtype=rgba.dtype)
+    out[...] = background
+    r0, c0 = max(top, 0), max(left, 0)
+    r1, c1 = min(top + height, rows), min(left + width, cols)
+    out[r0 - top : r1 - top, c0 - left : c1 - left] = rgba[r0:r1, c0:c1]
+    return out  # a copy: the canvas is drawn on again for the PDF
 
 
 def pages(n_items: int, per_page: int = PANELS_PER_PAGE) -> list[range]:
