@@ -66,3 +66,28 @@ def test_a_map_without_soil_classes_or_fields_has_one_panel():
     only = layers()[["elevation"]]
     (fig,) = map_figures(only, paths())
     assert len(fig.axes) == 1
+
+
+def test_a_rover_study_on_a_map_stores_its_layers_and_they_draw(tmp_path):
+    """numpy-rover's crater study: the heightmap and soil map as layers on one grid, then the figure."""
+    from pathlib import Path
+
+    import uqmob
+    from uqmob.registry import load_backend
+    from uqmob.study_map import write_map_layers
+
+    root = Path(__file__).resolve().parents[2]
+    study = uqmob.load_study(root / "studies" / "crater-wall-traverse.toml")
+    backend = load_backend(study.backend, dict(study.backend_options))
+    path = write_map_layers(backend, study.scenario, tmp_path)
+    assert path == tmp_path / MAP_FILE
+    stored = read_layers(tmp_path)
+    assert stored is not None and {"elevation", "soil_class"} <= set(stored.data_vars)
+    source = xr.open_dataset(root / "studies" / "data" / "terrain" / "crater.nc")
+    # the crater's lowest point is its floor, as in the file the study names
+    assert float(stored["elevation"].min()) == float(source["elevation"].min())
+    assert set(np.unique(stored["soil_class"].values)) == {1, 2}
+    (fig,) = map_figures(stored, paths())
+    assert len(fig.axes) == 1 and fig.axes[0].get_legend() is not None
+    # a plane has no map: nothing is written
+    assert write_map_layers(backend, {"slope_deg": 10.0}, tmp_path / "plane") is None
