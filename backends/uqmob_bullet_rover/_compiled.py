@@ -323,3 +323,56 @@ def hold_locked_wheels(forces, local, stopped, previous, held, dt_over_mass):  #
             forces[k, 0], forces[k, 1] = fx, fy
         previous[k, 0], previous[k, 1] = fx, fy
         held[k] = True
+
+
+@numba.njit(cache=True)
+def keys_ground(padded, x0, y0, hx, hy, nx, ny, bounds, centres, previous, has_previous, radius):  # type: ignore[no-untyped-def]
+    """:meth:`uqmob_bullet_rover.ground.Ground.at` on a Keys-interpolated heightmap, in one call.
+
+    The contact points ``c - r n_prev`` (straight down without ``has_previous``), the heights and
+    normals there (:func:`keys_height_normal`), the tangent planes' offsets ``n . g``, the
+    normalised mean normal and whether every contact point lies within ``bounds`` ``(x0, x1, y0,
+    y1)``: normals (k, 3), offsets (k,), foot_x (k,), foot_y (k,), tilt (3,), inside.
+    """
+    n = centres.shape[0]
+    fx = np.empty(n)
+    fy = np.empty(n)
+    for k in range(n):
+        if has_previous:
+            fx[k] = centres[k, 0] - radius * previous[k, 0]
+            fy[k] = centres[k, 1] - radius * previous[k, 1]
+        else:
+            fx[k] = centres[k, 0]
+            fy[k] = centres[k, 1]
+    heights, normals = keys_height_normal(padded, x0, y0, hx, hy, nx, ny, fx, fy)
+    offsets = np.empty(n)
+    tilt = np.zeros(3)
+    inside = True
+    for k in range(n):
+        offsets[k] = normals[k, 0] * fx[k] + normals[k, 1] * fy[k] + normals[k, 2] * heights[k]
+        for i in range(3):
+            tilt[i] += normals[k, i]
+        if not (bounds[0] <= fx[k] <= bounds[1] and bounds[2] <= fy[k] <= bounds[3]):
+            inside = False
+    norm = math.sqrt(tilt[0] ** 2 + tilt[1] ** 2 + tilt[2] ** 2)
+    for i in range(3):
+        tilt[i] /= norm
+    return normals, offsets, fx, fy, tilt, inside
+
+
+@numba.njit(cache=True)
+def nearest_rows(rows, x0, hx, nx, y0, hy, ny, px, py, out):  # type: ignore[no-untyped-def]
+    """``rows[i, j]`` of the grid node nearest each point (clamped), into ``out`` (k,); True if any changed.
+
+    ``uqmob_terrain.SoilClassMap.rows_at``'s nearest-cell lookup (``rint`` of the position in
+    cells, clamped to the grid) for a few points, compared with what ``out`` held.
+    """
+    changed = False
+    for k in range(px.shape[0]):
+        i = int(min(max(np.rint((px[k] - x0) / hx), 0.0), nx - 1.0))
+        j = int(min(max(np.rint((py[k] - y0) / hy), 0.0), ny - 1.0))
+        row = rows[i, j]
+        if row != out[k]:
+            out[k] = row
+            changed = True
+    return changed

@@ -11,6 +11,8 @@ cheap:
 - a :class:`~uqmob_terrain.HeightmapTerrain` with cubic convolution (the default interpolation) is
   evaluated by the compiled :func:`~uqmob_bullet_rover._compiled.keys_height_normal` on the same
   padded grid (tested against ``height_and_normal`` at round-off), and ``inside`` is its bounds;
+  the whole step's ground (:meth:`Ground.at`) is one compiled call,
+  :func:`~uqmob_bullet_rover._compiled.keys_ground`;
 - any other terrain (the ``spline`` interpolation, a third party's ``Terrain``) is asked through
   its methods.
 """
@@ -23,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uqmob.fields.cubic_convolution import keys_pad
-from uqmob_bullet_rover._compiled import keys_height_normal
+from uqmob_bullet_rover._compiled import keys_ground, keys_height_normal
 from uqmob_terrain.heightmap import HeightmapTerrain
 from uqmob_terrain.plane import PlaneTerrain
 from uqmob_terrain.protocol import Terrain
@@ -108,6 +110,8 @@ class Ground:
                     len(x),
                     len(y),
                 )
+        self._bounds_array = np.array(self._bounds if self._bounds is not None else (0.0, 0.0, 0.0, 0.0))
+        self._no_normals = np.zeros((4, 3))
 
     def under(self, x: Array, y: Array) -> tuple[Array, Array]:
         """Ground heights ``(k,)`` [m] and unit normals ``(k, 3)`` at the points ``(x, y)`` ``(k,)``."""
@@ -133,6 +137,13 @@ class Ground:
 
     def at(self, centres: Array, previous_normals: Array | None) -> WheelGround:
         """The ground under wheels centred at ``centres`` (4, 3), touching it along ``previous_normals``."""
+        if self._grid is not None and self._bounds is not None:  # one compiled call
+            has_previous = previous_normals is not None
+            previous = previous_normals if previous_normals is not None else self._no_normals
+            normals, offsets, fx, fy, tilt, inside = keys_ground(
+                *self._grid, self._bounds_array, centres, previous, has_previous, self.radius
+            )
+            return WheelGround(normals, offsets, fx, fy, bool(inside), tilt)
         foot = centres.copy()
         if previous_normals is None:
             foot[:, 2] -= self.radius

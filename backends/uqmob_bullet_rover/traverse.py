@@ -37,7 +37,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uqmob_bullet_rover._compiled import FAILURES, bilinear, failure_code, hold_locked_wheels, world_loads
+from uqmob_bullet_rover._compiled import (
+    FAILURES,
+    bilinear,
+    failure_code,
+    hold_locked_wheels,
+    nearest_rows,
+    world_loads,
+)
 from uqmob_bullet_rover.client import fresh_world, import_pybullet
 from uqmob_bullet_rover.coupling import BodyState, apply_world_loads, read_body, read_wheels, read_wheels_on
 from uqmob_bullet_rover.ground import Ground
@@ -287,8 +294,15 @@ class _SoilCache:
     ) -> None:
         self.soils = soils
         self.soil_map = soil_map
-        self.rows: npt.NDArray[np.intp] | None = None
         self.soil: Soil | None = None
+        if soil_map is not None:  # SoilClassMap.rows_at as a grid of rows, read by a compiled lookup
+            x, y = soil_map.x, soil_map.y
+            self.rows_grid = np.ascontiguousarray(np.searchsorted(soil_map.codes, soil_map.classes))
+            self.axes = (
+                float(x[0]), float((x[-1] - x[0]) / (x.size - 1)), x.size,
+                float(y[0]), float((y[-1] - y[0]) / (y.size - 1)), y.size,
+            )  # fmt: skip
+            self.rows = np.full(4, -1, dtype=self.rows_grid.dtype)
         self.fast: dict[str, tuple[Array, bool]] = {}
         for name, (field, xi) in soils.fields.items():
             if grid is not None and field.expansion.method == "separable":
@@ -302,9 +316,8 @@ class _SoilCache:
         """The soil under wheels whose contact points are at ``(x, y)`` (4,): fields (1, 4)."""
         renew = self.soil is None or self.exact_every_step
         if self.soil_map is not None:
-            rows = self.soil_map.rows_at(x, y)
-            renew = renew or self.rows is None or not np.array_equal(rows, self.rows)
-            self.rows = rows
+            x0, hx, nx, y0, hy, ny = self.axes
+            renew = nearest_rows(self.rows_grid, x0, hx, nx, y0, hy, ny, x, y, self.rows) or renew
         if renew:
             self.soil = self.soils.at(x[None], y[None])
         assert self.soil is not None

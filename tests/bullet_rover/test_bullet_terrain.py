@@ -16,6 +16,7 @@ from uqmob.errors import UserInputError
 from uqmob.fields import RandomField, parse_field
 from uqmob_bullet_rover._compiled import (
     bilinear,
+    nearest_rows,
     terrain_wheel_kinematics,
     wheel_kinematics,
 )
@@ -321,3 +322,17 @@ def test_crossing_into_another_soil_class_drives_like_numpy_rover(tmp_path: Path
     crossed = abs(end["sinkage"] - uniform.isel(time=-1)["sinkage"])
     assert float(crossed.sel(wheel=front).min()) > 1e-3  # the front wheels sink into the sand
     assert float(crossed.sel(wheel=rear).max()) < float(crossed.sel(wheel=front).min()) / 10
+
+
+def test_compiled_soil_class_lookup_is_the_maps() -> None:
+    soil_map = SoilClassMap.from_file(DATA / "crater-soil.nc", {1: "lunar-simulant", 2: "toyoura-sand"})
+    x, y = soil_map.x, soil_map.y
+    rows = np.ascontiguousarray(np.searchsorted(soil_map.codes, soil_map.classes))
+    axes = (x[0], (x[-1] - x[0]) / (x.size - 1), x.size, y[0], (y[-1] - y[0]) / (y.size - 1), y.size)
+    px, py = RNG.uniform(10.0, 20.0, 400), RNG.uniform(-9.0, -1.0, 400)  # around the weak patch
+    px[:50] = x[RNG.integers(0, x.size, 50)] + 0.25  # exactly half-way between nodes
+    out = np.full(400, -1, dtype=rows.dtype)
+    assert nearest_rows(rows, *axes, px, py, out)
+    np.testing.assert_array_equal(out, soil_map.rows_at(px, py))
+    assert 0 < out.sum() < out.size  # both classes met
+    assert not nearest_rows(rows, *axes, px, py, out)  # unchanged
