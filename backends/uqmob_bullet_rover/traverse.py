@@ -18,6 +18,15 @@ Each Bullet step:
 4. ``stepSimulation``: Bullet's semi-implicit Euler for the multibody, with the wheel joints'
    velocity motors solved as constraints.
 
+Off today's plane (a heightmap, a start pose, soil that varies) step 2 takes the ground under
+each wheel's contact point (:class:`uqmob_bullet_rover.ground.Ground`, ``numpy-rover``'s
+geometry) and the soil there (``numpy-rover``'s ``WheelSoils``, looked up again only when it can
+have changed, :class:`_SoilCache`); a wheel off the map ends the run ``off map``. A drive plan is
+asked on ``numpy-rover``'s step grid before step 1 (new speeds at once, new steering by
+rebuilding the rover). Wheels told to stand still get their horizontal forces through the
+linearly implicit step of the fade's damper (:func:`~uqmob_bullet_rover._compiled.hold_locked_wheels`),
+which the explicit step cannot carry.
+
 Time step: the scenario's ``dt_s`` split into equal sub-steps no longer than ``max_step`` (2 ms by
 default). The wheel forces enter explicitly, once per step, and act as stiff velocity dampers
 (at the paper's 16.5 mm/s rim speed, 1 mm/s of velocity moves the slip ratio by 0.06: thousands
