@@ -132,7 +132,8 @@ def build_rover(
     vehicle : Vehicle
         The rover; every field a scalar.
     steering : array_like, shape (4,)
-        Steering angle of each wheel [rad], positive to the left; held fixed (no steering joint).
+        Steering angle of each wheel [rad], positive to the left; part of the links' frames (no
+        steering joint): a drive plan's new steering rebuilds the rover with :func:`resteer`.
     position : array_like, shape (3,)
         World position of the rover's centre of mass (body and wheels) [m].
     rotation : array_like, shape (3, 3), optional
