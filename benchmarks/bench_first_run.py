@@ -12,7 +12,8 @@ that command only (the command itself is unchanged):
 - warm-up: the runner's call of the backend's ``warm_up`` (the numba compiling and numpy-rover's
   automatic time step), compiling taken out;
 - study: the method times the CLI prints (``summary.json``'s ``wall_time_s``);
-- rest: the remainder (report and figures, result files, start-up).
+- report: the runner's ``finish`` (``summary.json``, ``report.md``, its tables and figures);
+- rest: the remainder (result files, start-up).
 
 A second ``make demo`` (caches warm, a fresh output folder) gives the warm time beside it.
 
@@ -51,7 +52,9 @@ SITECUSTOMIZE = textwrap.dedent(
     import atexit, builtins, json, os, sys, time
 
     _start = time.perf_counter()
-    _t = dict.fromkeys(("import_s", "compile_s", "compile_cpu_s", "warm_up_s", "compile_in_warm_up_s"), 0.0)
+    _t = dict.fromkeys(
+        ("import_s", "compile_s", "compile_cpu_s", "warm_up_s", "compile_in_warm_up_s", "finish_s"), 0.0
+    )
     _compiles = {}
     _stack = []
     _depth = [0]
@@ -91,7 +94,21 @@ SITECUSTOMIZE = textwrap.dedent(
                 _t["warm_up_s"] += time.perf_counter() - t0
                 _t["compile_in_warm_up_s"] += _t["compile_s"] - c0
 
-        runner.warm_up_backend = warm_up_backend
+        # called where it is defined (uqmob.design_runs, re-exported by the runner) or by the runner
+        for name in ("uqmob.design_runs", "uqmob.runner"):
+            module = sys.modules.get(name)
+            if module is not None and getattr(module, "warm_up_backend", None) is inner:
+                module.warm_up_backend = warm_up_backend
+        finish = runner.finish
+
+        def timed_finish(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return finish(*args, **kwargs)
+            finally:
+                _t["finish_s"] += time.perf_counter() - t0
+
+        runner.finish = timed_finish
 
 
     def _import(*args, **kwargs):
@@ -204,7 +221,8 @@ def main(argv: list[str]) -> int:
         warm_s, warm_split = timed_demo(repo, env, scratch)
         compile_s = split["compile_s"]
         warm_up_other = split["warm_up_s"] - split["compile_in_warm_up_s"]
-        rest = first_s - split["import_s"] - compile_s - warm_up_other - split["study_s"]
+        report_s = split.get("finish_s", 0.0)
+        rest = first_s - split["import_s"] - compile_s - warm_up_other - split["study_s"] - report_s
         if install_s is not None:
             rows.append(row("fresh clone: make install (no pip cache)", install_s, "s"))
         first_target, compile_target = f"< {FIRST_RUN_TARGET_S:g} s", f"< {COMPILE_TARGET_S:g} s"
@@ -222,11 +240,13 @@ def main(argv: list[str]) -> int:
             row("  numba compiling, CPU time (~ its wall time when idle)", split["compile_cpu_s"], "s"),
             row("  warm-up besides compiling (automatic time step)", warm_up_other, "s"),
             row("  study (the method times)", split["study_s"], "s"),
-            row("  rest (report, figures, files, start-up)", rest, "s"),
+            row("  summary, report and figures (the runner's finish)", report_s, "s"),
+            row("  rest (result files, start-up)", rest, "s"),
             row("  CPU time of the uqmob process (all threads)", split["process_cpu_s"], "s"),
             row("second make demo (caches warm): wall time", warm_s, "s"),
             row("  its import", warm_split["import_s"], "s"),
             row("  its study (the method times)", warm_split["study_s"], "s"),
+            row("  its summary, report and figures", warm_split.get("finish_s", 0.0), "s"),
         ]
         top = sorted(split["compiles"].items(), key=lambda kv: -kv[1])[:6]
         sizes = largest_packages(site)
