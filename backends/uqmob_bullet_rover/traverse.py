@@ -196,7 +196,7 @@ def run_traverse(
     hold_gain = step / (float(props.mass[0]) / 4.0)
     body = read_body(p, rover)
     for k in range(n_steps + 1):
-        if planned and k % parts == 0 and k < n_steps:
+        if planned and k % parts == 0:
             assert commands is not None
             t = (k // parts) * dt
             if commands.changes_at(t, dt):

@@ -179,3 +179,27 @@ def test_after_a_stop_the_rover_stands_still_as_numpy_rover_does() -> None:
     assert float(abs(stopped["yaw"] - stopped["yaw"][:, 0]).max()) < 0.01  # deg (it turned 1.5 deg before)
     assert float(np.hypot(stopped["x"] - stopped["x"][:, 0], stopped["y"] - stopped["y"][:, 0]).max()) < 1e-5
     assert float(abs(bullet["yaw"][0, -1] - numpy_rover["yaw"][0, -1])) < 0.05
+
+
+def test_a_drive_plan_gives_numpy_rovers_outputs_at_short_steps() -> None:
+    """The same plan through both backends' own plan handling (numpy-rover at 5 ms): every output
+    within the short-step tolerances of test_bullet_vs_numpy, the last output included (where the
+    plan has ended and both report the stopped wheels)."""
+    scenario = {
+        "slope_deg": 0.0, "duration_s": 3.0, "dt_s": 0.005, "output_interval_s": 0.5,
+        "drive": [
+            {"duration_s": 1.0, "wheel_speed_rad_s": 0.3},
+            {"duration_s": 2.0, "wheel_speed_rad_s": 0.4, "curvature_1_m": 2.0},
+        ],
+    }  # fmt: skip
+    bullet = BulletRover().simulate(ONE, scenario)
+    numpy_rover = NumpyRover().simulate(ONE, scenario)
+    assert bullet["status"].values[0] == numpy_rover["status"].values[0] == "ok"
+    tolerances = {
+        "x": 5e-4, "y": 5e-4, "z": 5e-4, "roll": 0.01, "pitch": 0.01, "yaw": 0.01,
+        "slip_ratio": 1e-3, "slip_angle": 0.05, "sinkage": 1e-6, "fx": 0.05, "fy": 0.05, "fz": 0.05,
+        "torque": 0.005, "energy": 2e-3,
+    }  # fmt: skip
+    for name, tolerance in tolerances.items():
+        worst = float(abs(bullet[name] - numpy_rover[name]).max())
+        assert worst < tolerance, (name, worst)
