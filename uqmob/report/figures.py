@@ -95,8 +95,8 @@ def _elongation(study_run: Any) -> float:
     """The largest ratio of semi-major to semi-minor axis among the drawn final ellipses."""
     ratios = []
     for run in study_run.methods.values():
-        largest = sorted(study_run.study.analysis.ellipse_probabilities)[-1]
-        e = tables.ask(run.result, "ellipses", "x", "y", largest)
+        every = study_run.study.analysis.ellipse_probabilities
+        e = tables.position_ellipses(run.result, max(every), among=every)
         e = e.isel({TIME: -1}) if TIME in e.dims else e
         major, minor = float(e.semi_major.max()), float(e.semi_minor.max())
         ratios.append(major / minor if minor > 0 else np.inf)
@@ -121,7 +121,7 @@ def paths_figures(study_run: Any) -> list[Figure]:
             ax.set_visible(False)
         units = ""
         for i, (ax, (name, run)) in enumerate(zip(axes, study_run.methods.items(), strict=False)):
-            ellipses = tables.ask(run.result, "ellipses", "x", "y", probabilities)
+            ellipses = tables.position_ellipses(run.result, probabilities)
             mean = run.result.mean()
             units = _units(mean["x"])
             handles: list[Any] = []
@@ -191,7 +191,7 @@ def final_position_figures(study_run: Any) -> list[Figure]:
     ref = reference_method(study_run) or next(iter(study_run.methods))
     finals = {}
     for name, run in study_run.methods.items():
-        e = tables.ask(run.result, "ellipses", "x", "y", probabilities)
+        e = tables.position_ellipses(run.result, probabilities)
         finals[name] = e.isel({TIME: -1}) if TIME in e.dims else e
     frame = finals[ref].sel(probability=probabilities[0])
     cx, cy = float(frame.center_x), float(frame.center_y)

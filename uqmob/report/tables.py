@@ -261,9 +261,30 @@ def orientation_slip_table(study_run: Any) -> Table:
     return pd.DataFrame(rows), note
 
 
+def position_ellipses(result: Any, probabilities: Any, among: Any = ()) -> xr.Dataset:
+    """``result.ellipses("x", "y", probabilities)``, cut from one computation for these and the
+    ``among`` probabilities in ascending order (each probability's ellipses are computed on their own,
+    so the numbers are the same), so that tables and figures asking in any order share it.
+
+    Examples
+    --------
+    >>> from uqmob.ellipses import confidence_ellipses
+    >>> class Moments:
+    ...     def ellipses(self, x, y, probabilities):
+    ...         return confidence_ellipses(0.0, 0.0, 4.0, 1.0, 0.5, probabilities)
+    >>> r = Moments()
+    >>> cut = position_ellipses(r, [0.95, 0.68]).semi_major.values
+    >>> bool((cut == r.ellipses("x", "y", [0.95, 0.68]).semi_major.values).all())
+    True
+    """
+    wanted = [float(p) for p in np.atleast_1d(np.asarray(probabilities, dtype=float))]
+    every = tuple(sorted({*wanted, *(float(p) for p in among)}))
+    return ask(result, "ellipses", "x", "y", every).sel(probability=wanted)
+
+
 def final_ellipses(run: Any, probabilities: tuple[float, ...]) -> xr.Dataset:
     """The final-position ellipses of one method."""
-    ellipses = ask(run.result, "ellipses", "x", "y", probabilities)
+    ellipses = position_ellipses(run.result, probabilities)
     return ellipses.isel({TIME: -1}) if TIME in ellipses.dims else ellipses
 
 
@@ -432,7 +453,7 @@ def measured_coverage_table(study_run: Any) -> Table:
         else "the nearest point of the mean path"
     )
     for name, run in study_run.methods.items():
-        ellipses = run.result.ellipses("x", "y", study.analysis.ellipse_probabilities)
+        ellipses = position_ellipses(run.result, study.analysis.ellipse_probabilities)
         steps = _matching_steps(measured, ellipses)
         row: dict[str, Any] = {"method": name, "points": len(measured)}
         for p in study.analysis.ellipse_probabilities:
