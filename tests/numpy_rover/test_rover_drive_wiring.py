@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import xarray as xr
 
 from uqmob_numpy_rover.backend import NumpyRover
@@ -30,6 +31,7 @@ def test_a_plan_drives_then_stops_and_its_first_leg_is_the_constant_command() ->
     assert (plan["energy"].values[:, -1] - plan["energy"].values[:, 5] < 1e-3).all()  # no motor work
 
 
+@pytest.mark.slow  # the numpy reference engine over 30 s
 def test_waypoints_are_reached_with_their_outputs_and_both_engines_agree() -> None:
     scenario = {
         "slope_deg": 0.0, "duration_s": 30.0, "dt_s": 0.02, "output_interval_s": 1.0,

@@ -83,6 +83,7 @@ def test_a_geographic_crs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     assert "geographic CRS EPSG:4326" in text and "reproject the map to a projected CRS in metres" in text
 
 
+@pytest.mark.slow  # a subprocess: imports and registries, 4 s on a quiet machine
 def test_uqmob_run_stops_with_the_same_message(tmp_path: Path) -> None:
     path = study(tmp_path, f'{{type = "heightmap", file = "{FLAT}"}}', "{x = 50.0, y = 0.0}")
     done = subprocess.run(
