@@ -101,38 +101,102 @@ order = 2
 """
 
 
+def probes_on_workers_class() -> type:
+    """bullet-rover with the warm-up change proposed for the rover backends (see the notes).
+
+    ``RoverBackend.warm_up`` would accept the runner's ``simulate_many`` and run the step search's
+    probes through it, the start step and its half in one call; emulated here without touching the
+    backend: while this warm-up runs, a multi-sample ``simulate`` (a probe batch; the compile run
+    is one sample) goes to ``simulate_many``, the first one together with its half step.
+    """
+    from uqmob.contract import SAMPLE
+    from uqmob_bullet_rover.backend import BulletRover
+
+    class ProbesOnWorkers(BulletRover):
+        name = "bullet-rover-probes-on-workers"
+
+        def warm_up(self, scenario=None, inputs=None, simulate_many=None):
+            self._many, self._ahead, self._first = simulate_many, {}, True
+            try:
+                return super().warm_up(scenario, inputs)
+            finally:
+                self._many, self._ahead = None, {}
+
+        def simulate(self, inputs, scenario):
+            many = getattr(self, "_many", None)
+            if many is None or inputs.sizes[SAMPLE] < 2:
+                return super().simulate(inputs, scenario)
+            dt = scenario["dt_s"]
+            if dt in self._ahead:
+                return self._ahead.pop(dt)
+            if self._first:  # the search always runs the start step and its half: both at once
+                self._first = False
+                here, self._ahead[dt / 2] = many([(inputs, scenario), (inputs, {**scenario, "dt_s": dt / 2})])
+                return here
+            return many([(inputs, scenario)])[0]
+
+    return ProbesOnWorkers
+
+
 def bullet_side_by_side() -> list[dict]:
     """Serial, 2 processes and an external 2-worker Dask cluster on the 12-run bullet-rover PCE."""
     import logging
+    import os
 
     from distributed import LocalCluster
 
+    from uqmob.registry import register_backend, unregister_backend
+
     study = parse_study(BULLET, "bench-bullet.toml")
+    hooked_class = probes_on_workers_class()
+    register_backend(hooked_class)
+    hooked = parse_study(BULLET.replace('"bullet-rover"', f'"{hooked_class.name}"'), "bench-hooked.toml")
     times: dict[str, float] = {}
     method_times: dict[str, float] = {}
     finals: dict[str, list[float]] = {}
+    load: dict[str, float] = {}
 
-    def run(label: str, kind: str, workers: int | None = None, scheduler: str | None = None) -> None:
+    def run(label, kind, workers=None, scheduler=None, the_study=study, batch_size=None) -> None:
         out = Path(tempfile.mkdtemp())
         try:
-            with make_executor(kind, workers, scheduler) as executor:  # processes start at the 1st batch
+            load[label] = os.getloadavg()[0]
+            with make_executor(kind, workers, scheduler) as executor:  # processes start in the warm-up
                 t0 = time.perf_counter()
-                result = run_study(study, out, executor, report=False)
+                result = run_study(the_study, out, executor, report=False, batch_size=batch_size)
                 times[label] = time.perf_counter() - t0
             # the method's own time: its runs and fit, without the one-off warm-up (the backend's
-            # compiling and, for dt_s = "auto", its step search in the main process), as Table III
+            # compiling and, for dt_s = "auto", its step search in the main process; the workers
+            # start, build and compile the backend meanwhile), as Table III
             method_times[label] = result.methods["srsm"].wall_time_s
             finals[label] = result.methods["srsm"].runs["x"].isel(time=-1).values.tolist()
         finally:
             shutil.rmtree(out)
 
-    run("serial", "serial")
-    run("process", "process", 2)
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-    ) as cluster:  # started outside uqmob, as a user's cluster would be
-        run("dask", "dask", scheduler=cluster.scheduler_address)
-    identical = finals["serial"] == finals["process"] == finals["dask"]
+    try:
+        run("serial", "serial")
+        run("process", "process", 2)
+        run("process, hooked", "process", 2, the_study=hooked)
+        run("process, batches of 6", "process", 2, batch_size=6)
+        with LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster:  # started outside uqmob, as a user's cluster would be
+            run("dask", "dask", scheduler=cluster.scheduler_address)
+            run("dask, batches of 6", "dask", scheduler=cluster.scheduler_address, batch_size=6)
+        with LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster:  # a fresh cluster: its workers have not run bullet-rover yet
+            run("dask, hooked", "dask", scheduler=cluster.scheduler_address, the_study=hooked)
+    finally:
+        unregister_backend(hooked_class.name)
+    identical = all(final == finals["serial"] for final in finals.values())
     rows = [
         row("bullet-rover PCE 12 runs x 10 s, serial, whole run_study", times["serial"], "s"),
         row("bullet-rover PCE 12 runs x 10 s, serial, the method's time", method_times["serial"], "s"),
@@ -155,15 +219,31 @@ def bullet_side_by_side() -> list[dict]:
                 "x",
             )
         )
+        rows.append(
+            row(
+                f"bullet-rover PCE 12 runs, {what}: whole speed-up, step search's probes on the workers "
+                "(proposed backend hook)",
+                times["serial"] / times[f"{label}, hooked"],
+                "x",
+            )
+        )
+        rows.append(
+            row(
+                f"bullet-rover PCE 12 runs, {what}: method time, batches of 6 runs / batches of 1",
+                method_times[f"{label}, batches of 6"] / method_times[label],
+                "x",
+            )
+        )
     rows.append(
         row(
-            "bullet-rover PCE 12 runs: final x identical on all three executors",
+            "bullet-rover PCE 12 runs: final x identical on every executor, batch size and warm-up",
             float(identical),
             "1",
             "1",
             identical,
         )
     )
+    rows.append(row("load average (1 min) before the bullet-rover runs, highest", max(load.values()), "1"))
     return rows
 
 
@@ -238,12 +318,19 @@ def main() -> None:
             "are one batch and a second process has nothing to take: use the serial executor for it. "
             "The process executor's speed-up is measured where it matters, on bullet-rover (one sample "
             "at a time): its 12-run PCE runs one run per batch (preferred_batch_size = 1), serial, on 2 "
-            "local processes and on an external 2-worker Dask cluster side by side in this run; each "
-            "parallel time includes starting its workers (the Dask cluster's own start is outside). The "
-            "target is judged on the method's own time (its runs and fit, as Table III): the one-off "
-            "warm-up before the first batch -- the step search of dt_s = 'auto', five probes at two "
-            "steps, one sample at a time in the main process -- is the same serial cost on every "
-            "executor and is shown in the whole-run rows."
+            "local processes and on an external 2-worker Dask cluster side by side in this run. The "
+            "target is judged on the method's own time (its runs and fit, as Table III). Before it "
+            "starts, the runner's warm-up (uqmob.design_runs) starts the workers, which import, build "
+            "and compile bullet-rover (one sample of its example scenario) while the main process runs "
+            "the backend's warm-up -- the step search of dt_s = 'auto', five probes at two steps, one "
+            "after another in the main process -- so the method time holds only real runs. The "
+            "whole-run rows include that warm-up; the 'proposed backend hook' rows run it with "
+            "bullet-rover subclassed here to pass "
+            "its probes to the runner's simulate_many (the start step and its half at once), as the "
+            "change proposed for RoverBackend.warm_up would. 'Batches of 6 / batches of 1' compares "
+            "the method time with --batch-size 6 to the default (above 1: batches of one are faster). "
+            "The ratios need a quiet machine: with Linux autogroup scheduling, the processes of one "
+            "session share one CPU share, so on a loaded machine two workers get no more CPU than one."
         ),
     )
 

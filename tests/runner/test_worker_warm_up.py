@@ -102,3 +102,27 @@ def test_the_warm_up_once_per_study_and_only_when_something_runs(plugins, tmp_pa
     assert first.reused == 0 and again.reused == 12 and again.warm_up_s == 0.0
     fresh = DesignRuns(study, cache=runs.cache)
     assert fresh.run(design).reused == 12 and not fresh.warmed_up  # all reused: no warm-up at all
+
+
+def failing_setup() -> Any:
+    """A worker set-up that raises (a backend a worker cannot build); a local class travels by value."""
+
+    class FailingSetup:
+        def __call__(self) -> None:
+            raise RuntimeError("no such backend here")
+
+    return FailingSetup()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["process", "dask"])
+def test_a_failing_set_up_is_listed_and_the_workers_still_run(kind) -> None:
+    with make_executor(kind, 2) as executor:
+        problems = executor.prepare(failing_setup()).wait(120)
+        assert len(problems) == 2 and all("RuntimeError: no such backend here" in p for p in problems)
+        assert sorted(result for _, result in executor.map(abs, [-1, -2, -3])) == [1, 2, 3]
+
+
+def test_a_serial_executor_has_nothing_to_prepare() -> None:
+    with make_executor("serial") as executor:
+        assert executor.prepare(failing_setup()).wait(1) == []  # never called: there are no workers
