@@ -104,6 +104,33 @@ def run_keys(context: str, design: xr.Dataset) -> list[str]:
     return keys
 
 
+def engine_of(path: Path) -> str | None:
+    """The xarray engine of a netCDF file from its first bytes: ``"scipy"`` for classic netCDF,
+    ``ENGINE`` for netCDF4 (HDF5); None (xarray guesses) for anything else.
+
+    Naming the engine skips xarray's guess, which imports every installed backend (rioxarray and
+    rasterio among them, ~0.35 s of a first run).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> f = Path(tempfile.mkdtemp()) / "a.nc"
+    >>> xr.Dataset({"v": ("x", [1.0])}).to_netcdf(f, engine="scipy")
+    >>> engine_of(f)
+    'scipy'
+    """
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(8)
+    except OSError:
+        return None
+    if head.startswith(b"CDF"):
+        return "scipy"
+    if head.startswith(b"\x89HDF"):
+        return ENGINE
+    return None
+
+
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call ``write(tmp)`` on a temporary file next to ``path``, then move it over ``path``."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -244,7 +271,7 @@ class RunCache:
 
     def _keys_and_status(self, path: Path) -> tuple[list[str], np.ndarray]:
         """The run keys of a batch file and whether each run succeeded; its outputs stay on disk."""
-        with xr.open_dataset(path, decode_times=False, decode_timedelta=False) as ds:
+        with xr.open_dataset(path, engine=engine_of(path), decode_times=False, decode_timedelta=False) as ds:
             keys = [str(k) for k in ds[RUN_KEY].values]
             ok = status_strings(ds[[STATUS]] if STATUS in ds else ds[[RUN_KEY]]) == OK
         return keys, ok
@@ -253,8 +280,8 @@ class RunCache:
         if path in self._loaded:
             self._loaded.move_to_end(path)
             return self._loaded[path]
-        # classic or netCDF4: the engine is guessed from the file; values exactly as stored
-        with xr.open_dataset(path, decode_times=False, decode_timedelta=False) as ds:
+        # classic or netCDF4, told by the file's first bytes; values exactly as stored
+        with xr.open_dataset(path, engine=engine_of(path), decode_times=False, decode_timedelta=False) as ds:
             loaded = ds.load()
         self._loaded[path] = loaded
         # keep the most recently used batches within the budget (always the one just loaded)
