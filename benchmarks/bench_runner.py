@@ -154,6 +154,7 @@ def bullet_side_by_side() -> list[dict]:
     times: dict[str, float] = {}
     method_times: dict[str, float] = {}
     finals: dict[str, list[float]] = {}
+    run_times: dict[str, float] = {}
     load: dict[str, float] = {}
 
     def run(label, kind, workers=None, scheduler=None, the_study=study, batch_size=None) -> None:
@@ -168,6 +169,7 @@ def bullet_side_by_side() -> list[dict]:
             # compiling and, for dt_s = "auto", its step search in the main process; the workers
             # start, build and compile the backend meanwhile), as Table III
             method_times[label] = result.methods["srsm"].wall_time_s
+            run_times[label] = float(result.methods["srsm"].runs["compute_time_s"].sum())
             finals[label] = result.methods["srsm"].runs["x"].isel(time=-1).values.tolist()
         finally:
             shutil.rmtree(out)
@@ -210,6 +212,14 @@ def bullet_side_by_side() -> list[dict]:
                 "x",
                 ">= 1.6",
                 speedup >= 1.6,
+            )
+        )
+        rows.append(
+            row(
+                f"bullet-rover PCE 12 runs, {what}: workers busy in the method's time "
+                "(summed run time / (2 x method time); load-robust)",
+                run_times[label] / (2.0 * method_times[label]),
+                "1",
             )
         )
         rows.append(
@@ -330,7 +340,10 @@ def main() -> None:
             "change proposed for RoverBackend.warm_up would. 'Batches of 6 / batches of 1' compares "
             "the method time with --batch-size 6 to the default (above 1: batches of one are faster). "
             "The ratios need a quiet machine: with Linux autogroup scheduling, the processes of one "
-            "session share one CPU share, so on a loaded machine two workers get no more CPU than one."
+            "session share one CPU share, so on a loaded machine two workers get no more CPU than one. "
+            "'Workers busy' does not depend on that much: the runs' summed wall time over twice the "
+            "method's time, near 1 when no worker waits or starts up during the method (the speed-up "
+            "is then about 2 x busy x serial run time / parallel run time)."
         ),
     )
 
