@@ -2,7 +2,8 @@
 
 Every part of uqmob that runs a design of a study -- each method of
 :func:`uqmob.runner.run_study`, an adaptive PCE's later rounds (:mod:`uqmob.adaptive_runs`), the
-hazards' surrogate check and ``calibrate``'s designs -- goes through one :class:`DesignRuns`:
+hazards' surrogate check, and ``calibrate``'s designs (:class:`FolderDesignRunner`) -- goes through
+one :class:`DesignRuns`:
 
 - a design's runs are keyed (:func:`uqmob.store.run_keys`); those in the run cache are reused,
   each other distinct run is simulated once, in batches (:class:`BatchTask`) whose size depends only

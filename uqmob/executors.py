@@ -3,7 +3,9 @@
 An executor maps a picklable function over batches and yields ``(index, result)`` as each batch
 finishes, in whatever order. The function and batches are the same whatever the executor, and a
 batch's result depends only on its inputs, so the same seed gives the same results on every
-executor and any number of workers.
+executor and any number of workers. :meth:`Executor.prepare` starts the workers ahead of the first
+batch and runs a set-up in each (the runner's :class:`uqmob.design_runs.WorkerSetup`), in the
+background while the main process warms the backend up.
 
 Examples
 --------
