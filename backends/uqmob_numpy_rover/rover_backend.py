@@ -356,7 +356,8 @@ class RoverBackend(BaseBackend):
         if sc.soil_map is not None:
             data["soil_class"] = (
                 ("y", "x"), sc.soil_map.class_at(gx, gy),
-                {"units": "1", "long_name": "soil class (nearest cell of the soil map)"},
+                {"units": "1", "long_name": "soil class (nearest cell of the soil map)",
+                 "class_names": "; ".join(f"{c}: {s.name}" for c, s in sorted(sc.soil_map.table.items()))},
             )  # fmt: skip
         for name, field in self.random_fields(sc).items():
             xi = np.random.default_rng(0).standard_normal((1, len(field.names)))

@@ -35,22 +35,26 @@ def paths() -> dict[str, tuple[xr.Dataset, xr.Dataset]]:
 
 def test_the_map_has_a_hillshade_the_soil_classes_each_path_and_the_field(tmp_path):
     (fig,) = map_figures(layers(), paths())
-    terrain, field = fig.axes[0], fig.axes[1]
-    assert terrain.get_title() == "Paths on the terrain map"
-    assert field.get_title().startswith("Random field cohesion")
+    panels = {ax.get_title(): ax for ax in fig.axes if ax.get_title()}
+    terrain = panels["Paths on the terrain map"]
+    (field,) = [ax for title, ax in panels.items() if title.startswith("Random field cohesion")]
     labels = [t.get_text() for t in terrain.get_legend().get_texts()]
     assert labels == [
-        "soil 1: lunar-simulant",
+        "soil 1: lunar-simulant (elsewhere)",  # the most common class is the background
         "soil 2: toyoura-sand",
         "mc: mean path, 95 % ellipses",
         "pce: mean path, 95 % ellipses",
     ]
-    assert len(terrain.images) == 1  # the hillshade
+    assert len(terrain.images) == 1  # the shaded elevation
+    assert any(ax.get_ylabel() == "elevation [m]" for ax in fig.axes)  # and its colour bar
     # 6 ellipses per path, both paths, on both panels
     assert len(terrain.patches) == 12 and len(field.patches) == 12
     # the ellipses follow the path: the last one is centred on the path's end
     last = terrain.patches[5].center
     assert np.allclose(last, (1.0 + 0.4 * 20.0, -0.4))
+    # framed on the paths: the path's end is in view, and the frame stays on the map
+    (x0, x1), (y0, y1) = terrain.get_xlim(), terrain.get_ylim()
+    assert x0 <= 9.0 <= x1 and x0 >= 0.0 and x1 <= 10.0 and -3.0 <= y0 < -0.4 < y1 <= 3.0
     png = write([fig], tmp_path, "map")[0]
     assert png.is_file() and png.with_suffix(".pdf").is_file()
 
@@ -65,7 +69,7 @@ def test_layers_are_read_from_the_study_folder_when_there(tmp_path):
 def test_a_map_without_soil_classes_or_fields_has_one_panel():
     only = layers()[["elevation"]]
     (fig,) = map_figures(only, paths())
-    assert len(fig.axes) == 1
+    assert [ax.get_title() for ax in fig.axes if ax.get_title()] == ["Paths on the terrain map"]
 
 
 def test_a_rover_study_on_a_map_stores_its_layers_and_they_draw(tmp_path):
@@ -87,7 +91,8 @@ def test_a_rover_study_on_a_map_stores_its_layers_and_they_draw(tmp_path):
     # the crater's lowest point is its floor, as in the file the study names
     assert float(stored["elevation"].min()) == float(source["elevation"].min())
     assert set(np.unique(stored["soil_class"].values)) == {1, 2}
+    assert stored["soil_class"].attrs["class_names"] == "1: lunar-simulant; 2: toyoura-sand"
     (fig,) = map_figures(stored, paths())
-    assert len(fig.axes) == 1 and fig.axes[0].get_legend() is not None
+    assert fig.axes[0].get_legend() is not None
     # a plane has no map: nothing is written
     assert write_map_layers(backend, {"slope_deg": 10.0}, tmp_path / "plane") is None

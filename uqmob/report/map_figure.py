@@ -7,9 +7,10 @@ its layers as an :class:`xarray.Dataset` on coordinates ``x``, ``y`` [m] (stored
 and, per random field, ``<name>`` ``(y, x)``: one realisation of it (``attrs["realisation"]`` says
 which). The report reads that file; it knows nothing of rovers.
 
-The figure: a hillshade of the elevation with contour lines, the soil classes as a translucent
-overlay, each method's mean path with its 95 % ellipses at a few times; a second panel shows a
-field realisation when the map has one.
+The figure: the elevation in colour, shaded by a light from the north-west, with its colour bar;
+every soil class but the most common (the background) filled and outlined; each method's mean
+path with its 95 % ellipses at a few times, framed with a margin; a second panel shows a field
+realisation when the map has one.
 
 Examples
 --------
@@ -31,7 +32,9 @@ from typing import Any
 
 import numpy as np
 import xarray as xr
-from matplotlib.colors import LightSource, ListedColormap
+from matplotlib import colormaps
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import LightSource, Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
@@ -55,45 +58,75 @@ def read_layers(folder: Path) -> xr.Dataset | None:
         return ds.load()
 
 
-def _hillshade(ax: Any, layers: xr.Dataset) -> None:
+def _hillshade(ax: Any, fig: Figure, layers: xr.Dataset) -> None:
+    """The elevation as colours shaded by a light from the north-west, with its colour bar."""
     z = layers["elevation"].transpose("y", "x").values
     x, y = layers["x"].values, layers["y"].values
     dx = float(np.diff(x).mean()) if x.size > 1 else 1.0
     dy = float(np.diff(y).mean()) if y.size > 1 else 1.0
+    low, high = float(np.nanmin(z)), float(np.nanmax(z))
+    norm = Normalize(low, high if high > low else low + 1.0)
+    cmap = colormaps["gist_earth"]
     light = LightSource(azdeg=315.0, altdeg=45.0)
-    # y increases upward in the axes: flip rows so the light falls as on a map
-    shade = light.hillshade(z[::-1], vert_exag=1.0, dx=dx, dy=dy)
+    # rows flipped: image row 0 is the top (largest y) of the map
+    rgb = light.shade(z[::-1], cmap=cmap, norm=norm, blend_mode="soft", vert_exag=1.0, dx=dx, dy=dy)
     extent = (x[0] - dx / 2, x[-1] + dx / 2, y[0] - dy / 2, y[-1] + dy / 2)
-    ax.imshow(shade, cmap="gray", extent=extent, origin="upper", vmin=0.0, vmax=1.0, interpolation="bilinear")
-    span = float(np.nanmax(z) - np.nanmin(z))
-    if span > 0:
-        levels = np.linspace(np.nanmin(z), np.nanmax(z), 12)[1:-1]
-        cs = ax.contour(x, y, z, levels=levels, colors="0.25", linewidths=0.4, alpha=0.8)
-        ax.clabel(cs, cs.levels[::2], fontsize=5.5, fmt="%.2g m")
+    ax.imshow(rgb, extent=extent, origin="upper", interpolation="bilinear")
+    fig.colorbar(ScalarMappable(norm, cmap), ax=ax, label="elevation [m]", shrink=0.85)
+
+
+def _class_names(layers: xr.Dataset) -> dict[str, str]:
+    text = str(layers["soil_class"].attrs.get("class_names", ""))
+    return dict(part.split(": ", 1) for part in text.split("; ") if ": " in part)
 
 
 def _soil_overlay(ax: Any, layers: xr.Dataset) -> list[Any]:
+    """Every soil class but the most common filled and outlined (the common one is the background)."""
     if "soil_class" not in layers:
         return []
-    classes = layers["soil_class"].transpose("y", "x").values
-    found = np.unique(classes[np.isfinite(classes)]).astype(int)
+    classes = layers["soil_class"].transpose("y", "x").values.astype(float)
+    found, counts = np.unique(classes[np.isfinite(classes)], return_counts=True)
     if found.size < 2:
         return []
-    names = dict(
-        part.split(": ", 1)
-        for part in str(layers["soil_class"].attrs.get("class_names", "")).split("; ")
-        if ": " in part
-    )
-    index = np.searchsorted(found, np.nan_to_num(classes, nan=found[0]).astype(int))
-    palette = ListedColormap([style.colour(3 + i) for i in range(found.size)])
+    names = _class_names(layers)
+    background = found[np.argmax(counts)]
     x, y = layers["x"].values, layers["y"].values
-    ax.pcolormesh(x, y, index, cmap=palette, alpha=0.28, shading="nearest", vmin=0, vmax=found.size - 1)
-    return [
-        Patch(
-            facecolor=style.colour(3 + i), alpha=0.45, label=f"soil {c}: {names.get(str(c), '')}".rstrip(": ")
-        )
-        for i, c in enumerate(found)
-    ]
+    handles: list[Any] = []
+    for i, c in enumerate(found):
+        label = f"soil {int(c)}" + (f": {names[str(int(c))]}" if str(int(c)) in names else "")
+        if c == background:
+            handles.append(Patch(facecolor="none", edgecolor="0.4", label=f"{label} (elsewhere)"))
+            continue
+        colour = style.colour(3 + i)
+        inside = (classes == c).astype(float)
+        ax.contourf(x, y, inside, levels=[0.5, 1.5], colors=[colour], alpha=0.35)
+        ax.contour(x, y, inside, levels=[0.5], colors=[colour], linewidths=1.0)
+        handles.append(Patch(facecolor=colour, edgecolor=colour, alpha=0.5, label=label))
+    return handles
+
+
+def _zoom(ax: Any, layers: xr.Dataset, paths: Mapping[str, tuple[xr.Dataset, xr.Dataset | None]]) -> None:
+    """Frame the paths and their ellipses with a margin (the map around them stays in view)."""
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    for mean, ellipses in paths.values():
+        xs.append(np.ravel(mean["x"].values))
+        ys.append(np.ravel(mean["y"].values))
+        if ellipses is not None:
+            a = np.ravel(ellipses["semi_major"].values)
+            xs += [np.ravel(ellipses["center_x"].values) + s * a for s in (-1, 1)]
+            ys += [np.ravel(ellipses["center_y"].values) + s * a for s in (-1, 1)]
+    if not xs:
+        return
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if not x.size:
+        return
+    span = max(float(np.ptp(x)), float(np.ptp(y)), 1.0)
+    pad = max(0.5 * span, 2.0)
+    mx, my = layers["x"].values, layers["y"].values
+    ax.set_xlim(max(x.min() - pad, mx[0]), min(x.max() + pad, mx[-1]))
+    ax.set_ylim(max(y.min() - pad, my[0]), min(y.max() + pad, my[-1]))
 
 
 def _paths(ax: Any, paths: Mapping[str, tuple[xr.Dataset, xr.Dataset | None]]) -> list[Any]:
@@ -128,8 +161,9 @@ def map_figures(
         fig = style.new_figure(style.PAGE_WIDTH_IN, 3.2 * panels)
         axes = list(np.atleast_1d(fig.subplots(panels, 1, squeeze=False).ravel()))
         ax = axes[0]
-        _hillshade(ax, layers)
+        _hillshade(ax, fig, layers)
         handles = _soil_overlay(ax, layers) + _paths(ax, paths)
+        _zoom(ax, layers, paths)
         ax.set_title("Paths on the terrain map")
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel("x [m]")
@@ -142,10 +176,12 @@ def map_figures(
             mesh = fax.pcolormesh(
                 layers["x"].values, layers["y"].values, field.values, shading="nearest", cmap="cividis"
             )
-            fig.colorbar(mesh, ax=fax, label=f"{fields[0]} [{field.attrs.get('units', '')}]", shrink=0.85)
+            name = fields[0].removesuffix("_example")
+            fig.colorbar(mesh, ax=fax, label=f"{name} [{field.attrs.get('units', '')}]", shrink=0.85)
             _paths(fax, paths)
-            what = field.attrs.get("realisation", "one realisation")
-            fax.set_title(f"Random field {fields[0]}: {what}")
+            _zoom(fax, layers, paths)
+            what = field.attrs.get("realisation", field.attrs.get("long_name", "one realisation"))
+            fax.set_title(f"Random field {name}: {what}")
             fax.set_aspect("equal", adjustable="box")
             fax.set_xlabel("x [m]")
             fax.set_ylabel("y [m]")
