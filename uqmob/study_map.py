@@ -2,7 +2,7 @@
 
 A backend whose scenario has a map offers ``map_layers(scenario) -> xarray.Dataset | None``
 (layers on coordinates ``x``, ``y`` [m]: ``elevation`` and optionally ``soil_class`` and field
-realisations; see :mod:`uqmob.report.map_figure`). The runner stores them as ``DIR/map.nc`` once
+realisations; see :mod:`uqmob.report.map_figure`). The runner stores them as ``DIR/map/layers.nc`` once
 per study; the report reads that file and never asks the backend. A backend without the method,
 or a scenario without a map, writes nothing.
 """
@@ -19,7 +19,7 @@ from uqmob.store import ENGINE, atomic_write
 
 
 def write_map_layers(backend: Any, scenario: Mapping[str, Any], out_dir: str | Path) -> Path | None:
-    """Store ``backend.map_layers(scenario)`` as ``out_dir/map.nc``; the path, or None when there is no map.
+    """Store ``backend.map_layers(scenario)`` as ``out_dir/map/layers.nc``; its path (None: no map).
 
     A map the backend cannot give is a warning, never a failed study: the runs do not depend on it.
 
@@ -43,5 +43,6 @@ def write_map_layers(backend: Any, scenario: Mapping[str, Any], out_dir: str | P
     if layers is None:
         return None
     path = Path(out_dir) / MAP_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda tmp: layers.to_netcdf(tmp, engine=ENGINE))
     return path

@@ -61,6 +61,7 @@ def test_the_map_has_a_hillshade_the_soil_classes_each_path_and_the_field(tmp_pa
 
 def test_layers_are_read_from_the_study_folder_when_there(tmp_path):
     assert read_layers(tmp_path) is None
+    (tmp_path / MAP_FILE).parent.mkdir()
     layers().to_netcdf(tmp_path / MAP_FILE, engine=ENGINE)
     back = read_layers(tmp_path)
     assert back is not None and float(back["elevation"].max()) == float(layers()["elevation"].max())

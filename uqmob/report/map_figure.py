@@ -43,8 +43,9 @@ from uqmob.ellipses import ellipse_patches
 from uqmob.report import style
 from uqmob.store import ENGINE
 
-#: The file a study's map layers are stored in, in its folder.
-MAP_FILE = "map.nc"
+#: The file a study's map layers are stored in, in its folder (in a folder of its own: the
+#: study folder's ``*.nc`` files are its methods').
+MAP_FILE = "map/layers.nc"
 #: Ellipses drawn along each path.
 ELLIPSES_PER_PATH = 6
 

@@ -233,6 +233,14 @@ def _write_report(study_run: Any) -> Path:
             figures.write(figures.final_position_figures(study_run), figures_dir, "final_position"),
             "final ellipses",
         )
+        from uqmob.report.map_figure import read_layers, study_map_figures  # a study on a map
+
+        layers = read_layers(out)
+        if layers is not None:
+            parts.extend(["## Paths on the map", ""])
+            include(
+                figures.write(study_map_figures(study_run, layers), figures_dir, "map"), "paths on the map"
+            )
         if study.analysis.measured_path is not None:
             section(
                 "Measured path inside the ellipses",
