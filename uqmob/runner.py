@@ -266,6 +266,10 @@ def run_study(
     runs_of = DesignRuns(study, executor, cache, backend=backend, batch_size=batch_size, progress=progress)
     outputs_checked = False
     study_run = StudyRun(study, out, executor=executor.describe())
+    if out is not None:  # the map a rover drove on, for the report's map figure (uqmob.study_map)
+        from uqmob.study_map import write_map_layers
+
+        write_map_layers(backend, study.scenario, out)
 
     for spec in study.methods:
         method = methods[spec.name]

@@ -97,3 +97,27 @@ def test_a_rover_study_on_a_map_stores_its_layers_and_they_draw(tmp_path):
     assert fig.axes[0].get_legend() is not None
     # a plane has no map: nothing is written
     assert write_map_layers(backend, {"slope_deg": 10.0}, tmp_path / "plane") is None
+
+
+def test_a_study_run_on_a_map_has_the_map_in_its_report(tmp_path):
+    """End to end: uqmob.run stores the backend's map, the report draws the paths on it."""
+    from pathlib import Path
+
+    import uqmob
+
+    root = Path(__file__).resolve().parents[2]
+    study = {
+        "study": {"name": "flat-map", "backend": "numpy-rover", "seed": 2},
+        "scenario": {
+            "soil": "lunar-simulant", "duration_s": 2.0, "output_interval_s": 1.0, "dt_s": 0.02,
+            "terrain": {"type": "heightmap", "file": str(root / "studies" / "data" / "terrain" / "flat.nc")},
+        },
+        "parameters": {"cohesion": {"distribution": "normal", "mean": 8000.0, "std": 500.0}},
+        "methods": [{"name": "mc", "kind": "monte-carlo", "samples": 4}],
+    }  # fmt: skip
+    uqmob.run(study, tmp_path)
+    assert (tmp_path / MAP_FILE).is_file()
+    report = (tmp_path / "report.md").read_text()
+    assert "## Paths on the map" in report and (tmp_path / "figures" / "map.png").is_file()
+    # and the study folder still reads back (the map is not taken for a method's file)
+    assert uqmob.open_results(tmp_path).methods == ("mc",)
