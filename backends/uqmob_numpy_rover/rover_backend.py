@@ -13,7 +13,7 @@ import json
 import math
 import re
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -421,7 +421,10 @@ class RoverBackend(BaseBackend):
     WARM_UP_BATCHES: tuple[int, ...] = (1,)
 
     def warm_up(
-        self, scenario: Mapping[str, Any] | None = None, inputs: xr.Dataset | None = None
+        self,
+        scenario: Mapping[str, Any] | None = None,
+        inputs: xr.Dataset | None = None,
+        simulate_many: Callable[..., list[xr.Dataset]] | None = None,
     ) -> dict[str, Any]:
         """Compile the kernels, then choose (``dt_s = "auto"``) or check the step; the step to run with.
 
@@ -438,6 +441,11 @@ class RoverBackend(BaseBackend):
         inputs : xarray.Dataset, optional
             Probe inputs (dim ``sample``, one variable per uncertain parameter): the nominal values
             and the extremes of the study's ranges.
+        simulate_many : callable, optional
+            The runner's ``uqmob.design_runs.SimulateOnExecutor``: the step search's probe runs
+            go to the study's executor, the start step and its half side by side (bullet-rover
+            runs them one sample at a time, so two workers halve the search); without it they
+            run here. Either way the same runs, so the same step.
 
         Returns
         -------
@@ -464,13 +472,16 @@ class RoverBackend(BaseBackend):
         one_step = {**(scenario or {}), "duration_s": sc.dt_s, "output_interval_s": sc.dt_s, "dt_s": sc.dt_s}
         for n in self.WARM_UP_BATCHES:
             self.simulate(nominal_inputs(self, n, one_step), one_step)
-        choice = self.step_choice(scenario, inputs)
+        choice = self.step_choice(scenario, inputs, simulate_many)
         if not choice.converged:
             warnings.warn(StepSizeWarning(choice.describe(self.name)), stacklevel=2)
         return {"dt_s": choice.dt_s}
 
     def step_choice(
-        self, scenario: Mapping[str, Any] | None = None, inputs: xr.Dataset | None = None
+        self,
+        scenario: Mapping[str, Any] | None = None,
+        inputs: xr.Dataset | None = None,
+        simulate_many: Callable[..., list[xr.Dataset]] | None = None,
     ) -> StepChoice:
         """The step ``scenario`` runs with and how it was found (searched once and kept, per process).
 
@@ -480,6 +491,7 @@ class RoverBackend(BaseBackend):
         (:func:`~uqmob_numpy_rover.step_size.choose_step`). With a fixed ``dt_s``: that step checked
         against half of it (for bullet-rover, its Bullet step). ``inputs`` are the probe runs
         (default: the nominal inputs); a call with inputs replaces what an earlier one found.
+        ``simulate_many`` (see :meth:`warm_up`) runs the probes elsewhere, the first two steps at once.
 
         Raises
         ------
@@ -503,15 +515,27 @@ class RoverBackend(BaseBackend):
             probes = inputs if inputs is not None else nominal_inputs(self, 1, resolved)
             self.check_inputs(probes, resolved)
 
-            def run(dt: float) -> tuple[np.ndarray, Sequence[str]]:
-                out = self.simulate(probes, {**resolved, "dt_s": dt}).isel(time=-1)
-                final = np.stack([out[name].values for name in ("x", "y", "z")], axis=-1)
-                return np.asarray(final, dtype=np.float64), [str(v) for v in out["status"].values]
+            def run_all(steps: Sequence[float]) -> list[tuple[np.ndarray, Sequence[str]]]:
+                requests = [(probes, {**resolved, "dt_s": dt}) for dt in steps]
+                outs = simulate_many(requests) if simulate_many else [self.simulate(*r) for r in requests]
+                finals: list[tuple[np.ndarray, Sequence[str]]] = []
+                for out in (o.isel(time=-1) for o in outs):
+                    final = np.stack([out[name].values for name in ("x", "y", "z")], axis=-1)
+                    finals.append(
+                        (np.asarray(final, dtype=np.float64), [str(v) for v in out["status"].values])
+                    )
+                return finals
 
             if sc.dt_auto:
                 start = start_step(self.auto_start_step(), sc.output_interval_s)
             else:
                 start = self.integration_step(sc)
+            # the search always runs the start step and its half: both at once (on two workers)
+            ahead = dict(zip((start, start / 2.0), run_all([start, start / 2.0]), strict=True))
+
+            def run(dt: float) -> tuple[np.ndarray, Sequence[str]]:
+                return ahead.pop(dt) if dt in ahead else run_all([dt])[0]
+
             try:
                 known = choose_step(run, start, self.step_tolerance_m, self.min_step_s, sc.dt_auto, self.name)
             except StepSizeError as exc:
