@@ -45,7 +45,8 @@ from uqmob.calibration.posterior import (
 )
 from uqmob.calibration.sampling import EnsembleDraws, sample_posterior
 from uqmob.calibration.settings import CalibrationSettings, calibration_settings
-from uqmob.contract import OK, SAMPLE, STATUS, failure_reasons
+from uqmob.contract import OK, SAMPLE, STATUS
+from uqmob.design_runs import FolderDesignRunner as _DesignRunner  # calibrate's designs
 from uqmob.designs import make_design
 from uqmob.errors import SimulationError, UserInputError
 from uqmob.executors import Executor, SerialExecutor
@@ -260,67 +261,6 @@ def _calibrate(
     if folder is not None:
         _write(folder, study.name, space, result, observations, global_surrogate, rng, settings.noise_std)
     return result
-
-
-class _DesignRunner:
-    """Runs a design through the study's backend with the runner's batches, cache and executor."""
-
-    def __init__(self, study: Any, executor: Executor, runs_dir: Path) -> None:
-        from uqmob.runner import canonical_json, study_run_context
-        from uqmob.store import RunCache
-
-        self.study = study
-        self.executor = executor
-        self.backend = study.make_backend()
-        self.context = study_run_context(study, self.backend)
-        self.options_json = canonical_json(dict(study.backend_options))
-        from uqmob.registry import get_backend_class
-
-        self.backend_class = get_backend_class(study.backend)  # see BatchTask: workers need no registry
-        runs_dir.mkdir(parents=True, exist_ok=True)
-        self.cache = RunCache(runs_dir)
-        self.warmed_up = False
-        #: scenario values the warm-up chose (a rover's step for dt_s = "auto"), sent with every batch
-        self.chosen: dict[str, Any] = {}
-
-    def run(self, design: xr.Dataset) -> xr.Dataset:
-        from uqmob.runner import (
-            BatchTask,
-            default_batch_size,
-            preferred_batch_size,
-            probe_inputs,
-            simulate_batch,
-            warm_up_backend,
-        )
-        from uqmob.store import run_keys
-
-        keys = run_keys(self.context, design)
-        done = self.cache.available(keys)
-        first_of_key = {k: i for i, k in reversed(list(enumerate(keys)))}  # each distinct run once
-        todo = sorted(i for k, i in first_of_key.items() if k not in done)
-        if todo and not self.warmed_up:
-            probes = probe_inputs(self.study.parameter_space())  # the step must hold at the extremes
-            warm_up_backend(self.backend, self.study.scenario, chosen=self.chosen, inputs=probes)
-            self.warmed_up = True
-        size = default_batch_size(len(keys), preferred_batch_size(self.backend))
-        tasks = [
-            BatchTask(
-                self.study.backend,
-                self.options_json,
-                {**self.study.scenario, **self.chosen},
-                design.isel({SAMPLE: todo[i : i + size]}),
-                tuple(keys[j] for j in todo[i : i + size]),
-                self.backend_class,
-            )
-            for i in range(0, len(todo), size)
-        ]
-        for _, outcome in self.executor.map(simulate_batch, tasks):
-            self.cache.put(list(outcome.keys), outcome.outputs, outcome.compute_time_s)
-        runs = self.cache.gather(keys)
-        bookkeeping = [v for v in ("run_key", "compute_time_s") if v in runs]
-        runs = runs.drop_vars(bookkeeping)
-        runs[STATUS] = (SAMPLE, np.array(failure_reasons(runs), dtype=object))
-        return runs
 
 
 def space_to_array(design: xr.Dataset, d: int) -> np.ndarray:
