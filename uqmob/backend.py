@@ -37,7 +37,15 @@ A backend
   the first batch it has to run and outside every method's timing, so that the first method's
   time (the paper's Table III) is not the compiler's. It may return a mapping of scenario values
   it chose (a rover's ``{"dt_s": step}`` for ``dt_s = "auto"``): the runner sends them with every
-  batch, so worker processes run with the choice instead of making it again each.
+  batch, so worker processes run with the choice instead of making it again each. It may accept
+  the keywords ``inputs`` (probe inputs: each parameter's centre and its 0.1 % and 99.9 %
+  quantiles, :func:`uqmob.design_runs.probe_inputs`) and ``simulate_many`` (a callable that runs
+  a list of ``(inputs, scenario)`` on the study's executor, all at once, and returns what
+  ``simulate`` would, in order: :class:`uqmob.design_runs.SimulateOnExecutor`); the runner passes
+  each only to a ``warm_up`` whose signature names it. The executor's workers start and build the
+  backend meanwhile.
+- may offer ``map_layers(scenario)``: the map the scenario drives on as an ``xarray.Dataset``
+  (see :mod:`uqmob.report.map_figure`), stored with the study for the report's map figure.
 
 Subclass :class:`BaseBackend` for the checks every backend needs, or wrap a plain one-sample
 function with :func:`function_backend`.
