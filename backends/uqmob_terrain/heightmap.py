@@ -83,6 +83,7 @@ class HeightmapTerrain:
             raise TerrainError(f"{source}: " + "; ".join(problems))
         self.method = method
         self._interpolant = GridInterpolant(self.x, self.y, self.elevation, method)
+        self._padded: Array | None = None  # Keys' padded grid for the compiled kernel, on first use
 
     def __repr__(self) -> str:
         return (
@@ -108,9 +109,29 @@ class HeightmapTerrain:
         return normal_from_gradient(self._interpolant.evaluate(x, y)[1])
 
     def height_and_normal(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[Array, Array]:
-        """Height and unit normal from one interpolation pass (what a rover step needs)."""
-        h, g = self._interpolant.evaluate(x, y)
-        return h, normal_from_gradient(g)
+        """Height and unit normal from one interpolation pass (what a rover step needs).
+
+        Cubic convolution runs compiled (:mod:`uqmob_terrain.keys_kernel`, the same interpolant
+        to round-off, about ten times faster on a rover step's samples x wheels).
+        """
+        if self.method != "cubic-convolution":
+            h, g = self._interpolant.evaluate(x, y)
+            return h, normal_from_gradient(g)
+        from uqmob_terrain.keys_kernel import keys_height_normal
+
+        if self._padded is None:
+            from uqmob.fields.cubic_convolution import keys_pad
+
+            self._padded = np.ascontiguousarray(keys_pad(keys_pad(self.elevation, 0), 1))
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+        shape = xa.shape
+        hx = float((self.x[-1] - self.x[0]) / (len(self.x) - 1))
+        hy = float((self.y[-1] - self.y[0]) / (len(self.y) - 1))
+        h, n = keys_height_normal(
+            self._padded, float(self.x[0]), float(self.y[0]), hx, hy, len(self.x), len(self.y),
+            np.ascontiguousarray(xa.ravel()), np.ascontiguousarray(ya.ravel()),
+        )  # fmt: skip
+        return h.reshape(shape), n.reshape((*shape, 3))
 
     def inside(self, x: npt.ArrayLike, y: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         """True where ``(x, y)`` lies on the map (edges included)."""
