@@ -80,7 +80,7 @@ class GroundModel:
     >>> offsets = np.array([[[0.2, 0.15, -0.1], [0.2, -0.15, -0.1], [-0.2, 0.15, -0.1], [-0.2, -0.15, -0.1]]])
     >>> model = GroundModel(bump, offsets, 0.05)
     >>> g = model.evaluate(np.array([[0.0, 0.0, 0.25]]), np.eye(3)[None])
-    >>> g.normals.shape, bool(g.inside.all()), g.tilt_normal.round(6).tolist()
+    >>> g.normals.shape, bool(g.inside.all()), (g.tilt_normal.round(6) + 0.0).tolist()  # no -0.0
     ((1, 4, 3), True, [[0.0, 0.0, 1.0]])
     """
 
@@ -182,6 +182,7 @@ class WheelSoils:
         #: Whether the last :meth:`at` gave other soils than the call before it.
         self.changed = True
         self._last_rows: npt.NDArray[np.intp] | None = None
+        self._class_values: dict[str, Array] | None = None  # the classes' soils at _last_rows
         self._last: Soil | None = None
         self._table: dict[str, Array] = {}
         self._realised: dict[str, tuple[Array, Array, Array, bool]] = {}
@@ -216,17 +217,16 @@ class WheelSoils:
             rows = self.soil_map.rows_at(x, y)
             # A wheel stays in one cell for many steps: the same classes are the same soils.
             last_rows = self._last_rows
-            if (
-                not self.fields
-                and self._last is not None
-                and last_rows is not None
-                and np.array_equal(rows, last_rows)
-            ):
+            same_cells = last_rows is not None and np.array_equal(rows, last_rows)
+            if not self.fields and self._last is not None and same_cells:
                 self.changed = False
                 return self._last
-            self._last_rows = rows
-            for name, table in self._table.items():
-                changes[name] = np.take_along_axis(table, rows, axis=1)
+            if not same_cells or self._class_values is None:  # with fields: only the fields change
+                self._last_rows = rows
+                self._class_values = {
+                    name: np.take_along_axis(table, rows, axis=1) for name, table in self._table.items()
+                }
+            changes.update(self._class_values)
         else:
             for name in NUMERIC_FIELDS:
                 changes[name] = np.broadcast_to(
