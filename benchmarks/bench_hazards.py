@@ -219,8 +219,61 @@ def heading_sweep_ranking(out: Path | None = None, mc_samples: int = 4000) -> No
     write_results("hazard_routes", rows, notes=notes)
 
 
+def five_route_sweep() -> None:
+    """Issue 17's target: a 5-route sweep of the paper's Case A (lunar simulant, 10 deg, 60 s), an
+    order-2 PCE each with its hazards and surrogate checks, under 60 s (serial, one process).
+
+    Headings from the contour line toward downhill: turned uphill by 20 deg the rover slides on
+    the study's extreme inputs (the 0.1 % friction angle, 23 deg) and no step converges."""
+    import json
+    import tempfile
+
+    import uqmob
+
+    study = {
+        "study": {"name": "case-a-five-routes", "backend": "numpy-rover", "seed": 5},
+        "scenario": {"soil": "lunar-simulant", "slope_deg": 10.0, "duration_s": 60.0},
+        "parameters": {
+            "cohesion": {"distribution": "normal", "mean": 8000.0, "std": 1000.0},
+            "friction_angle": {"distribution": "normal", "mean": 37.2, "std": 4.65},
+        },
+        "methods": [{"name": "pce", "kind": "pce", "order": 2}],
+        "analysis": {"outputs": ["x", "y", "roll", "energy"]},
+        "hazards": [
+            {"name": "ditch", "kind": "obstacle",
+             "vertices": [[-1.0, -0.5], [9.0, -0.5], [9.0, -3.0], [-1.0, -3.0]]},
+            {"name": "lane", "kind": "corridor", "path": [[0.0, 0.0], [1.0, 0.0]], "max_distance": 0.6},
+            {"name": "tip", "kind": "limit", "output": "roll", "above": 25.0},
+        ],
+        "scenarios": [
+            {"name": "heading", "sweep": "heading_deg", "values": [-40.0, -30.0, -20.0, -10.0, 0.0]}
+        ],
+    }  # fmt: skip
+    out = Path(tempfile.mkdtemp(prefix="bench-five-routes-"))
+    t0 = time.perf_counter()
+    uqmob.run(study, out, report=False)
+    wall = time.perf_counter() - t0
+    summary = json.loads((out / "summary.json").read_text())
+    runs = sum(
+        entry["methods"]["pce"]["hazards"]["any"]["model_runs"] for entry in summary["scenarios"].values()
+    )
+    order = [r["scenario"] for r in summary["ranking"]]
+    rows = [
+        row("5-route sweep of Case A, order-2 PCE each, hazards and surrogate checks: wall time",
+            wall, "s", "< 60 s", wall < 60.0),
+        row("  model runs of the five routes (designs and surrogate checks)", runs, ""),
+    ]  # fmt: skip
+    write_results(
+        "hazard_routes5", rows,
+        notes=f"Ranking (safest first): {order}. Serial, one process, compile and step search included. "
+        f"Load {os.getloadavg()[0]:.1f}.",
+    )  # fmt: skip
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["routes"]:  # the heading sweep against a 4000-run Monte Carlo (minutes)
         heading_sweep_ranking()
+    elif sys.argv[1:2] == ["routes5"]:  # the 5-route Case A sweep (issue 17's under-60-s target)
+        five_route_sweep()
     else:
         main()
