@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -213,7 +214,7 @@ class Geometry:
 # -- the commands -----------------------------------------------------------------------------
 
 
-class DriveCommands:
+class DriveCommands(ABC):
     """What a rover backend asks for the wheels' commands (the interface every drive obeys).
 
     Attributes
@@ -240,6 +241,7 @@ class DriveCommands:
     update_interval_s: float = math.inf
     goal: Array | None = None
 
+    @abstractmethod
     def at(self, t: float, position: Array, yaw: Array) -> tuple[Array, Array]:
         """The commands from time ``t`` on, held until the next call.
 
@@ -260,7 +262,6 @@ class DriveCommands:
         steering : ndarray, shape (n, 4)
             Steering angles [rad], positive to the left.
         """
-        raise NotImplementedError
 
     def change_times(self) -> Sequence[float]:
         """Every time at which the commands may change, ascending (besides ``t = 0``)."""

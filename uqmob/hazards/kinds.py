@@ -26,6 +26,7 @@ kind            ``g`` at time ``t``                               units
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -43,7 +44,7 @@ _NO_PATH = Polyline(((0.0, 0.0), (1.0, 0.0)))
 
 
 @dataclass(frozen=True)
-class Hazard:
+class Hazard(ABC):
     """Base of every hazard: a name and the outputs it reads."""
 
     name: str
@@ -60,9 +61,9 @@ class Hazard:
         """False for hazards judged from the backend's ``status`` alone."""
         return True
 
+    @abstractmethod
     def limit_state(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> np.ndarray:
         """``g[sample, time]`` from ``values[name]`` of shape ``(sample, time, ...)``."""
-        raise NotImplementedError
 
     def verdict(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(first, margin)`` per sample: the first step with ``g > 0`` (``len(time)`` when never)
@@ -320,6 +321,13 @@ class Failed(Hazard):
     @property
     def uses_outputs(self) -> bool:
         return False
+
+    def limit_state(self, values: Mapping[str, np.ndarray], time: np.ndarray) -> np.ndarray:
+        """None over outputs: a failed run is judged from the backend's ``status`` (estimators ask
+        :attr:`uses_outputs` first)."""
+        raise TypeError(
+            f"hazard {self.name!r} (kind 'failed') has no limit state over outputs: judge its status"
+        )
 
 
 HAZARD_CLASSES: dict[str, type[Hazard]] = {
