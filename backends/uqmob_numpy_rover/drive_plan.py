@@ -743,7 +743,15 @@ def _finite(value: Any) -> bool:
     return is_real_number(value) and math.isfinite(value)
 
 
-def _per_wheel(value: Any, limit: float) -> Array | None:
+def per_wheel_values(value: Any, limit: float) -> Array | None:
+    """One number or four (front_left, front_right, rear_left, rear_right), each finite with
+    magnitude <= ``limit``, as four numbers; None when ``value`` is not that.
+
+    Examples
+    --------
+    >>> per_wheel_values(0.3, 1.0).tolist(), per_wheel_values([1, 2], 5.0)
+    ([0.3, 0.3, 0.3, 0.3], None)
+    """
     items = list(value) if _listed(value) else [value]
     if len(items) in (1, 4) and all(_finite(v) and abs(float(v)) <= limit for v in items):
         return np.broadcast_to(np.asarray(items, dtype=np.float64), (4,)).copy()
@@ -805,14 +813,14 @@ def parse_drive_entries(
         speed = steering = None
         curvature = yaw_rate = None
         if "wheel_speed_rad_s" in entry:
-            speed = _per_wheel(entry["wheel_speed_rad_s"], MAX_WHEEL_SPEED)
+            speed = per_wheel_values(entry["wheel_speed_rad_s"], MAX_WHEEL_SPEED)
             if speed is None:
                 found.append(
                     f"{where}.wheel_speed_rad_s = {_short(entry['wheel_speed_rad_s'])}: must be "
                     + _per_wheel_text(MAX_WHEEL_SPEED)
                 )
         if "steering_deg" in entry:
-            steering = _per_wheel(entry["steering_deg"], MAX_STEERING_DEG)
+            steering = per_wheel_values(entry["steering_deg"], MAX_STEERING_DEG)
             if steering is None:
                 found.append(
                     f"{where}.steering_deg = {_short(entry['steering_deg'])}: must be "
@@ -1071,7 +1079,7 @@ def parse_drive_keys(
 
 def _same_command(value: Any, default: Any) -> bool:
     """Whether a constant command equals its default (one number or four)."""
-    a, b = _per_wheel(value, math.inf), _per_wheel(default, math.inf)
+    a, b = per_wheel_values(value, math.inf), per_wheel_values(default, math.inf)
     return a is not None and b is not None and bool(np.array_equal(a, b))
 
 

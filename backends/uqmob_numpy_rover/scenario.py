@@ -10,7 +10,7 @@ allowed.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +29,7 @@ from uqmob_numpy_rover.drive_plan import (
     Geometry,
     WaypointFollower,
     parse_drive_keys,
+    per_wheel_values,
 )
 from uqmob_numpy_rover.frames import Slope
 from uqmob_numpy_rover.simulation import Drive
@@ -263,20 +264,14 @@ def parse_scenario(resolved: Mapping[str, Any]) -> RoverScenario:
 
     def per_wheel(key: str, limit: float) -> npt.NDArray[np.float64]:
         value = resolved[key]
-        listed = (isinstance(value, Sequence) and not isinstance(value, str)) or (
-            isinstance(value, np.ndarray) and value.ndim == 1
-        )
-        items = list(value) if listed else [value]
-        ok = len(items) in (1, 4) and all(
-            is_real_number(v) and math.isfinite(v) and abs(float(v)) <= limit for v in items
-        )
-        if not ok:
+        values = per_wheel_values(value, limit)
+        if values is None:
             problems.append(
                 f"scenario {key} = {value!r}: must be one number or four (front_left, front_right, "
                 f"rear_left, rear_right), each finite with magnitude <= {limit:g}"
             )
             return np.zeros(4)
-        return np.broadcast_to(np.asarray(items, dtype=np.float64), (4,)).copy()
+        return values
 
     soil = vehicle = None
     try:
