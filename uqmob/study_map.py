@@ -14,8 +14,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from uqmob.report.map_figure import MAP_FILE
 from uqmob.store import ENGINE, atomic_write
+
+#: The file a study's map layers are stored in, in its folder (in a folder of its own: the
+#: study folder's ``*.nc`` files are its methods'). Defined here, not in the report, so that the
+#: runner writing it does not import matplotlib.
+MAP_FILE = "map/layers.nc"
 
 
 def write_map_layers(backend: Any, scenario: Mapping[str, Any], out_dir: str | Path) -> Path | None:

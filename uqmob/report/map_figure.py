@@ -2,8 +2,9 @@
 
 A backend whose scenario has a map (a heightmap, a soil map, random soil fields) gives the runner
 its layers as an :class:`xarray.Dataset` on coordinates ``x``, ``y`` [m] (stored as
-:data:`MAP_FILE` in the study's folder): ``elevation`` ``(y, x)`` [m]; optionally ``soil_class``
-``(y, x)`` (integer classes, the names in ``attrs["class_names"]`` as ``"1: lunar-simulant; ..."``)
+:data:`uqmob.study_map.MAP_FILE` in the study's folder): ``elevation`` ``(y, x)`` [m]; optionally
+``soil_class`` ``(y, x)`` (integer classes, their names in ``attrs["class_names"]`` as
+``"1: lunar-simulant; ..."``)
 and, per random field, ``<name>`` ``(y, x)``: one realisation of it (``attrs["realisation"]`` says
 which). The report reads that file; it knows nothing of rovers.
 
@@ -42,10 +43,8 @@ from matplotlib.patches import Patch
 from uqmob.ellipses import ellipse_patches
 from uqmob.report import style
 from uqmob.store import ENGINE
+from uqmob.study_map import MAP_FILE
 
-#: The file a study's map layers are stored in, in its folder (in a folder of its own: the
-#: study folder's ``*.nc`` files are its methods').
-MAP_FILE = "map/layers.nc"
 #: Ellipses drawn along each path.
 ELLIPSES_PER_PATH = 6
 
